@@ -1,0 +1,60 @@
+# robdvt: `make demo` and `make test` are the two commands; both run the same idempotent set-up.
+SHELL := /bin/bash
+.DEFAULT_GOAL := demo
+
+APT_PACKAGES := build-essential cmake pkg-config git iproute2 util-linux \
+  libeigen3-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev libmujoco-dev \
+  libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java default-jdk-headless \
+  libosmesa6-dev libgl-dev libgtest-dev libbenchmark-dev pybind11-dev python3-dev
+VENV := .venv
+PYTHON := $(VENV)/bin/python
+BUILD := build
+JOBS ?= 2
+OUT ?= out
+
+.PHONY: setup apt venv build demo test test-cpp test-python lint bench clean
+
+setup: apt venv build
+
+# Debian packages: apt-get only when one is missing.
+apt:
+	@missing=$$(dpkg-query -W -f='$${Status} $${Package}\n' $(APT_PACKAGES) 2>/dev/null | \
+	  awk '$$3 == "installed" {print $$4}' | sort | comm -13 - <(tr ' ' '\n' <<< "$(APT_PACKAGES)" | grep . | sort)); \
+	if [ -n "$$missing" ]; then \
+	  echo "setup: installing Debian packages:" $$missing; \
+	  apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $$missing; \
+	else echo "setup: Debian packages present"; fi
+
+# Python virtual environment; reinstalled only when pyproject.toml changes.
+venv: $(VENV)/.installed
+$(VENV)/.installed: pyproject.toml
+	@test -x $(PYTHON) || python3 -m venv $(VENV)
+	$(PYTHON) -m pip install -q --upgrade "pip>=23" "setuptools>=68" wheel
+	$(PYTHON) -m pip install -q --no-build-isolation -e ".[dev]"
+	touch $@
+
+# CMake build (Release). Generated LCM Python types are put on the venv's path by a .pth file.
+build: apt venv
+	@test -f $(BUILD)/CMakeCache.txt || cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release \
+	  -DPython_EXECUTABLE=$(abspath $(PYTHON))
+	cmake --build $(BUILD) -j$(JOBS)
+	@echo "$(abspath $(BUILD))/lcmgen/python" > \
+	  "$$($(PYTHON) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/robdvt_lcmgen.pth"
+
+demo: setup
+	$(VENV)/bin/robdvt demo --out $(OUT)/demo
+
+test: setup test-cpp test-python
+
+test-cpp:
+	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
+
+# pytest exits 5 when it collected no test: that fails here like any other failure.
+test-python:
+	$(VENV)/bin/pytest -q
+
+lint: venv
+	$(VENV)/bin/ruff check python tests/python bench
+
+clean:
+	rm -rf $(BUILD) $(OUT)
