@@ -1,0 +1,39 @@
+// Last stage before the robot: every torque command passes through here, whatever law made it.
+// Real-time safe (no allocation, no exceptions).
+#pragma once
+
+#include "robdvt/core/types.h"
+
+namespace robdvt {
+
+struct SafetyLimits {
+  Vector7d tau_max;         // |tau_i| ≤ tau_max_i, N·m
+  double tau_rate_max;      // |dtau_i/dt| ≤ tau_rate_max, N·m/s
+  double period;            // control period, s
+};
+
+class SafetyFilter {
+ public:
+  enum Flags : unsigned {
+    kNone = 0,
+    kNonFinite = 1u << 0,    // a NaN/Inf entry: the whole command was replaced by the previous one
+    kSaturated = 1u << 1,    // at least one joint clipped to its torque limit
+    kRateLimited = 1u << 2,  // at least one joint's change clipped to the rate limit
+  };
+
+  explicit SafetyFilter(const SafetyLimits& limits);
+
+  // Filters `command` (N·m, without gravity) into a safe torque; returns the Flags that applied.
+  unsigned apply(const Vector7d& command, Vector7d& safe_command);
+
+  // Resets the rate limiter's memory, e.g. to the torque being applied when control starts.
+  void reset(const Vector7d& last_command = Vector7d::Zero());
+
+  const Vector7d& lastCommand() const { return last_command_; }
+
+ private:
+  SafetyLimits limits_;
+  Vector7d last_command_ = Vector7d::Zero();
+};
+
+}  // namespace robdvt

@@ -1,0 +1,30 @@
+// What the exam workflow asks of the controller, after validation by the LCM bridge.
+// Plain fixed-size data so it can cross the lock-free mailbox into the tick.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "robdvt/core/pose_math.h"
+
+namespace robdvt {
+
+enum class ExamMode : std::int8_t { kHold, kMove, kLand, kSweep, kInteract, kRetract, kFault };
+
+const char* examModeName(ExamMode mode);
+std::optional<ExamMode> parseExamMode(const std::string& name);
+
+struct ExamCommand {
+  std::int64_t command_id = 0;
+  std::int64_t utime = 0;      // sender's time, µs
+  ExamMode mode = ExamMode::kHold;
+  Pose target;                 // MOVE: probe pose in B
+  double max_speed = 0.0;      // MOVE: m/s, 0 = configured default
+  double f_d = 0.0;            // N
+  double v_s = 0.0;            // m/s
+  double s_start = 0.0;
+  double s_end = 1.0;
+};
+
+}  // namespace robdvt
