@@ -11,8 +11,16 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# The project interpreter (the venv, -DPython_EXECUTABLE) for robdvt._core; found first so that
+# pybind11 uses it rather than the interpreter-only Python3 that kdl_parser's config finds.
+find_package(Python 3.10 COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(orocos_kdl REQUIRED)
+# Debian's kdl_parser CMake config runs ROS 2 ament templates with Python3_EXECUTABLE, which need
+# the system interpreter's ament_package (python3-ament-package), not the project venv.
+if(EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "interpreter for ament's CMake templates")
+endif()
 find_package(kdl_parser REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(mujoco REQUIRED)
@@ -66,9 +74,9 @@ add_library(robdvt_core STATIC ${ROBDVT_CORE_SOURCES})
 target_include_directories(robdvt_core PUBLIC ${CMAKE_SOURCE_DIR}/cpp/include)
 target_compile_definitions(robdvt_core PUBLIC ROBDVT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(robdvt_core PUBLIC
-  Eigen3::Eigen ${orocos_kdl_LIBRARIES} kdl_parser::kdl_parser ${urdfdom_LIBRARIES}
+  Eigen3::Eigen ${orocos_kdl_LIBRARIES} ${kdl_parser_LIBRARIES} ${urdfdom_LIBRARIES}
   mujoco::mujoco yaml-cpp robdvt_lcm Threads::Threads)
-target_include_directories(robdvt_core PUBLIC ${orocos_kdl_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
+target_include_directories(robdvt_core PUBLIC ${orocos_kdl_INCLUDE_DIRS} ${kdl_parser_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
 if(OSMESA_FOUND)
   target_link_libraries(robdvt_core PUBLIC PkgConfig::OSMESA)
   target_compile_definitions(robdvt_core PUBLIC ROBDVT_HAVE_OSMESA=1)

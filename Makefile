@@ -5,7 +5,8 @@ SHELL := /bin/bash
 APT_PACKAGES := build-essential cmake pkg-config git iproute2 util-linux \
   libeigen3-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev libmujoco-dev \
   libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java default-jdk-headless \
-  libosmesa6-dev libgl-dev libgtest-dev libbenchmark-dev pybind11-dev python3-dev
+  libosmesa6-dev libgl-dev libgtest-dev libbenchmark-dev pybind11-dev python3-dev \
+  python3-ament-package
 VENV := .venv
 PYTHON := $(VENV)/bin/python
 BUILD := build

@@ -20,9 +20,9 @@ void MinJerkPoseReference::start(double t0, const Pose& start, const Pose& goal,
   rotation_angle_ = rotation.angle();
   rotation_axis_ = start_.orientation * rotation.axis();
   const double distance = (goal_.position - start_.position).norm();
-  duration_ = std::max({limits.min_duration,
-                        kMinJerkPeakSpeedFactor * distance / limits.max_linear_speed,
-                        kMinJerkPeakSpeedFactor * rotation_angle_ / limits.max_angular_speed});
+  const double peak_factor = kMinJerkPeakSpeedFactor / kReferenceSpeedMargin;
+  duration_ = std::max({limits.min_duration, peak_factor * distance / limits.max_linear_speed,
+                        peak_factor * rotation_angle_ / limits.max_angular_speed});
 }
 
 void MinJerkPoseReference::sample(double t, Pose& pose, Vector6d& twist) const {

@@ -20,6 +20,13 @@ std::string YamlFields::fieldName(const std::string& key) const {
   return path_.empty() ? key : path_ + "." + key;
 }
 
+YAML::Node YamlFields::lookup(const std::string& key) const {
+  // Const access: yaml-cpp's non-const operator[] would insert the key.
+  const YAML::Node& node = node_;
+  if (!node || !node.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+  return node[key];
+}
+
 void YamlFields::fail(const std::string& key, const std::string& problem) const {
   throw ConfigError(source_ + ": field '" + fieldName(key) + "': " + problem);
 }
@@ -44,7 +51,7 @@ std::string rangeText(double min, double max) {
 
 double YamlFields::number(const std::string& key, double fallback, double min, double max) {
   known_.push_back(key);
-  const YAML::Node value_node = node_ ? node_[key] : YAML::Node();
+  const YAML::Node value_node = lookup(key);
   if (!value_node) return fallback;
   double value = 0.0;
   if (!readDouble(value_node, value)) fail(key, "expected " + rangeText(min, max));
@@ -58,7 +65,7 @@ double YamlFields::number(const std::string& key, double fallback, double min, d
 
 std::string YamlFields::text(const std::string& key, const std::string& fallback) {
   known_.push_back(key);
-  const YAML::Node value_node = node_ ? node_[key] : YAML::Node();
+  const YAML::Node value_node = lookup(key);
   if (!value_node) return fallback;
   if (!value_node.IsScalar()) fail(key, "expected a string");
   return value_node.as<std::string>();
@@ -67,7 +74,7 @@ std::string YamlFields::text(const std::string& key, const std::string& fallback
 Eigen::VectorXd YamlFields::numbers(const std::string& key, const Eigen::VectorXd& fallback,
                                     double min, double max) {
   known_.push_back(key);
-  const YAML::Node value_node = node_ ? node_[key] : YAML::Node();
+  const YAML::Node value_node = lookup(key);
   if (!value_node) return fallback;
   const std::string expected = "expected a list of " + std::to_string(fallback.size()) +
                                " numbers, each " + rangeText(min, max);
@@ -86,7 +93,7 @@ Eigen::VectorXd YamlFields::numbers(const std::string& key, const Eigen::VectorX
 
 YamlFields YamlFields::child(const std::string& key) {
   known_.push_back(key);
-  return YamlFields(node_ ? node_[key] : YAML::Node(), source_, fieldName(key));
+  return YamlFields(lookup(key), source_, fieldName(key));
 }
 
 void YamlFields::rejectUnknown() const {

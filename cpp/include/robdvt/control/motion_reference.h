@@ -1,6 +1,8 @@
 // Smooth, speed-limited point-to-point reference for MOVE: a minimum-jerk time law
 // σ(τ) = 10τ³ − 15τ⁴ + 6τ⁵ shared by a straight line in position and a slerp in orientation.
-// The duration is the shortest for which the peak speeds (1.875·distance/T) stay within the limits.
+// The duration is the shortest for which the reference's peak speeds (1.875·distance/T) stay
+// within kReferenceSpeedMargin of the limits, leaving room for the impedance's tracking overshoot
+// (≈5 % measured on a 0.2 m move) so that the probe itself never exceeds them.
 // Real-time safe after start().
 #pragma once
 
@@ -8,6 +10,8 @@
 #include "robdvt/core/types.h"
 
 namespace robdvt {
+
+inline constexpr double kReferenceSpeedMargin = 0.9;
 
 struct MotionLimits {
   double max_linear_speed;   // m/s

@@ -36,6 +36,7 @@ class YamlFields {
 
  private:
   std::string fieldName(const std::string& key) const;
+  YAML::Node lookup(const std::string& key) const;
 
   YAML::Node node_;
   std::string source_;

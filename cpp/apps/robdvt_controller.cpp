@@ -1,0 +1,171 @@
+// robdvt_controller: the 1 kHz controller process on the simulated robot world.
+//   robdvt_controller --phantom FILE [--realtime|--fast] [--duration S] [--trace FILE.csv]
+//                     [--lcm-url URL] [--config FILE] [--summary FILE.json]
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "robdvt/lcm/lcm_bridge.h"
+#include "robdvt/loop/control_loop.h"
+#include "robdvt/loop/controller_config.h"
+#include "robdvt/loop/trace_writer.h"
+#include "robdvt/robot/kdl_model.h"
+#include "robdvt/robot/mujoco_robot.h"
+#include "robdvt/robot/panda_limits.h"
+#include "robdvt/sim/mujoco_world.h"
+#include "robdvt/sim/phantom_spec.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void onSignal(int) { g_stop = true; }
+
+constexpr const char* kUsage =
+    "usage: robdvt_controller --phantom FILE [--realtime | --fast] [--duration S]\n"
+    "                         [--trace FILE.csv] [--lcm-url URL] [--config FILE]\n"
+    "                         [--summary FILE.json] [--no-lcm]\n"
+    "\n"
+    "Runs the 1 kHz robdvt controller on the MuJoCo world built from a phantom spec.\n"
+    "  --phantom FILE     phantom YAML (models/phantoms/default.yaml)\n"
+    "  --realtime         pace ticks to the wall clock (default)\n"
+    "  --fast             run the simulation in lockstep as fast as possible\n"
+    "  --duration S       stop after S seconds of robot time (default: until SIGINT/SIGTERM)\n"
+    "  --trace FILE.csv   record every tick (state, command, reference, timing)\n"
+    "  --lcm-url URL      LCM provider (default: LCM_DEFAULT_URL or udpm multicast, TTL 0)\n"
+    "  --config FILE      controller parameters (default: config/controller.yaml)\n"
+    "  --summary FILE     write timing statistics as JSON at exit\n"
+    "  --no-lcm           do not open LCM (benchmarks of the loop alone)\n";
+
+struct Options {
+  std::string phantom;
+  std::string config = std::string(ROBDVT_SOURCE_DIR) + "/config/controller.yaml";
+  std::string urdf = std::string(ROBDVT_SOURCE_DIR) + "/models/panda/panda.urdf";
+  std::string trace;
+  std::string summary;
+  std::string lcm_url;
+  bool use_lcm = true;
+  robdvt::Pacing pacing = robdvt::Pacing::kRealtime;
+  double duration = 1e12;
+};
+
+[[noreturn]] void usageError(const std::string& message) {
+  std::cerr << "robdvt_controller: " << message << "\n\n" << kUsage;
+  std::exit(2);
+}
+
+Options parseOptions(int argc, char** argv) {
+  Options options;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const auto value = [&](const char* name) -> std::string {
+      if (i + 1 >= argc) usageError(std::string(name) + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "--help" || arg == "-h") {
+      std::cout << kUsage;
+      std::exit(0);
+    } else if (arg == "--phantom") {
+      options.phantom = value("--phantom");
+    } else if (arg == "--config") {
+      options.config = value("--config");
+    } else if (arg == "--trace") {
+      options.trace = value("--trace");
+    } else if (arg == "--summary") {
+      options.summary = value("--summary");
+    } else if (arg == "--lcm-url") {
+      options.lcm_url = value("--lcm-url");
+    } else if (arg == "--no-lcm") {
+      options.use_lcm = false;
+    } else if (arg == "--realtime") {
+      options.pacing = robdvt::Pacing::kRealtime;
+    } else if (arg == "--fast") {
+      options.pacing = robdvt::Pacing::kFast;
+    } else if (arg == "--duration") {
+      const std::string text = value("--duration");
+      char* end = nullptr;
+      options.duration = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0' || !(options.duration > 0.0)) {
+        usageError("--duration: expected a positive number of seconds, got '" + text + "'");
+      }
+    } else {
+      usageError("unknown argument '" + arg + "'");
+    }
+  }
+  if (options.phantom.empty()) usageError("--phantom FILE is required");
+  return options;
+}
+
+std::string summaryJson(const robdvt::ControlLoop& loop, std::int64_t dropped_commands,
+                        std::int64_t published) {
+  const auto& compute = loop.tickComputeTimes();
+  const auto& step = loop.robotStepTimes();
+  const auto& counters = loop.counters();
+  std::ostringstream json;
+  json << "{\"ticks\": " << counters.ticks << ", \"sim_time_s\": " << counters.sim_time
+       << ", \"wall_time_s\": " << counters.wall_time << ", \"realtime_factor\": "
+       << (counters.wall_time > 0 ? counters.sim_time / counters.wall_time : 0.0)
+       << ", \"tick_compute_us\": {\"p50\": " << compute.percentile(0.5)
+       << ", \"p99\": " << compute.percentile(0.99) << ", \"max\": " << compute.max()
+       << "}, \"sim_step_us\": {\"p50\": " << step.percentile(0.5)
+       << ", \"p99\": " << step.percentile(0.99) << ", \"max\": " << step.max()
+       << "}, \"late_ticks\": " << counters.late_ticks
+       << ", \"safety_clamps\": " << counters.safety_clamps
+       << ", \"dropped_samples\": " << counters.dropped_samples
+       << ", \"dropped_commands\": " << dropped_commands
+       << ", \"published_samples\": " << published << ", \"final_mode\": \""
+       << robdvt::examModeName(loop.status().mode) << "\"}";
+  return json.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options options = parseOptions(argc, argv);
+  try {
+    const robdvt::ControllerConfig config = robdvt::loadControllerConfig(options.config);
+    const robdvt::PhantomSpec spec = robdvt::loadPhantomSpec(options.phantom);
+    robdvt::MujocoWorld world(spec);
+    world.setConfiguration(robdvt::toVector7d(robdvt::kPandaReadyPose));
+    robdvt::RobotSimNoise noise = config.sim_noise;
+    noise.ft_force = spec.sensors.ft_noise;
+    robdvt::MujocoRobot robot(world, options.urdf, noise);
+    robdvt::KdlModel model(options.urdf);
+    auto loop = std::make_unique<robdvt::ControlLoop>(robot, model, config);
+
+    std::unique_ptr<robdvt::LcmBridge> bridge;
+    if (options.use_lcm) bridge = std::make_unique<robdvt::LcmBridge>(*loop, options.lcm_url);
+    std::unique_ptr<robdvt::TraceWriter> trace;
+    if (!options.trace.empty()) trace = std::make_unique<robdvt::TraceWriter>(*loop, options.trace);
+
+    std::signal(SIGINT, onSignal);
+    std::signal(SIGTERM, onSignal);
+    if (bridge) bridge->start();
+    if (trace) trace->start();
+    std::fprintf(stderr, "robdvt_controller: phantom '%s', %s, %s\n", spec.name.c_str(),
+                 options.pacing == robdvt::Pacing::kFast ? "fast" : "realtime",
+                 options.use_lcm ? "LCM on" : "LCM off");
+    loop->run(options.duration, options.pacing, g_stop);
+    if (bridge) bridge->stop();
+    if (trace) trace->stop();
+
+    const std::string summary =
+        summaryJson(*loop, bridge ? bridge->droppedCommands() : 0,
+                    bridge ? bridge->publishedSamples() : 0);
+    std::cout << summary << std::endl;
+    if (!options.summary.empty()) {
+      std::ofstream file(options.summary);
+      if (!file) throw std::runtime_error(options.summary + ": cannot write the summary");
+      file << summary << "\n";
+    }
+  } catch (const std::exception& error) {
+    std::cerr << "robdvt_controller: error: " << error.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,63 @@
+// The LCM side of the controller, on its own thread: publishes every tick's ROBOT_STATE and
+// CONTROLLER_STATUS from the loop's output queue, and hands validated EXAM_COMMANDs to the loop's
+// inbox. A malformed or invalid message is dropped, counted and reported (rate-limited on
+// stderr); nothing here can block or crash the tick.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <variant>
+
+#include "robdvt/loop/control_loop.h"
+
+namespace lcm {
+class LCM;
+class ReceiveBuffer;
+}  // namespace lcm
+
+namespace robdvt {
+
+inline constexpr const char* kRobotStateChannel = "ROBOT_STATE";
+inline constexpr const char* kControllerStatusChannel = "CONTROLLER_STATUS";
+inline constexpr const char* kExamCommandChannel = "EXAM_COMMAND";
+
+// Decodes one EXAM_COMMAND payload and validates it against what this controller can do.
+// Returns the command, or the reason it was rejected (naming the field). Never throws.
+std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int size,
+                                                         std::int64_t last_command_id);
+
+class LcmBridge {
+ public:
+  // `url`: an LCM provider URL; empty = LCM's default (LCM_DEFAULT_URL or udpm multicast).
+  LcmBridge(ControlLoop& loop, const std::string& url);
+  ~LcmBridge();
+
+  void start();
+  // Publishes what is still queued, then stops the thread.
+  void stop();
+
+  std::int64_t droppedCommands() const { return dropped_commands_.load(); }
+  std::int64_t acceptedCommands() const { return accepted_commands_.load(); }
+  std::int64_t publishedSamples() const { return published_samples_.load(); }
+
+ private:
+  void run();
+  void publish(const TickSample& sample);
+  void onExamCommand(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+
+  ControlLoop& loop_;
+  ControlLoop::SampleQueue& samples_;
+  std::unique_ptr<lcm::LCM> lcm_;
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<std::int64_t> dropped_commands_{0};
+  std::atomic<std::int64_t> accepted_commands_{0};
+  std::atomic<std::int64_t> published_samples_{0};
+  std::int64_t last_command_id_ = -1;
+  std::int64_t reported_rejections_ = 0;
+};
+
+}  // namespace robdvt

@@ -1,0 +1,94 @@
+// The owner of the 1 kHz tick. Each tick: read the robot state, compute the probe kinematics
+// once, take at most one new command from the inbox, run the exam state machine, pass the torque
+// through the safety filter, and step the robot. Outputs leave through lock-free queues to the
+// LCM bridge and the trace writer; nothing in tick() allocates, locks or does I/O.
+//
+// Pacing: kRealtime sleeps to absolute 1 kHz deadlines (late ticks counted); kFast runs the
+// simulation in lockstep as fast as it can, pausing between ticks (never inside one) while an
+// attached output queue is more than half full, so recordings are never lost.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "robdvt/control/safety_filter.h"
+#include "robdvt/core/spsc_queue.h"
+#include "robdvt/core/timing_histogram.h"
+#include "robdvt/loop/controller_config.h"
+#include "robdvt/loop/exam_state_machine.h"
+#include "robdvt/robot/kdl_model.h"
+#include "robdvt/robot/robot_interface.h"
+
+namespace robdvt {
+
+enum class Pacing { kRealtime, kFast };
+
+// Everything one tick publishes or records.
+struct TickSample {
+  std::int64_t tick = 0;
+  RobotState state;                // as read at the start of the tick
+  Pose pose;                       // T_B_P from the robot model
+  Vector6d twist = Vector6d::Zero();
+  Vector7d tau_command = Vector7d::Zero();  // safety-filtered, without gravity
+  ControllerStatus status;
+  double tick_compute_us = 0.0;
+  double tick_compute_p99_us = 0.0;  // running, refreshed once per second of ticks
+  std::int64_t late_ticks = 0;
+  std::int64_t safety_clamps = 0;
+};
+
+struct LoopCounters {
+  std::int64_t ticks = 0;
+  std::int64_t late_ticks = 0;
+  std::int64_t safety_clamps = 0;     // ticks where the safety filter changed the command
+  std::int64_t dropped_samples = 0;   // output samples lost because a queue was full (kRealtime)
+  double wall_time = 0.0;             // s spent in run()
+  double sim_time = 0.0;              // s of robot time advanced in run()
+};
+
+class ControlLoop {
+ public:
+  using CommandInbox = SpscQueue<ExamCommand, 64>;
+  using SampleQueue = SpscQueue<TickSample, 8192>;
+
+  ControlLoop(RobotInterface& robot, KdlModel& model, const ControllerConfig& config);
+
+  // Producer: the LCM bridge thread. Consumers: the bridge and the trace writer, once attached.
+  CommandInbox& inbox() { return inbox_; }
+  SampleQueue& publishQueue() { publish_attached_ = true; return publish_queue_; }
+  SampleQueue& traceQueue() { trace_attached_ = true; return trace_queue_; }
+
+  // One control tick (real-time safe).
+  void tick();
+  // Ticks until `duration` s of robot time have passed or `stop` becomes true.
+  void run(double duration, Pacing pacing, const std::atomic<bool>& stop);
+
+  const TimingHistogram& tickComputeTimes() const { return compute_times_; }
+  const TimingHistogram& robotStepTimes() const { return step_times_; }
+  const LoopCounters& counters() const { return counters_; }
+  const ControllerStatus& status() const { return machine_.status(); }
+  const TickKinematics& kinematics() const { return kinematics_; }
+
+ private:
+  void updateKinematics(const RobotState& state);
+  void emit(const TickSample& sample);
+  bool outputsBackedUp() const;
+
+  RobotInterface& robot_;
+  KdlModel& model_;
+  ExamStateMachine machine_;
+  SafetyFilter safety_;
+  CommandInbox inbox_;
+  SampleQueue publish_queue_;
+  SampleQueue trace_queue_;
+  std::atomic<bool> publish_attached_{false};
+  std::atomic<bool> trace_attached_{false};
+  TickKinematics kinematics_;
+  TimingHistogram compute_times_;
+  TimingHistogram step_times_;
+  LoopCounters counters_;
+  double tick_compute_p99_us_ = 0.0;
+  bool late_this_tick_ = false;
+};
+
+}  // namespace robdvt

@@ -1,0 +1,35 @@
+// Writes every tick sample to a CSV file on its own thread (draining the loop's trace queue).
+// Columns: see header row; SI units, B frame, quaternions w, x, y, z.
+#pragma once
+
+#include <atomic>
+#include <cstdio>
+#include <string>
+#include <thread>
+
+#include "robdvt/loop/control_loop.h"
+
+namespace robdvt {
+
+class TraceWriter {
+ public:
+  TraceWriter(ControlLoop& loop, const std::string& path);
+  ~TraceWriter();
+  void start();
+  // Writes what is still queued, then closes the file.
+  void stop();
+  std::int64_t rows() const { return rows_; }
+
+ private:
+  void run();
+  void write(const TickSample& sample);
+
+  ControlLoop::SampleQueue& samples_;
+  std::string path_;
+  std::FILE* file_ = nullptr;
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::int64_t rows_ = 0;
+};
+
+}  // namespace robdvt

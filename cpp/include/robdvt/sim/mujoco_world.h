@@ -1,0 +1,96 @@
+// The simulated world: MuJoCo 2.2 scene of the Panda with its probe tool over the arm phantom.
+// MuJoCo integrates the rigid bodies and handles every contact except probe–tissue, which
+// TissueContact computes from the analytic phantom surface and applies to the probe body
+// (xfrc_applied) inside each step, so the F/T sensor, the joint torques and the external wrench
+// all see it. A hand wrench can act on the handle (above the F/T sensor).
+//
+// Thread rules: one thread steps the world; step() and the accessors are real-time safe.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <mujoco/mujoco.h>
+
+#include "robdvt/control/payload_compensation.h"
+#include "robdvt/core/pose_math.h"
+#include "robdvt/core/types.h"
+#include "robdvt/sim/phantom.h"
+#include "robdvt/sim/tissue_contact.h"
+
+namespace robdvt {
+
+struct WorldOptions {
+  std::string robot_mjcf = std::string(ROBDVT_SOURCE_DIR) + "/models/panda/panda.xml";
+  double heightfield_cell = 0.001;   // m, resolution of the rendered/colliding heightfield
+  double friction = 0.05;            // gel-level probe–skin friction coefficient
+  double friction_velocity = 0.002;  // m/s
+};
+
+class MujocoWorld {
+ public:
+  MujocoWorld(const PhantomSpec& spec, const WorldOptions& options = WorldOptions{});
+  ~MujocoWorld();
+  MujocoWorld(const MujocoWorld&) = delete;
+  MujocoWorld& operator=(const MujocoWorld&) = delete;
+
+  // The MJCF text of the scene (robot included by absolute path).
+  static std::string sceneXml(const Phantom& phantom, const WorldOptions& options);
+
+  // Puts the robot at q with zero velocity and recomputes everything. Not for the tick.
+  void setConfiguration(const Vector7d& q);
+
+  // Applies total actuator torques (gravity included, N·m) and the current hand wrench for one
+  // period, computing tissue contact from the state at the start of the step.
+  void step(const Vector7d& actuator_torque);
+
+  // Hand wrench on the handle site, in B (force N, torque N·m about the handle site).
+  void setHandWrench(const Vector6d& wrench_B) { hand_wrench_ = wrench_B; }
+
+  double time() const { return data_->time; }
+  double period() const { return model_->opt.timestep; }
+  Vector7d q() const;
+  Vector7d dq() const;
+  // Ground-truth probe pose (site probe_tcp in B) and TCP twist (linear m/s, angular rad/s, in B)
+  // as of the start of the last step, i.e. one period behind q() (exact after setConfiguration).
+  Pose probePose() const;
+  Vector6d probeTwist() const;
+  // Wrench the F/T sensor applies to the probe subtree, in its site frame S (N, N·m), as computed
+  // during the last step (one period behind q()).
+  Vector6d ftWrench() const;
+  // Joint torques caused by everything outside the robot (tissue, hand, MuJoCo contacts), N·m.
+  Vector7d externalJointTorque() const { return external_torque_; }
+  const TissueContactState& tissueContact() const { return contact_; }
+  // Ground truth of what hangs on the F/T sensor (the probe subtree), COM in S.
+  Payload payload() const;
+  // Ground-truth F/T sensor frame S (site ft_site) orientation in B.
+  Eigen::Matrix3d sensorRotation() const;
+
+  const Phantom& phantom() const { return *phantom_; }
+  const mjModel* model() const { return model_; }
+  const mjData* data() const { return data_; }
+  const std::string& xml() const { return xml_; }
+
+ private:
+  std::unique_ptr<Phantom> phantom_;
+  std::unique_ptr<TissueContact> tissue_;
+  std::string xml_;
+  mjModel* model_ = nullptr;
+  mjData* data_ = nullptr;
+  int probe_body_ = -1;
+  int handle_body_ = -1;
+  int tcp_site_ = -1;
+  int handle_site_ = -1;
+  int ft_site_ = -1;
+  int ft_force_adr_ = -1;
+  int ft_torque_adr_ = -1;
+  int qpos_adr_[kDof] = {};
+  int dof_adr_[kDof] = {};
+  int actuator_[kDof] = {};
+  Vector6d hand_wrench_ = Vector6d::Zero();
+  TissueContactState contact_;
+  Vector7d external_torque_ = Vector7d::Zero();
+  mjtNum* qfrc_scratch_ = nullptr;  // nv, preallocated for mj_applyFT
+};
+
+}  // namespace robdvt

@@ -1,0 +1,138 @@
+#include "robdvt/loop/control_loop.h"
+
+#include <time.h>
+
+#include <chrono>
+#include <thread>
+
+#include "robdvt/loop/faults.h"
+#include "robdvt/robot/panda_limits.h"
+
+namespace robdvt {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double microsecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+}
+
+SafetyLimits pandaSafetyLimits(const ControllerConfig& config) {
+  SafetyLimits limits;
+  limits.tau_max = toVector7d(kPandaTauMax);
+  limits.tau_rate_max = config.tau_rate_max;
+  limits.period = config.period;
+  return limits;
+}
+
+constexpr std::int64_t kP99RefreshTicks = 1000;
+
+}  // namespace
+
+ControlLoop::ControlLoop(RobotInterface& robot, KdlModel& model, const ControllerConfig& config)
+    : robot_(robot), model_(model), machine_(config), safety_(pandaSafetyLimits(config)) {
+  updateKinematics(robot_.state());
+  machine_.start(robot_.state(), kinematics_);
+}
+
+void ControlLoop::updateKinematics(const RobotState& state) {
+  Eigen::Isometry3d T_B_P;
+  model_.pose(state.q, T_B_P);
+  kinematics_.pose.position = T_B_P.translation();
+  kinematics_.pose.orientation = Eigen::Quaterniond(T_B_P.rotation());
+  model_.jacobian(state.q, kinematics_.jacobian);
+  kinematics_.twist = kinematics_.jacobian * state.dq;
+  model_.coriolis(state.q, state.dq, kinematics_.coriolis);
+}
+
+void ControlLoop::tick() {
+  const Clock::time_point tick_start = Clock::now();
+  const RobotState& state = robot_.state();
+  TickSample sample;
+  sample.tick = counters_.ticks;
+  sample.state = state;
+
+  if (!(state.q.allFinite() && state.dq.allFinite())) {
+    machine_.fault(kFaultNonFiniteState, state, kinematics_);
+  } else {
+    updateKinematics(state);
+    ExamCommand command;
+    if (inbox_.tryPop(command)) machine_.accept(state.time, command, state, kinematics_);
+  }
+  const Vector7d law_torque = machine_.torque(state.time, state, kinematics_);
+  const unsigned safety_flags = safety_.apply(law_torque, sample.tau_command);
+  if (safety_flags & SafetyFilter::kNonFinite) {
+    machine_.fault(kFaultNonFiniteCommand, state, kinematics_);
+  }
+  if (safety_flags != SafetyFilter::kNone) ++counters_.safety_clamps;
+  sample.tick_compute_us = microsecondsSince(tick_start);
+  compute_times_.record(sample.tick_compute_us);
+
+  sample.pose = kinematics_.pose;
+  sample.twist = kinematics_.twist;
+  sample.status = machine_.status();
+  if (counters_.ticks % kP99RefreshTicks == kP99RefreshTicks - 1) {
+    tick_compute_p99_us_ = compute_times_.percentile(0.99);
+  }
+  sample.tick_compute_p99_us = tick_compute_p99_us_;
+  sample.late_ticks = counters_.late_ticks;
+  sample.safety_clamps = counters_.safety_clamps;
+  emit(sample);
+
+  const Clock::time_point step_start = Clock::now();
+  robot_.step(sample.tau_command);
+  step_times_.record(microsecondsSince(step_start));
+  ++counters_.ticks;
+}
+
+void ControlLoop::emit(const TickSample& sample) {
+  if (publish_attached_.load(std::memory_order_relaxed) && !publish_queue_.tryPush(sample)) {
+    ++counters_.dropped_samples;
+  }
+  if (trace_attached_.load(std::memory_order_relaxed) && !trace_queue_.tryPush(sample)) {
+    ++counters_.dropped_samples;
+  }
+}
+
+bool ControlLoop::outputsBackedUp() const {
+  constexpr std::size_t kHalf = SampleQueue::capacity() / 2;
+  return (publish_attached_ && publish_queue_.size() > kHalf) ||
+         (trace_attached_ && trace_queue_.size() > kHalf);
+}
+
+void ControlLoop::run(double duration, Pacing pacing, const std::atomic<bool>& stop) {
+  const double period = robot_.period();
+  const auto ticks_to_run = static_cast<std::int64_t>(duration / period + 0.5);
+  const double sim_start = robot_.state().time;
+  const Clock::time_point wall_start = Clock::now();
+  timespec deadline{};
+  clock_gettime(CLOCK_MONOTONIC, &deadline);
+  const long period_ns = static_cast<long>(period * 1e9);
+  for (std::int64_t k = 0; k < ticks_to_run && !stop.load(std::memory_order_relaxed); ++k) {
+    if (pacing == Pacing::kFast) {
+      while (outputsBackedUp() && !stop.load(std::memory_order_relaxed)) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
+    }
+    tick();
+    if (pacing == Pacing::kRealtime) {
+      deadline.tv_nsec += period_ns;
+      while (deadline.tv_nsec >= 1000000000L) {
+        deadline.tv_nsec -= 1000000000L;
+        ++deadline.tv_sec;
+      }
+      timespec now{};
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      if (now.tv_sec > deadline.tv_sec ||
+          (now.tv_sec == deadline.tv_sec && now.tv_nsec > deadline.tv_nsec)) {
+        ++counters_.late_ticks;
+      } else {
+        clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr);
+      }
+    }
+  }
+  counters_.wall_time += std::chrono::duration<double>(Clock::now() - wall_start).count();
+  counters_.sim_time += robot_.state().time - sim_start;
+}
+
+}  // namespace robdvt

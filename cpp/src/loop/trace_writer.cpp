@@ -1,0 +1,69 @@
+#include "robdvt/loop/trace_writer.h"
+
+#include <chrono>
+#include <stdexcept>
+
+namespace robdvt {
+
+TraceWriter::TraceWriter(ControlLoop& loop, const std::string& path)
+    : samples_(loop.traceQueue()), path_(path), file_(std::fopen(path.c_str(), "w")) {
+  if (!file_) throw std::runtime_error(path + ": cannot open the trace file for writing");
+  std::fprintf(file_, "t,tick,mode");
+  for (const char* name : {"q", "dq", "tau_cmd", "tau_J", "tau_ext"}) {
+    for (int j = 1; j <= kDof; ++j) std::fprintf(file_, ",%s%d", name, j);
+  }
+  std::fprintf(file_,
+               ",x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ref_x,ref_y,ref_z,ref_qw,ref_qx,ref_qy,ref_qz"
+               ",ft_fx,ft_fy,ft_fz,ft_tx,ft_ty,ft_tz,ext_fx,ext_fy,ext_fz,ext_tx,ext_ty,ext_tz"
+               ",motion_done,fault_flags,tick_compute_us\n");
+}
+
+TraceWriter::~TraceWriter() {
+  stop();
+  if (file_) std::fclose(file_);
+}
+
+void TraceWriter::start() {
+  running_ = true;
+  thread_ = std::thread([this] { run(); });
+}
+
+void TraceWriter::stop() {
+  if (!running_.exchange(false)) return;
+  if (thread_.joinable()) thread_.join();
+  std::fflush(file_);
+}
+
+void TraceWriter::run() {
+  TickSample sample;
+  while (true) {
+    const bool keep_running = running_.load();
+    while (samples_.tryPop(sample)) write(sample);
+    if (!keep_running) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+}
+
+void TraceWriter::write(const TickSample& s) {
+  std::fprintf(file_, "%.6f,%lld,%s", s.state.time, static_cast<long long>(s.tick),
+               examModeName(s.status.mode));
+  for (const Vector7d* v : {&s.state.q, &s.state.dq, &s.tau_command, &s.state.tau_J,
+                            &s.state.tau_ext_hat}) {
+    for (int j = 0; j < kDof; ++j) std::fprintf(file_, ",%.9g", (*v)[j]);
+  }
+  const auto write_pose = [this](const Pose& pose) {
+    std::fprintf(file_, ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", pose.position.x(),
+                 pose.position.y(), pose.position.z(), pose.orientation.w(), pose.orientation.x(),
+                 pose.orientation.y(), pose.orientation.z());
+  };
+  write_pose(s.pose);
+  for (int k = 0; k < 6; ++k) std::fprintf(file_, ",%.9g", s.twist[k]);
+  write_pose(s.status.reference);
+  for (int k = 0; k < 6; ++k) std::fprintf(file_, ",%.9g", s.state.ft_wrench_S[k]);
+  for (int k = 0; k < 6; ++k) std::fprintf(file_, ",%.9g", s.state.O_F_ext_hat_K[k]);
+  std::fprintf(file_, ",%d,%d,%.3f\n", s.status.motion_done ? 1 : 0, s.status.fault_flags,
+               s.tick_compute_us);
+  ++rows_;
+}
+
+}  // namespace robdvt

@@ -1,0 +1,212 @@
+#include "robdvt/sim/mujoco_world.h"
+
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+namespace robdvt {
+namespace {
+
+constexpr double kProbeFaceLengthX = 0.010;   // m, transducer face elevation width
+constexpr double kProbeFaceLengthY = 0.0375;  // m, array footprint L_p
+
+int requireId(const mjModel* model, mjtObj type, const std::string& name) {
+  const int id = mj_name2id(model, type, name.c_str());
+  if (id < 0) {
+    throw std::runtime_error("robot model: missing " + std::string(mju_type2Str(type)) + " '" +
+                             name + "' (models/panda/panda.xml defines the names the world needs)");
+  }
+  return id;
+}
+
+Eigen::Vector3d vec3(const mjtNum* v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
+
+Eigen::Matrix3d siteRotation(const mjData* data, int site) {
+  return Eigen::Map<const Eigen::Matrix<mjtNum, 3, 3, Eigen::RowMajor>>(data->site_xmat + 9 * site);
+}
+
+// Adds a wrench acting at `point` (B) on `body` to MuJoCo's per-body applied forces (at the COM).
+void addBodyWrench(const mjData* data, mjtNum* xfrc, int body, const Eigen::Vector3d& force,
+                   const Eigen::Vector3d& torque_about_point, const Eigen::Vector3d& point) {
+  const Eigen::Vector3d com = vec3(data->xipos + 3 * body);
+  const Eigen::Vector3d torque_about_com = torque_about_point + (point - com).cross(force);
+  for (int k = 0; k < 3; ++k) {
+    xfrc[6 * body + k] += force[k];
+    xfrc[6 * body + 3 + k] += torque_about_com[k];
+  }
+}
+
+}  // namespace
+
+std::string MujocoWorld::sceneXml(const Phantom& phantom, const WorldOptions& options) {
+  const HeightfieldGrid grid = phantom.heightfield(options.heightfield_cell);
+  const PhantomSpec& spec = phantom.spec();
+  std::ostringstream xml;
+  xml.precision(9);
+  xml << "<mujoco model=\"robdvt-" << spec.name << "\">\n"
+      << "  <include file=\"" << options.robot_mjcf << "\"/>\n"
+      << "  <asset>\n"
+      << "    <hfield name=\"phantom\" nrow=\"" << grid.nrow << "\" ncol=\"" << grid.ncol
+      << "\" size=\"" << grid.size[0] << ' ' << grid.size[1] << ' ' << grid.size[2] << ' '
+      << grid.size[3] << "\"/>\n"
+      << "    <texture name=\"table_wood\" type=\"2d\" builtin=\"flat\" rgb1=\"0.55 0.45 0.35\""
+         " width=\"64\" height=\"64\" mark=\"random\" random=\"0.05\" markrgb=\"0.5 0.4 0.3\"/>\n"
+      << "    <material name=\"table\" texture=\"table_wood\" texrepeat=\"8 8\"/>\n"
+      << "    <material name=\"skin\" rgba=\"0.93 0.76 0.66 1\" specular=\"0.2\" shininess=\"0.3\"/>\n"
+      << "  </asset>\n"
+      << "  <worldbody>\n"
+      << "    <light name=\"top\" pos=\"0.4 0 1.6\" dir=\"0 0 -1\" diffuse=\"0.8 0.8 0.8\"/>\n"
+      << "    <light name=\"side\" pos=\"1.2 -1.0 1.2\" dir=\"-0.6 0.5 -0.6\" diffuse=\"0.4 0.4 0.4\"/>\n"
+      << "    <geom name=\"table\" type=\"box\" pos=\"0.45 0 " << spec.arm.origin[2] - 0.0201
+      << "\" size=\"0.6 0.6 0.02\" material=\"table\" contype=\"1\" conaffinity=\"1\"/>\n"
+      << "    <geom name=\"phantom\" type=\"hfield\" hfield=\"phantom\" pos=\"" << grid.center.x()
+      << ' ' << grid.center.y() << ' ' << grid.base_z << "\" material=\"skin\" contype=\"1\""
+         " conaffinity=\"1\"/>\n";
+  const char* sticker_names[2] = {"sticker_start", "sticker_end"};
+  const char* sticker_colours[2] = {"0.9 0.05 0.05 1", "0.05 0.75 0.1 1"};
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector3d centre = phantom.stickerCenter(k == 0);
+    const Eigen::Vector3d normal = phantom.surfaceNormal(centre.x(), centre.y());
+    xml << "    <geom name=\"" << sticker_names[k] << "\" type=\"cylinder\" size=\""
+        << phantom.stickerRadius() << " 0.0004\" pos=\"" << centre.x() << ' ' << centre.y() << ' '
+        << centre.z() << "\" zaxis=\"" << normal.x() << ' ' << normal.y() << ' ' << normal.z()
+        << "\" rgba=\"" << sticker_colours[k] << "\" contype=\"0\" conaffinity=\"0\"/>\n";
+  }
+  xml << "  </worldbody>\n</mujoco>\n";
+  return xml.str();
+}
+
+MujocoWorld::MujocoWorld(const PhantomSpec& spec, const WorldOptions& options)
+    : phantom_(std::make_unique<Phantom>(spec)) {
+  xml_ = sceneXml(*phantom_, options);
+  mjVFS vfs;
+  mj_defaultVFS(&vfs);
+  const char* kSceneName = "robdvt_scene.xml";
+  mj_makeEmptyFileVFS(&vfs, kSceneName, static_cast<int>(xml_.size()));
+  std::memcpy(vfs.filedata[mj_findFileVFS(&vfs, kSceneName)], xml_.data(), xml_.size());
+  char error[1024] = {0};
+  model_ = mj_loadXML(kSceneName, &vfs, error, sizeof(error));
+  mj_deleteVFS(&vfs);
+  if (!model_) {
+    throw std::runtime_error("scene for phantom '" + spec.name + "' (robot " + options.robot_mjcf +
+                             "): MuJoCo could not load it: " + error);
+  }
+  const HeightfieldGrid grid = phantom_->heightfield(options.heightfield_cell);
+  const int hfield = requireId(model_, mjOBJ_HFIELD, "phantom");
+  std::copy(grid.data.begin(), grid.data.end(),
+            model_->hfield_data + model_->hfield_adr[hfield]);
+  data_ = mj_makeData(model_);
+
+  for (int j = 0; j < kDof; ++j) {
+    const std::string joint = "panda_joint" + std::to_string(j + 1);
+    const int joint_id = requireId(model_, mjOBJ_JOINT, joint);
+    qpos_adr_[j] = model_->jnt_qposadr[joint_id];
+    dof_adr_[j] = model_->jnt_dofadr[joint_id];
+    actuator_[j] = requireId(model_, mjOBJ_ACTUATOR, joint + "_motor");
+  }
+  probe_body_ = requireId(model_, mjOBJ_BODY, "probe");
+  handle_body_ = requireId(model_, mjOBJ_BODY, "handle");
+  tcp_site_ = requireId(model_, mjOBJ_SITE, "probe_tcp");
+  handle_site_ = requireId(model_, mjOBJ_SITE, "handle_site");
+  ft_site_ = requireId(model_, mjOBJ_SITE, "ft_site");
+  ft_force_adr_ = model_->sensor_adr[requireId(model_, mjOBJ_SENSOR, "ft_force")];
+  ft_torque_adr_ = model_->sensor_adr[requireId(model_, mjOBJ_SENSOR, "ft_torque")];
+  qfrc_scratch_ = new mjtNum[model_->nv];
+
+  TissueContactParams tissue;
+  tissue.stiffness = spec.arm.stiffness;
+  tissue.damping = spec.arm.damping;
+  tissue.friction = options.friction;
+  tissue.friction_velocity = options.friction_velocity;
+  tissue.face_length_x = kProbeFaceLengthX;
+  tissue.face_length_y = kProbeFaceLengthY;
+  tissue_ = std::make_unique<TissueContact>(*phantom_, tissue);
+  mj_forward(model_, data_);
+}
+
+MujocoWorld::~MujocoWorld() {
+  delete[] qfrc_scratch_;
+  if (data_) mj_deleteData(data_);
+  if (model_) mj_deleteModel(model_);
+}
+
+void MujocoWorld::setConfiguration(const Vector7d& q) {
+  mj_resetData(model_, data_);
+  for (int j = 0; j < kDof; ++j) data_->qpos[qpos_adr_[j]] = q[j];
+  mj_forward(model_, data_);
+}
+
+void MujocoWorld::step(const Vector7d& actuator_torque) {
+  mj_step1(model_, data_);
+
+  const Pose tcp = probePose();
+  tissue_->compute(tcp.position, tcp.orientation.toRotationMatrix(), probeTwist(), contact_);
+  mju_zero(data_->xfrc_applied, 6 * model_->nbody);
+  addBodyWrench(data_, data_->xfrc_applied, probe_body_, contact_.force, contact_.torque,
+                tcp.position);
+  const Eigen::Vector3d handle = vec3(data_->site_xpos + 3 * handle_site_);
+  addBodyWrench(data_, data_->xfrc_applied, handle_body_, hand_wrench_.head<3>(),
+                hand_wrench_.tail<3>(), handle);
+  for (int j = 0; j < kDof; ++j) data_->ctrl[actuator_[j]] = actuator_torque[j];
+
+  mj_step2(model_, data_);
+
+  // External joint torques of this step: applied body wrenches mapped through the Jacobians,
+  // plus MuJoCo's constraint forces (contacts of links with the table, joint limits).
+  mju_zero(qfrc_scratch_, model_->nv);
+  for (int body : {probe_body_, handle_body_}) {
+    const mjtNum* wrench = data_->xfrc_applied + 6 * body;
+    mj_applyFT(model_, data_, wrench, wrench + 3, data_->xipos + 3 * body, body, qfrc_scratch_);
+  }
+  for (int j = 0; j < kDof; ++j) {
+    external_torque_[j] = qfrc_scratch_[dof_adr_[j]] + data_->qfrc_constraint[dof_adr_[j]];
+  }
+}
+
+Vector7d MujocoWorld::q() const {
+  Vector7d q;
+  for (int j = 0; j < kDof; ++j) q[j] = data_->qpos[qpos_adr_[j]];
+  return q;
+}
+
+Vector7d MujocoWorld::dq() const {
+  Vector7d dq;
+  for (int j = 0; j < kDof; ++j) dq[j] = data_->qvel[dof_adr_[j]];
+  return dq;
+}
+
+Pose MujocoWorld::probePose() const {
+  Pose pose;
+  pose.position = vec3(data_->site_xpos + 3 * tcp_site_);
+  pose.orientation = Eigen::Quaterniond(siteRotation(data_, tcp_site_)).normalized();
+  return pose;
+}
+
+Vector6d MujocoWorld::probeTwist() const {
+  mjtNum velocity[6];  // MuJoCo order: angular, linear; world-aligned at the site
+  mj_objectVelocity(model_, data_, mjOBJ_SITE, tcp_site_, velocity, 0);
+  Vector6d twist;
+  twist << velocity[3], velocity[4], velocity[5], velocity[0], velocity[1], velocity[2];
+  return twist;
+}
+
+Eigen::Matrix3d MujocoWorld::sensorRotation() const { return siteRotation(data_, ft_site_); }
+
+Payload MujocoWorld::payload() const {
+  Payload payload;
+  payload.mass = model_->body_subtreemass[probe_body_];
+  payload.com_S = sensorRotation().transpose() *
+                  (vec3(data_->subtree_com + 3 * probe_body_) - vec3(data_->site_xpos + 3 * ft_site_));
+  return payload;
+}
+
+Vector6d MujocoWorld::ftWrench() const {
+  Vector6d wrench;
+  for (int k = 0; k < 3; ++k) {
+    wrench[k] = data_->sensordata[ft_force_adr_ + k];
+    wrench[3 + k] = data_->sensordata[ft_torque_adr_ + k];
+  }
+  return wrench;
+}
+
+}  // namespace robdvt

@@ -1,0 +1,275 @@
+// Closed loop on the simulated world: HOLD, MOVE, the safety path and the tissue's stiffness.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "robdvt/control/cartesian_impedance.h"
+#include "robdvt/control/payload_compensation.h"
+#include "robdvt/control/safety_filter.h"
+#include "robdvt/loop/control_loop.h"
+#include "robdvt/loop/faults.h"
+#include "robdvt/robot/mujoco_robot.h"
+#include "robdvt/robot/panda_limits.h"
+#include "robdvt/sim/mujoco_world.h"
+#include "robdvt/sim/phantom_spec.h"
+
+namespace robdvt {
+namespace {
+
+const std::string kUrdf = "models/panda/panda.urdf";
+const std::string kPhantom = "models/phantoms/default.yaml";
+
+// Records every torque command that reaches the backend.
+class RecordingRobot final : public RobotInterface {
+ public:
+  explicit RecordingRobot(RobotInterface& inner) : inner_(inner) {}
+  const RobotState& state() const override { return inner_.state(); }
+  double period() const override { return inner_.period(); }
+  void step(const Vector7d& tau) override {
+    all_finite_ = all_finite_ && tau.allFinite();
+    for (int j = 0; j < kDof; ++j) {
+      max_ratio_to_limit_ = std::max(max_ratio_to_limit_, std::abs(tau[j]) / kPandaTauMax[j]);
+      max_step_ = std::max(max_step_, std::abs(tau[j] - last_[j]));
+    }
+    last_ = tau;
+    inner_.step(tau);
+  }
+  bool all_finite_ = true;
+  double max_ratio_to_limit_ = 0.0;
+  double max_step_ = 0.0;  // N·m between consecutive ticks
+
+ private:
+  RobotInterface& inner_;
+  Vector7d last_ = Vector7d::Zero();
+};
+
+class WorldTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    world_ = std::make_unique<MujocoWorld>(loadPhantomSpec(kPhantom));
+    world_->setConfiguration(toVector7d(kPandaReadyPose));
+    robot_ = std::make_unique<MujocoRobot>(*world_, kUrdf, RobotSimNoise{});
+    recorder_ = std::make_unique<RecordingRobot>(*robot_);
+    model_ = std::make_unique<KdlModel>(kUrdf);
+  }
+  std::unique_ptr<ControlLoop> makeLoop(const ControllerConfig& config = defaultControllerConfig()) {
+    return std::make_unique<ControlLoop>(*recorder_, *model_, config);
+  }
+  void runTicks(ControlLoop& loop, int ticks) {
+    for (int k = 0; k < ticks; ++k) loop.tick();
+  }
+  std::unique_ptr<MujocoWorld> world_;
+  std::unique_ptr<MujocoRobot> robot_;
+  std::unique_ptr<RecordingRobot> recorder_;
+  std::unique_ptr<KdlModel> model_;
+};
+
+TEST_F(WorldTest, HoldKeepsTheProbeWithin1mmFor10sUnderGravity) {
+  auto loop = makeLoop();
+  const Pose start = world_->probePose();
+  double max_drift = 0.0;
+  double max_angle = 0.0;
+  for (int k = 0; k < 10000; ++k) {
+    loop->tick();
+    max_drift = std::max(max_drift, (world_->probePose().position - start.position).norm());
+    max_angle = std::max(max_angle, orientationErrorAngle(world_->probePose().orientation,
+                                                          start.orientation));
+  }
+  EXPECT_EQ(loop->status().mode, ExamMode::kHold);
+  EXPECT_LT(max_drift, 1e-3);
+  EXPECT_LT(max_angle, 1e-3);  // rad
+  EXPECT_TRUE(recorder_->all_finite_);
+}
+
+TEST_F(WorldTest, MoveReachesAPose02mAwayWithoutExceedingItsSpeedLimit) {
+  const ControllerConfig config = defaultControllerConfig();
+  auto loop = makeLoop(config);
+  const Pose start = world_->probePose();
+  ExamCommand command;
+  command.command_id = 1;
+  command.mode = ExamMode::kMove;
+  command.target.position = start.position + 0.2 * Eigen::Vector3d(0.5, 0.7, -0.5).normalized();
+  command.target.orientation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitZ())) * start.orientation;
+  ASSERT_TRUE(loop->inbox().tryPush(command));
+
+  double max_speed = 0.0;
+  int ticks = 0;
+  while (!(loop->status().mode == ExamMode::kMove && loop->status().motion_done) && ticks < 20000) {
+    loop->tick();
+    max_speed = std::max(max_speed, world_->probeTwist().head<3>().norm());
+    ++ticks;
+  }
+  runTicks(*loop, 1000);  // 1 s to settle on the goal
+  const Pose reached = world_->probePose();
+  const double position_error = (reached.position - command.target.position).norm();
+  const double angle_error = orientationErrorAngle(reached.orientation, command.target.orientation);
+  std::printf("MOVE 0.2 m: %.2f s, error %.3f mm / %.3f deg, peak speed %.4f m/s (limit %.3f)\n",
+              ticks * 1e-3, position_error * 1e3, angle_error * 180.0 / M_PI, max_speed,
+              config.move_limits.max_linear_speed);
+  EXPECT_EQ(loop->status().last_command_id, 1);
+  EXPECT_LT(position_error, 2e-3);
+  EXPECT_LT(angle_error, 0.5 * M_PI / 180.0);
+  EXPECT_LE(max_speed, config.move_limits.max_linear_speed);
+  EXPECT_GT(max_speed, 0.5 * config.move_limits.max_linear_speed);  // it did move at speed
+}
+
+TEST_F(WorldTest, NonFiniteTorqueFromTheLawNeverReachesTheRobotAndFaults) {
+  auto loop = makeLoop();
+  runTicks(*loop, 100);
+  ExamCommand command;
+  command.command_id = 7;
+  command.mode = ExamMode::kMove;
+  command.target.position = Eigen::Vector3d(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.3);
+  ASSERT_TRUE(loop->inbox().tryPush(command));
+  const Pose before = world_->probePose();
+  runTicks(*loop, 2000);
+  EXPECT_TRUE(recorder_->all_finite_);
+  EXPECT_EQ(loop->status().mode, ExamMode::kFault);
+  EXPECT_TRUE(loop->status().fault_flags & kFaultNonFiniteCommand);
+  EXPECT_LT((world_->probePose().position - before.position).norm(), 2e-3);  // safe hold
+  // Only HOLD leaves FAULT.
+  command.command_id = 8;
+  command.target.position = before.position;
+  ASSERT_TRUE(loop->inbox().tryPush(command));
+  runTicks(*loop, 10);
+  EXPECT_EQ(loop->status().mode, ExamMode::kFault);
+  command.command_id = 9;
+  command.mode = ExamMode::kHold;
+  ASSERT_TRUE(loop->inbox().tryPush(command));
+  runTicks(*loop, 10);
+  EXPECT_EQ(loop->status().mode, ExamMode::kHold);
+  EXPECT_EQ(loop->status().fault_flags, 0);
+}
+
+TEST_F(WorldTest, OversizedTorqueIsSaturatedAndRateLimitedBeforeTheRobot) {
+  ControllerConfig config = defaultControllerConfig();
+  config.hold.stiffness = Vector7d::Constant(5000.0);  // 0.3 rad error → 1500 N·m asked
+  auto loop = makeLoop(config);
+  Vector7d displaced = toVector7d(kPandaReadyPose);
+  displaced += Vector7d::Constant(0.3);
+  world_->setConfiguration(displaced);
+  robot_->refreshState();
+  runTicks(*loop, 500);
+  EXPECT_GT(loop->counters().safety_clamps, 100);
+  EXPECT_LE(recorder_->max_ratio_to_limit_, 1.0 + 1e-12);
+  EXPECT_LE(recorder_->max_step_, 1000.0 * 1e-3 + 1e-9);  // 1000 N·m/s at 1 kHz
+}
+
+TEST_F(WorldTest, FtSensorMinusPayloadWeightReadsZeroInFreeSpace) {
+  auto loop = makeLoop();
+  runTicks(*loop, 500);
+  RobotSimNoise quiet;
+  quiet.ft_force = quiet.ft_torque = 0.0;
+  const Vector6d wrench = environmentWrench(world_->ftWrench(), world_->sensorRotation(),
+                                            world_->payload());
+  EXPECT_GT(world_->payload().mass, 0.1);
+  EXPECT_LT(wrench.head<3>().norm(), 0.02);   // N: only the hold's tiny accelerations remain
+  EXPECT_LT(wrench.tail<3>().norm(), 0.002);  // N·m
+}
+
+// Presses the probe straight down on the arm with force F: Cartesian impedance in every direction
+// but the probe axis, where a feed-forward force F acts. Returns the measured F/T contact force
+// and the indentation = probe travel along its axis from first contact to the steady state.
+struct PressResult {
+  double ft_force;
+  double ground_truth_force;
+  double indentation;
+};
+
+PressResult press(MujocoWorld& world, RobotInterface& robot, KdlModel& model, double force) {
+  ControllerConfig config = defaultControllerConfig();
+  SafetyFilter safety(SafetyLimits{toVector7d(kPandaTauMax), config.tau_rate_max, 0.001});
+  const Phantom& phantom = world.phantom();
+  const Eigen::Vector3d ridge = phantom.armAxisPoint(0.35);
+  Pose above;
+  above.position = ridge + Eigen::Vector3d(0, 0, 0.004);
+  above.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
+
+  TickKinematics k;
+  auto kinematics = [&](const RobotState& state) {
+    Eigen::Isometry3d T;
+    model.pose(state.q, T);
+    k.pose.position = T.translation();
+    k.pose.orientation = Eigen::Quaterniond(T.rotation());
+    model.jacobian(state.q, k.jacobian);
+    k.twist = k.jacobian * state.dq;
+    model.coriolis(state.q, state.dq, k.coriolis);
+  };
+  const Payload payload = world.payload();
+  auto contactForce = [&]() {
+    return environmentWrench(robot.state().ft_wrench_S, world.sensorRotation(), payload)[2];
+  };
+  MinJerkPoseReference reference;
+  kinematics(robot.state());
+  reference.start(robot.state().time, k.pose, above, config.move_limits);
+  double z_contact = std::numeric_limits<double>::quiet_NaN();
+  double pressing_since = -1.0;
+  double mean_ft = 0.0, mean_truth = 0.0, mean_z = 0.0;
+  double average_force = 0.0;
+  int samples = 0;
+  const double descent_speed = 0.002;  // m/s, slow enough that 0.05 N is reached within 0.03 mm
+  for (int tick = 0; tick < 30000; ++tick) {
+    const RobotState& state = robot.state();
+    kinematics(state);
+    CartesianImpedanceInput input;
+    input.jacobian = &k.jacobian;
+    input.current = k.pose;
+    input.twist = k.twist;
+    input.q = state.q;
+    input.dq = state.dq;
+    input.q_nullspace = toVector7d(kPandaReadyPose);
+    input.coriolis = k.coriolis;
+    CartesianImpedanceGains gains = config.move;
+    Vector6d feed_forward = Vector6d::Zero();
+    reference.sample(state.time, input.desired, input.desired_twist);
+    const bool arrived = reference.finished(state.time);
+    // First contact: the F/T force averaged over 20 ms (noise 0.02 N/√20) exceeds 0.05 N, which
+    // the tissue reaches 0.03 mm deep; the averaging lags 0.02 mm at 2 mm/s.
+    average_force += (contactForce() - average_force) / 20.0;
+    if (arrived && std::isnan(z_contact)) {
+      input.desired.position.z() -= descent_speed * (state.time - reference.duration());
+      if (average_force > 0.05) z_contact = k.pose.position.z();
+    }
+    if (!std::isnan(z_contact)) {
+      if (pressing_since < 0) pressing_since = state.time;
+      input.desired.position.z() = k.pose.position.z();
+      gains.stiffness[2] = 0.0;
+      feed_forward.head<3>() = force * (k.pose.orientation * Eigen::Vector3d::UnitZ());
+      if (state.time - pressing_since > 2.0) {
+        mean_ft += contactForce();
+        mean_truth += world.tissueContact().normal_force;
+        mean_z += k.pose.position.z();
+        ++samples;
+        if (samples == 500) break;
+      }
+    }
+    Vector7d tau = cartesianImpedanceTorque(input, gains).torque + k.jacobian.transpose() * feed_forward;
+    Vector7d safe;
+    safety.apply(tau, safe);
+    robot.step(safe);
+  }
+  PressResult result{mean_ft / samples, mean_truth / samples, z_contact - mean_z / samples};
+  return result;
+}
+
+TEST_F(WorldTest, PressingTheArmGivesTheSpecStiffnessAt3_6And12N) {
+  const double stiffness = world_->phantom().spec().arm.stiffness;
+  for (double force : {3.0, 6.0, 12.0}) {
+    world_->setConfiguration(toVector7d(kPandaReadyPose));
+    robot_->refreshState();
+    const PressResult result = press(*world_, *robot_, *model_, force);
+    const double ratio = result.ft_force / result.indentation;
+    std::printf("press %.0f N: F/T %.3f N (truth %.3f N), indentation %.3f mm, ratio %.0f N/m\n",
+                force, result.ft_force, result.ground_truth_force, result.indentation * 1e3, ratio);
+    EXPECT_NEAR(result.ft_force, force, 0.05 * force);
+    EXPECT_NEAR(result.ground_truth_force, force, 0.05 * force);
+    EXPECT_NEAR(ratio, stiffness, 0.10 * stiffness);
+  }
+}
+
+}  // namespace
+}  // namespace robdvt
