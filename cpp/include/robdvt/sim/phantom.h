@@ -1,0 +1,199 @@
+// The arm phantom's analytic geometry and ground-truth anatomy, built from a PhantomSpec.
+//
+// Frames and units: every position is in the robot base frame B, in metres. The table top is the
+// plane z = arm.origin.z. The arm lies on it along the unit axis a = (cos yaw, sin yaw, 0) from
+// `origin`; n = z × a is the lateral direction (u > 0 is on the left of a). A position along the arm
+// is the fraction t = (p − origin)·a / length (t = 0 proximal end, t = 1 distal end).
+//
+// Surface model (C1 everywhere, the table included):
+//   * Cross-section at fraction t: an ellipse with horizontal semi-axis r(t) (linear taper from
+//     radius[0] to radius[1]) and vertical semi-axis flatten·r(t), i.e. skin height
+//     flatten·r·sqrt(1 − (u/r)²) above the table, except near the table where a circular fillet of
+//     radius kFilletRatio·flatten·r, tangent to the ellipse and to the table, replaces the vertical
+//     edge (so the arm's footprint reaches slightly beyond |u| = r).
+//   * Ends: beyond t = 0 and t = 1 a half-ellipsoid cap of length kCapRatio·r(end) closes the arm,
+//     with the same profile and fillet (the radius keeps its taper slope, so the join is C1).
+//   * Bumps: `count` isotropic Gaussian bumps, width = standard deviation σ (1σ, not FWHM), seeded
+//     centres at t ∈ [0, 1], u ∈ [−0.5, 0.5]·r(t), amplitudes seeded in [0.5, 1]·amplitude. They are
+//     multiplied by the arm's normalised profile height (1 on the ridge, 0 at the table), so they
+//     sit on the arm's upper surface and the table stays flat.
+//   * The ridge line is u = 0 (the top of the undisturbed cross-section); stickers sit on it.
+//
+// Anatomy: the vein centre at fraction t lies at lateral offset lateral(t) from the ridge and
+// depth(t) vertically below the skin (bumps included) at that plan position; depth and lateral are
+// natural cubic splines (C2) through control points spread evenly over t ∈ [0, 1]. The artery
+// centre is the vein centre + lateral_from_vein·n − depth_from_vein·z. Anatomy queries clamp t to
+// [0, 1].
+//
+// Randomness: only the bumps, from std::mt19937_64(seed ^ kBumpSeedSalt) with uniform doubles built
+// by hand from the top 53 bits, so results do not depend on the standard library.
+//
+// Real-time safety: construction, oraclePath() and heightfield() allocate and may throw. Every
+// other member function is real-time safe: no allocation, no exception, no lock, bounded time
+// (cost ~ bumps.count exponentials per surface query).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "robdvt/sim/phantom_spec.h"
+
+namespace robdvt {
+
+// Skin points right above the true vein centre line, between the two stickers (benchmarks/tests only).
+struct OraclePath {
+  std::vector<Eigen::Vector3d> points;  // B frame, on the skin
+  std::vector<Eigen::Vector3d> axes;    // unit probe axis z_P = −surface normal (into the skin)
+  std::vector<double> s;                // normalised arc length of the polyline, s[0] = 0, s.back() = 1
+  std::vector<double> vein_t;           // fraction t of the vein centre each point lies above
+  double max_residual = 0.0;            // m, largest distance from a vein centre to its probe axis line
+};
+
+// What a MuJoCo 2.2 <hfield> needs. Layout (verified with mj_ray in tests/cpp/test_phantom.cpp):
+// data is row-major, element r·ncol + c is the node at
+//   x = center.x − size[0] + c·cell_size,   y = center.y − size[1] + r·cell_size,
+// i.e. rows go along +y, columns along +x, element 0 is the (−x, −y) corner. Place the hfield geom
+// at (center.x, center.y, base_z) with identity orientation; node elevation = data·size[2].
+struct HeightfieldGrid {
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();  // m, B frame
+  double base_z = 0.0;                               // m, B-frame z of elevation 0 (the table top)
+  std::array<double, 4> size{};                      // half-extent x, half-extent y, max elevation, base thickness (m)
+  int nrow = 0;                                      // nodes along y
+  int ncol = 0;                                      // nodes along x
+  double cell_size = 0.0;                            // m, node spacing in x and y
+  std::vector<float> data;                           // nrow·ncol elevations / size[2], in [0, 1]
+};
+
+// Writes `grid` as a MuJoCo custom binary hfield file (int32 nrow, int32 ncol, float32 data), in the
+// row order MuJoCo's file loader expects so that the loaded model matches the layout above.
+void writeHeightfieldFile(const HeightfieldGrid& grid, const std::string& path);
+
+// Right-handed frame on a vessel centre line: tangent along increasing t, lateral ≈ n, up ≈ z.
+struct VesselFrame {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d tangent = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d lateral = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  double radius = 0.0;  // m
+};
+
+struct PhantomBump {
+  Eigen::Vector2d center;  // m, B-frame x, y
+  double amplitude;        // m
+  double sigma;            // m, standard deviation
+};
+
+class Phantom {
+ public:
+  static constexpr double kFilletRatio = 0.25;          // fillet radius / (flatten·r)
+  static constexpr double kCapRatio = 0.5;              // cap length / end radius
+  static constexpr double kStickerRadius = 0.006;       // m
+  static constexpr double kHeightfieldMargin = 0.05;    // m of table around the arm's footprint
+  static constexpr double kHeightfieldBaseThickness = 0.01;  // m, MuJoCo hfield size[3]
+  static constexpr std::uint64_t kBumpSeedSalt = 0x62756d7073ULL;  // "bumps"
+
+  // Validates the spec (throws PhantomSpecError) and derives the geometry.
+  explicit Phantom(PhantomSpec spec);
+  static Phantom fromFile(const std::string& path);
+  static Phantom fromYaml(const std::string& yaml_text, const std::string& source_name);
+
+  const PhantomSpec& spec() const { return spec_; }
+
+  // ---- frame of the arm (real-time safe)
+  double tableHeight() const { return origin_.z(); }
+  const Eigen::Vector3d& axisDirection() const { return axis_; }     // a
+  const Eigen::Vector3d& lateralDirection() const { return lateral_; }  // n = z × a
+  double tOfPoint(const Eigen::Vector3d& p_B) const;       // fraction along a of p's projection
+  double lateralOfPoint(const Eigen::Vector3d& p_B) const;  // m, signed offset along n from the ridge
+  double armRadius(double t) const;  // m, horizontal semi-axis r(t), linear taper (extrapolated outside [0, 1])
+  double filletStart(double t) const;    // m, |u| beyond which the fillet replaces the ellipse, 0 ≤ t ≤ 1
+  double footprintHalfWidth(double t) const;  // m, |u| where the skin meets the table, 0 ≤ t ≤ 1
+
+  // ---- skin surface (real-time safe); x, y in B, m
+  double surfaceHeight(double x, double y) const;            // B-frame z of the top surface
+  Eigen::Vector2d surfaceGradient(double x, double y) const;  // (∂z/∂x, ∂z/∂y), analytic
+  Eigen::Vector3d surfaceNormal(double x, double y) const;    // unit, upward (z > 0)
+  bool onArm(double x, double y) const;                       // surface there is the arm, not the table
+  Eigen::Vector3d armAxisPoint(double t) const;               // ridge point at fraction t, on the skin
+
+  // ---- anatomy, ground truth (real-time safe); t is clamped to [0, 1]
+  double veinDepth(double t) const;    // m below the skin, spline through vein.depth
+  double veinLateral(double t) const;  // m from the ridge along n, spline through vein.lateral
+  Eigen::Vector3d veinCenter(double t) const;
+  Eigen::Vector3d veinTangent(double t) const;  // unit dC/dt
+  VesselFrame veinFrame(double t) const;
+  double veinRadius(double t) const { return spec_.vein.radius; }
+  double veinArcLength(double t) const;          // m along the centre line from t = 0
+  double veinLength() const { return vein_arc_table_.back(); }
+  double veinTAtArcLength(double arc) const;     // inverse of veinArcLength, arc clamped to [0, veinLength()]
+  Eigen::Vector3d arteryCenter(double t) const;
+  VesselFrame arteryFrame(double t) const;
+  double arteryRadius() const { return spec_.artery.radius; }
+  double thrombusResidualOpen(double t) const;   // 1 outside every thrombus, else the smallest residual_open
+  double collapseForce() const { return spec_.vein.collapse_force; }
+  double stiffness() const { return spec_.arm.stiffness; }
+  double damping() const { return spec_.arm.damping; }
+
+  // Stickers sit on the ridge line (u = 0) at stickers.start / stickers.end, on the skin.
+  double stickerT(bool start) const { return start ? spec_.stickers.start : spec_.stickers.end; }
+  Eigen::Vector3d stickerCenter(bool start) const { return armAxisPoint(stickerT(start)); }
+  double stickerRadius() const { return kStickerRadius; }
+
+  const std::vector<PhantomBump>& bumps() const { return bumps_; }
+
+  // ---- not real-time safe
+  // n ≥ 2 points above vein centres evenly spaced in t from stickers.start to stickers.end. Each
+  // point S solves S − V = d·N(S) (the skin normal through S passes through the vein centre V) by
+  // the fixed-point iteration x ← V.xy + ((h(x) − V.z)/N_z(x))·N.xy(x) from the vertical projection,
+  // until the step is below 1e-12 m. Throws std::invalid_argument for n < 2.
+  OraclePath oraclePath(int n) const;
+
+  // Grid covering the arm's footprint plus kHeightfieldMargin of table, node spacing cell_size (m).
+  // Throws std::invalid_argument unless 0 < cell_size and the grid has at most 2^26 nodes.
+  HeightfieldGrid heightfield(double cell_size) const;
+
+ private:
+  struct CubicSpline {
+    std::vector<double> values;  // at knots k/(N−1)
+    std::vector<double> second;  // second derivatives (natural: zero at both ends)
+    double value(double t) const;
+    double derivative(double t) const;
+  };
+  struct ArmSample {
+    double height;    // m above the table, bumps excluded
+    double d_s, d_u;  // ∂height/∂s, ∂height/∂u
+    double mask;      // normalised profile height in [0, 1]
+    double mask_s, mask_u;
+  };
+
+  static CubicSpline makeSpline(const std::vector<double>& values);
+  void sampleArm(double s, double u, ArmSample* out) const;
+  double bumpSum(double x, double y, Eigen::Vector2d* gradient) const;
+  Eigen::Vector2d veinPlanPoint(double t) const;
+  Eigen::Vector3d veinVelocity(double t) const;  // dC/dt, m per unit t
+
+  PhantomSpec spec_;
+  Eigen::Vector3d origin_;
+  Eigen::Vector3d axis_;
+  Eigen::Vector3d lateral_;
+  double length_;
+  double radius0_;
+  double taper_;        // dr/ds (dimensionless)
+  double cap0_, cap1_;  // m, cap lengths at the proximal and distal ends
+  double flatten_;
+  // Normalised profile (horizontal semi-axis 1): ellipse for q ≤ q_tangent_, fillet arc of radius
+  // fillet_ centred at (q_center_, fillet_) for q_tangent_ < q < q_center_, table beyond.
+  double fillet_;
+  double q_tangent_;
+  double q_center_;
+  std::vector<PhantomBump> bumps_;
+  CubicSpline depth_spline_;
+  CubicSpline lateral_spline_;
+  std::vector<double> vein_arc_table_;  // arc length at t = k / (size − 1)
+};
+
+}  // namespace robdvt

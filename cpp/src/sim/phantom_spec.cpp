@@ -1,0 +1,509 @@
+#include "robdvt/sim/phantom_spec.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <iomanip>
+#include <limits>
+#include <set>
+#include <sstream>
+
+namespace robdvt {
+namespace {
+
+std::string formatNumber(double value) {
+  std::ostringstream out;
+  out << std::setprecision(6) << value;
+  return out.str();
+}
+
+// Shortest decimal text that parses back to exactly `value`.
+std::string exactNumber(double value) {
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream out;
+    out << std::setprecision(digits) << value;
+    if (std::stod(out.str()) == value) return out.str();
+  }
+  std::ostringstream out;
+  out << std::setprecision(17) << value;
+  return out.str();
+}
+
+std::string joinPath(const std::string& parent, const std::string& key) {
+  return parent.empty() ? key : parent + "." + key;
+}
+
+std::string indexPath(const std::string& parent, std::size_t index) {
+  return parent + "[" + std::to_string(index) + "]";
+}
+
+std::string describeNode(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Null: return "null";
+    case YAML::NodeType::Sequence: return "a list of " + std::to_string(node.size()) + " items";
+    case YAML::NodeType::Map: return "a mapping";
+    case YAML::NodeType::Scalar: return "'" + node.Scalar() + "'";
+    default: return "nothing";
+  }
+}
+
+class SpecReader {
+ public:
+  explicit SpecReader(const std::string& source) : source_(source) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
+    throw PhantomSpecError(source_ + ": field '" + path + "': " + what);
+  }
+
+  // Rejects unknown and repeated keys; the node must be a mapping.
+  void checkMapping(const YAML::Node& node, const std::string& path,
+                    std::initializer_list<const char*> known) const {
+    if (!node.IsMap()) fail(path, "expected a mapping, got " + describeNode(node));
+    std::set<std::string> seen;
+    for (const auto& item : node) {
+      const std::string key = item.first.Scalar();
+      bool is_known = false;
+      for (const char* name : known) is_known = is_known || key == name;
+      if (!is_known) {
+        std::string list;
+        for (const char* name : known) list += (list.empty() ? "" : ", ") + std::string(name);
+        fail(joinPath(path, key), "unknown field (known: " + list + ")");
+      }
+      if (!seen.insert(key).second) fail(joinPath(path, key), "given more than once");
+    }
+  }
+
+  double number(const YAML::Node& node, const std::string& path) const {
+    double value = 0.0;
+    if (!node.IsScalar() || !YAML::convert<double>::decode(node, value)) {
+      fail(path, "expected a number, got " + describeNode(node));
+    }
+    if (!std::isfinite(value)) fail(path, "expected a finite number, got " + describeNode(node));
+    return value;
+  }
+
+  long long integer(const YAML::Node& node, const std::string& path) const {
+    long long value = 0;
+    if (!node.IsScalar() || !YAML::convert<long long>::decode(node, value)) {
+      fail(path, "expected an integer, got " + describeNode(node));
+    }
+    return value;
+  }
+
+  std::uint64_t unsignedInteger(const YAML::Node& node, const std::string& path) const {
+    const std::string expected = "expected a non-negative integer, got ";
+    if (!node.IsScalar() || node.Scalar().empty()) fail(path, expected + describeNode(node));
+    for (char c : node.Scalar()) {
+      if (c < '0' || c > '9') fail(path, expected + describeNode(node));
+    }
+    std::uint64_t value = 0;
+    if (!YAML::convert<std::uint64_t>::decode(node, value)) {
+      fail(path, "expected an integer below 2^64, got " + describeNode(node));
+    }
+    return value;
+  }
+
+  std::string text(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsScalar()) fail(path, "expected a string, got " + describeNode(node));
+    return node.Scalar();
+  }
+
+  template <std::size_t N>
+  std::array<double, N> fixedList(const YAML::Node& node, const std::string& path,
+                                  const std::string& kind) const {
+    const std::string expected = "expected a list of " + std::to_string(N) + " " + kind + ", got ";
+    if (!node.IsSequence()) fail(path, expected + describeNode(node));
+    if (node.size() != N) fail(path, expected + std::to_string(node.size()) + " items");
+    std::array<double, N> values{};
+    for (std::size_t i = 0; i < N; ++i) values[i] = number(node[i], indexPath(path, i));
+    return values;
+  }
+
+  std::vector<double> list(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsSequence() || node.size() == 0) {
+      fail(path, "expected a non-empty list of numbers, got " + describeNode(node));
+    }
+    std::vector<double> values;
+    for (std::size_t i = 0; i < node.size(); ++i) values.push_back(number(node[i], indexPath(path, i)));
+    return values;
+  }
+
+ private:
+  std::string source_;
+};
+
+void readBumps(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+               PhantomBumpsSpec* bumps) {
+  reader.checkMapping(node, path, {"count", "amplitude", "width"});
+  if (node["count"]) {
+    const long long count = reader.integer(node["count"], joinPath(path, "count"));
+    if (count < 0 || count > 100000) {
+      reader.fail(joinPath(path, "count"), "must be in [0, 100000], got " + std::to_string(count));
+    }
+    bumps->count = static_cast<int>(count);
+  }
+  if (node["amplitude"]) bumps->amplitude = reader.number(node["amplitude"], joinPath(path, "amplitude"));
+  if (node["width"]) bumps->width = reader.number(node["width"], joinPath(path, "width"));
+}
+
+void readArm(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+             PhantomArmSpec* arm) {
+  reader.checkMapping(node, path,
+                      {"origin", "yaw_deg", "length", "radius", "flatten", "bumps", "stiffness", "damping"});
+  if (node["origin"]) arm->origin = reader.fixedList<3>(node["origin"], joinPath(path, "origin"), "numbers");
+  if (node["yaw_deg"]) arm->yaw_deg = reader.number(node["yaw_deg"], joinPath(path, "yaw_deg"));
+  if (node["length"]) arm->length = reader.number(node["length"], joinPath(path, "length"));
+  if (node["radius"]) {
+    arm->radius = reader.fixedList<2>(node["radius"], joinPath(path, "radius"), "positive numbers");
+  }
+  if (node["flatten"]) arm->flatten = reader.number(node["flatten"], joinPath(path, "flatten"));
+  if (node["bumps"]) readBumps(reader, node["bumps"], joinPath(path, "bumps"), &arm->bumps);
+  if (node["stiffness"]) arm->stiffness = reader.number(node["stiffness"], joinPath(path, "stiffness"));
+  if (node["damping"]) arm->damping = reader.number(node["damping"], joinPath(path, "damping"));
+}
+
+void readVein(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+              PhantomVeinSpec* vein) {
+  reader.checkMapping(node, path, {"radius", "depth", "lateral", "collapse_force"});
+  if (node["radius"]) vein->radius = reader.number(node["radius"], joinPath(path, "radius"));
+  if (node["depth"]) vein->depth = reader.list(node["depth"], joinPath(path, "depth"));
+  if (node["lateral"]) vein->lateral = reader.list(node["lateral"], joinPath(path, "lateral"));
+  if (node["collapse_force"]) {
+    vein->collapse_force = reader.number(node["collapse_force"], joinPath(path, "collapse_force"));
+  }
+}
+
+void readArtery(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+                PhantomArterySpec* artery) {
+  reader.checkMapping(node, path, {"radius", "lateral_from_vein", "depth_from_vein"});
+  if (node["radius"]) artery->radius = reader.number(node["radius"], joinPath(path, "radius"));
+  if (node["lateral_from_vein"]) {
+    artery->lateral_from_vein = reader.number(node["lateral_from_vein"], joinPath(path, "lateral_from_vein"));
+  }
+  if (node["depth_from_vein"]) {
+    artery->depth_from_vein = reader.number(node["depth_from_vein"], joinPath(path, "depth_from_vein"));
+  }
+}
+
+void readThrombi(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+                 std::vector<PhantomThrombusSpec>* thrombi) {
+  if (!node.IsSequence()) reader.fail(path, "expected a list of thrombi, got " + describeNode(node));
+  thrombi->clear();
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const std::string item_path = indexPath(path, i);
+    const YAML::Node item = node[i];
+    reader.checkMapping(item, item_path, {"from", "to", "residual_open"});
+    PhantomThrombusSpec thrombus;
+    for (const char* required : {"from", "to"}) {
+      if (!item[required]) reader.fail(joinPath(item_path, required), "required (a fraction of the arm length)");
+    }
+    thrombus.from = reader.number(item["from"], joinPath(item_path, "from"));
+    thrombus.to = reader.number(item["to"], joinPath(item_path, "to"));
+    if (item["residual_open"]) {
+      thrombus.residual_open = reader.number(item["residual_open"], joinPath(item_path, "residual_open"));
+    }
+    thrombi->push_back(thrombus);
+  }
+}
+
+void readStickers(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+                  PhantomStickersSpec* stickers) {
+  reader.checkMapping(node, path, {"start", "end"});
+  if (node["start"]) stickers->start = reader.number(node["start"], joinPath(path, "start"));
+  if (node["end"]) stickers->end = reader.number(node["end"], joinPath(path, "end"));
+}
+
+void readSensors(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+                 PhantomSensorsSpec* sensors) {
+  reader.checkMapping(node, path, {"depth_noise", "ft_noise", "hand_eye_error"});
+  if (node["depth_noise"]) sensors->depth_noise = reader.number(node["depth_noise"], joinPath(path, "depth_noise"));
+  if (node["ft_noise"]) sensors->ft_noise = reader.number(node["ft_noise"], joinPath(path, "ft_noise"));
+  if (node["hand_eye_error"]) {
+    const std::string he_path = joinPath(path, "hand_eye_error");
+    const YAML::Node he = node["hand_eye_error"];
+    reader.checkMapping(he, he_path, {"translation", "rotation_deg"});
+    auto& error = sensors->hand_eye_error;
+    if (he["translation"]) error.translation = reader.number(he["translation"], joinPath(he_path, "translation"));
+    if (he["rotation_deg"]) error.rotation_deg = reader.number(he["rotation_deg"], joinPath(he_path, "rotation_deg"));
+  }
+}
+
+// ------------------------------------------------------------------ validation
+
+class SpecChecker {
+ public:
+  explicit SpecChecker(const std::string& source) : source_(source) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
+    throw PhantomSpecError(source_ + ": field '" + path + "': " + what);
+  }
+  void finite(double value, const std::string& path) const {
+    if (!std::isfinite(value)) fail(path, "must be a finite number, got " + formatNumber(value));
+  }
+  void positive(double value, const std::string& path) const {
+    finite(value, path);
+    if (!(value > 0.0)) fail(path, "must be positive, got " + formatNumber(value));
+  }
+  void nonNegative(double value, const std::string& path) const {
+    finite(value, path);
+    if (!(value >= 0.0)) fail(path, "must be non-negative, got " + formatNumber(value));
+  }
+  void fraction(double value, const std::string& path) const {
+    finite(value, path);
+    if (!(value >= 0.0 && value <= 1.0)) fail(path, "must be a fraction in [0, 1], got " + formatNumber(value));
+  }
+
+ private:
+  std::string source_;
+};
+
+// Thickness of the undisturbed elliptical cross-section (semi-axes r, flatten·r) at lateral offset u.
+double ellipseThickness(double r, double flatten, double u) {
+  const double x = u / r;
+  return x * x >= 1.0 ? 0.0 : flatten * r * std::sqrt(1.0 - x * x);
+}
+
+}  // namespace
+
+void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name) {
+  const SpecChecker check(source_name);
+  if (spec.name.empty()) check.fail("name", "must not be empty");
+
+  const PhantomArmSpec& arm = spec.arm;
+  for (std::size_t i = 0; i < 3; ++i) check.finite(arm.origin[i], indexPath("arm.origin", i));
+  check.finite(arm.yaw_deg, "arm.yaw_deg");
+  check.positive(arm.length, "arm.length");
+  for (std::size_t i = 0; i < 2; ++i) check.positive(arm.radius[i], indexPath("arm.radius", i));
+  check.finite(arm.flatten, "arm.flatten");
+  if (!(arm.flatten > 0.0 && arm.flatten <= 1.0)) {
+    check.fail("arm.flatten", "must be in (0, 1] (vertical / horizontal semi-axis), got " + formatNumber(arm.flatten));
+  }
+  const double taper = (arm.radius[1] - arm.radius[0]) / arm.length;
+  if (!(std::abs(taper) < 0.5)) {
+    check.fail("arm.radius", "taper (radius[1] - radius[0]) / length = " + formatNumber(taper) +
+                                 " is too steep (|taper| must be below 0.5)");
+  }
+  if (arm.bumps.count < 0) check.fail("arm.bumps.count", "must be >= 0, got " + std::to_string(arm.bumps.count));
+  check.nonNegative(arm.bumps.amplitude, "arm.bumps.amplitude");
+  check.positive(arm.bumps.width, "arm.bumps.width");
+  check.positive(arm.stiffness, "arm.stiffness");
+  check.nonNegative(arm.damping, "arm.damping");
+
+  const PhantomVeinSpec& vein = spec.vein;
+  check.positive(vein.radius, "vein.radius");
+  if (vein.depth.empty()) check.fail("vein.depth", "must have at least one control point");
+  if (vein.lateral.empty()) check.fail("vein.lateral", "must have at least one control point");
+  if (vein.depth.size() != vein.lateral.size()) {
+    check.fail("vein.depth", "must have the same number of points as 'vein.lateral' (" +
+                                 std::to_string(vein.depth.size()) + " vs " + std::to_string(vein.lateral.size()) + ")");
+  }
+  check.positive(vein.collapse_force, "vein.collapse_force");
+
+  const PhantomArterySpec& artery = spec.artery;
+  check.positive(artery.radius, "artery.radius");
+  check.finite(artery.lateral_from_vein, "artery.lateral_from_vein");
+  check.finite(artery.depth_from_vein, "artery.depth_from_vein");
+  const double separation = std::hypot(artery.lateral_from_vein, artery.depth_from_vein);
+  if (!(separation > vein.radius + artery.radius)) {
+    check.fail("artery", "the artery overlaps the vein: centres " + formatNumber(separation) +
+                             " m apart, radii sum to " + formatNumber(vein.radius + artery.radius) + " m");
+  }
+
+  const std::size_t points = vein.depth.size();
+  for (std::size_t i = 0; i < points; ++i) {
+    const double t = points == 1 ? 0.0 : static_cast<double>(i) / static_cast<double>(points - 1);
+    const double r = arm.radius[0] + (arm.radius[1] - arm.radius[0]) * t;
+    const std::string depth_path = indexPath("vein.depth", i);
+    const std::string lateral_path = indexPath("vein.lateral", i);
+    const double depth = vein.depth[i];
+    const double lateral = vein.lateral[i];
+    check.finite(depth, depth_path);
+    check.finite(lateral, lateral_path);
+    if (!(depth > vein.radius)) {
+      check.fail(depth_path, "must be deeper than 'vein.radius' (" + formatNumber(vein.radius) + "), got " +
+                                 formatNumber(depth));
+    }
+    if (!(depth < arm.flatten * r)) {
+      check.fail(depth_path, "must be shallower than the arm's vertical semi-axis at t=" + formatNumber(t) + " (" +
+                                 formatNumber(arm.flatten * r) + "), got " + formatNumber(depth));
+    }
+    if (!(std::abs(lateral) + vein.radius < r)) {
+      check.fail(lateral_path, "puts the vein outside the arm: |lateral| + vein radius must be below the arm's "
+                               "radius at t=" + formatNumber(t) + " (" + formatNumber(r) + "), got " +
+                                   formatNumber(lateral));
+    }
+    if (!(depth + vein.radius < ellipseThickness(r, arm.flatten, lateral))) {
+      check.fail(depth_path, "puts the vein through the table: depth + radius = " + formatNumber(depth + vein.radius) +
+                                 " but the arm is " + formatNumber(ellipseThickness(r, arm.flatten, lateral)) +
+                                 " thick at t=" + formatNumber(t) + ", lateral " + formatNumber(lateral));
+    }
+    const double artery_depth = depth + artery.depth_from_vein;
+    const double artery_lateral = lateral + artery.lateral_from_vein;
+    if (!(artery_depth > artery.radius)) {
+      check.fail("artery.depth_from_vein", "puts the artery above the skin at t=" + formatNumber(t) + " (depth " +
+                                               formatNumber(artery_depth) + " m)");
+    }
+    if (!(std::abs(artery_lateral) + artery.radius < r &&
+          artery_depth + artery.radius < ellipseThickness(r, arm.flatten, artery_lateral))) {
+      check.fail("artery", "puts the artery outside the arm at t=" + formatNumber(t) + " (lateral " +
+                               formatNumber(artery_lateral) + " m, depth " + formatNumber(artery_depth) + " m)");
+    }
+  }
+
+  for (std::size_t i = 0; i < spec.thrombi.size(); ++i) {
+    const PhantomThrombusSpec& thrombus = spec.thrombi[i];
+    const std::string path = indexPath("thrombi", i);
+    check.fraction(thrombus.from, path + ".from");
+    check.fraction(thrombus.to, path + ".to");
+    if (!(thrombus.to > thrombus.from)) {
+      check.fail(path + ".to", "must be greater than 'from' (" + formatNumber(thrombus.from) + "), got " +
+                                   formatNumber(thrombus.to));
+    }
+    check.fraction(thrombus.residual_open, path + ".residual_open");
+  }
+
+  check.fraction(spec.stickers.start, "stickers.start");
+  check.fraction(spec.stickers.end, "stickers.end");
+  if (!(spec.stickers.end > spec.stickers.start)) {
+    check.fail("stickers.end", "must be greater than 'start' (" + formatNumber(spec.stickers.start) + "), got " +
+                                   formatNumber(spec.stickers.end));
+  }
+
+  check.nonNegative(spec.sensors.depth_noise, "sensors.depth_noise");
+  check.nonNegative(spec.sensors.ft_noise, "sensors.ft_noise");
+  check.nonNegative(spec.sensors.hand_eye_error.translation, "sensors.hand_eye_error.translation");
+  check.nonNegative(spec.sensors.hand_eye_error.rotation_deg, "sensors.hand_eye_error.rotation_deg");
+}
+
+PhantomSpec parsePhantomSpec(const std::string& yaml_text, const std::string& source_name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::ParserException& error) {
+    throw PhantomSpecError(source_name + ": invalid YAML at line " + std::to_string(error.mark.line + 1) +
+                           ", column " + std::to_string(error.mark.column + 1) + ": " + error.msg);
+  }
+  PhantomSpec spec;
+  if (root.IsNull()) {
+    validatePhantomSpec(spec, source_name);
+    return spec;
+  }
+  if (!root.IsMap()) {
+    throw PhantomSpecError(source_name + ": expected a mapping of phantom fields at the top level, got " +
+                           describeNode(root));
+  }
+  const SpecReader reader(source_name);
+  try {
+    reader.checkMapping(root, "", {"name", "seed", "arm", "vein", "artery", "thrombi", "stickers", "sensors"});
+    if (root["name"]) spec.name = reader.text(root["name"], "name");
+    if (root["seed"]) spec.seed = reader.unsignedInteger(root["seed"], "seed");
+    if (root["arm"]) readArm(reader, root["arm"], "arm", &spec.arm);
+    if (root["vein"]) readVein(reader, root["vein"], "vein", &spec.vein);
+    if (root["artery"]) readArtery(reader, root["artery"], "artery", &spec.artery);
+    if (root["thrombi"]) readThrombi(reader, root["thrombi"], "thrombi", &spec.thrombi);
+    if (root["stickers"]) readStickers(reader, root["stickers"], "stickers", &spec.stickers);
+    if (root["sensors"]) readSensors(reader, root["sensors"], "sensors", &spec.sensors);
+  } catch (const YAML::Exception& error) {
+    throw PhantomSpecError(source_name + ": " + error.what());
+  }
+  validatePhantomSpec(spec, source_name);
+  return spec;
+}
+
+PhantomSpec loadPhantomSpec(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw PhantomSpecError("cannot open phantom spec '" + path + "'");
+  std::ostringstream text;
+  text << file.rdbuf();
+  if (file.bad()) throw PhantomSpecError("cannot read phantom spec '" + path + "'");
+  const std::size_t slash = path.find_last_of('/');
+  return parsePhantomSpec(text.str(), slash == std::string::npos ? path : path.substr(slash + 1));
+}
+
+// ------------------------------------------------------------------ output
+
+std::string toYaml(const PhantomSpec& spec) {
+  auto list = [](const auto& values) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + exactNumber(values[i]);
+    return out + "]";
+  };
+  YAML::Emitter name;
+  name << YAML::DoubleQuoted << spec.name;
+
+  const PhantomArmSpec& arm = spec.arm;
+  std::ostringstream out;
+  out << "name: " << name.c_str() << "\n"
+      << "seed: " << spec.seed << "\n"
+      << "arm:\n"
+      << "  origin: " << list(arm.origin) << "\n"
+      << "  yaw_deg: " << exactNumber(arm.yaw_deg) << "\n"
+      << "  length: " << exactNumber(arm.length) << "\n"
+      << "  radius: " << list(arm.radius) << "\n"
+      << "  flatten: " << exactNumber(arm.flatten) << "\n"
+      << "  bumps: {count: " << arm.bumps.count << ", amplitude: " << exactNumber(arm.bumps.amplitude)
+      << ", width: " << exactNumber(arm.bumps.width) << "}\n"
+      << "  stiffness: " << exactNumber(arm.stiffness) << "\n"
+      << "  damping: " << exactNumber(arm.damping) << "\n"
+      << "vein:\n"
+      << "  radius: " << exactNumber(spec.vein.radius) << "\n"
+      << "  depth: " << list(spec.vein.depth) << "\n"
+      << "  lateral: " << list(spec.vein.lateral) << "\n"
+      << "  collapse_force: " << exactNumber(spec.vein.collapse_force) << "\n"
+      << "artery: {radius: " << exactNumber(spec.artery.radius)
+      << ", lateral_from_vein: " << exactNumber(spec.artery.lateral_from_vein)
+      << ", depth_from_vein: " << exactNumber(spec.artery.depth_from_vein) << "}\n";
+  if (spec.thrombi.empty()) {
+    out << "thrombi: []\n";
+  } else {
+    out << "thrombi:\n";
+    for (const PhantomThrombusSpec& thrombus : spec.thrombi) {
+      out << "  - {from: " << exactNumber(thrombus.from) << ", to: " << exactNumber(thrombus.to)
+          << ", residual_open: " << exactNumber(thrombus.residual_open) << "}\n";
+    }
+  }
+  out << "stickers: {start: " << exactNumber(spec.stickers.start) << ", end: " << exactNumber(spec.stickers.end)
+      << "}\n"
+      << "sensors:\n"
+      << "  depth_noise: " << exactNumber(spec.sensors.depth_noise) << "\n"
+      << "  ft_noise: " << exactNumber(spec.sensors.ft_noise) << "\n"
+      << "  hand_eye_error: {translation: " << exactNumber(spec.sensors.hand_eye_error.translation)
+      << ", rotation_deg: " << exactNumber(spec.sensors.hand_eye_error.rotation_deg) << "}\n";
+  return out.str();
+}
+
+// ------------------------------------------------------------------ equality
+
+bool operator==(const PhantomBumpsSpec& a, const PhantomBumpsSpec& b) {
+  return a.count == b.count && a.amplitude == b.amplitude && a.width == b.width;
+}
+bool operator==(const PhantomArmSpec& a, const PhantomArmSpec& b) {
+  return a.origin == b.origin && a.yaw_deg == b.yaw_deg && a.length == b.length && a.radius == b.radius &&
+         a.flatten == b.flatten && a.bumps == b.bumps && a.stiffness == b.stiffness && a.damping == b.damping;
+}
+bool operator==(const PhantomVeinSpec& a, const PhantomVeinSpec& b) {
+  return a.radius == b.radius && a.depth == b.depth && a.lateral == b.lateral && a.collapse_force == b.collapse_force;
+}
+bool operator==(const PhantomArterySpec& a, const PhantomArterySpec& b) {
+  return a.radius == b.radius && a.lateral_from_vein == b.lateral_from_vein && a.depth_from_vein == b.depth_from_vein;
+}
+bool operator==(const PhantomThrombusSpec& a, const PhantomThrombusSpec& b) {
+  return a.from == b.from && a.to == b.to && a.residual_open == b.residual_open;
+}
+bool operator==(const PhantomStickersSpec& a, const PhantomStickersSpec& b) {
+  return a.start == b.start && a.end == b.end;
+}
+bool operator==(const PhantomHandEyeErrorSpec& a, const PhantomHandEyeErrorSpec& b) {
+  return a.translation == b.translation && a.rotation_deg == b.rotation_deg;
+}
+bool operator==(const PhantomSensorsSpec& a, const PhantomSensorsSpec& b) {
+  return a.depth_noise == b.depth_noise && a.ft_noise == b.ft_noise && a.hand_eye_error == b.hand_eye_error;
+}
+bool operator==(const PhantomSpec& a, const PhantomSpec& b) {
+  return a.name == b.name && a.seed == b.seed && a.arm == b.arm && a.vein == b.vein && a.artery == b.artery &&
+         a.thrombi == b.thrombi && a.stickers == b.stickers && a.sensors == b.sensors;
+}
+
+}  // namespace robdvt
