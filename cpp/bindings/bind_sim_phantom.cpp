@@ -1,0 +1,307 @@
+// robdvt._core: the phantom spec and the phantom's analytic geometry (robdvt/sim/phantom.h).
+//   load_phantom_spec(path) -> dict, parse_phantom_spec(text, source="<string>") -> dict
+//   PhantomSpecError: subclass of ValueError, message names the source file and the field.
+//   Phantom(path=None) (None: the DESIGN.md defaults), Phantom.from_file(path),
+//   Phantom.from_yaml(text, source="<string>"):
+//     surface_height(x, y), surface_gradient(x, y) -> (..., 2), surface_normal(x, y) -> (..., 3),
+//     on_arm(x, y); x, y broadcast like numpy (m, B frame);
+//     vein_center(t), vein_tangent(t), artery_center(t), arm_axis_point(t) -> (..., 3);
+//     vein_depth(t), vein_lateral(t), vein_radius(t), vein_arc_length(t), thrombus_residual_open(t);
+//     t_of_point(p), lateral_of_point(p) for p (..., 3); sticker_center(start) -> (3,);
+//     oracle_path(n) -> (points n×3, axes n×3, s n); heightfield(cell=0.001) -> dict;
+//     write_heightfield(path, cell=0.001) -> dict; spec (dict), to_yaml(), bumps (dict of arrays).
+// Scalars in give Python floats (or (3,) arrays) out. Arrays cross through the buffer protocol and
+// numpy's Python API, not pybind11/numpy.h (Debian's pybind11 2.10 breaks on NumPy 2).
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "binders.h"
+#include "robdvt/sim/phantom.h"
+#include "robdvt/sim/phantom_spec.h"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+
+namespace robdvt::bindings {
+namespace {
+
+py::module_ numpy() { return py::module_::import("numpy"); }
+
+// A C-contiguous float64 view of any array-like, kept alive by `owner`.
+struct DoubleArray {
+  py::object owner;
+  const double* data = nullptr;
+  std::vector<py::ssize_t> shape;
+  py::ssize_t size = 1;
+};
+
+DoubleArray asDoubles(const py::object& values) {
+  DoubleArray array;
+  array.owner = numpy().attr("asarray")(values, "dtype"_a = "float64", "order"_a = "C");  // keeps 0-d
+  const py::buffer_info info = py::buffer(array.owner).request();
+  array.data = static_cast<const double*>(info.ptr);
+  array.shape = array.owner.attr("shape").cast<std::vector<py::ssize_t>>();
+  array.size = info.size;
+  return array;
+}
+
+std::pair<DoubleArray, DoubleArray> broadcastPair(const py::object& x, const py::object& y) {
+  const py::tuple both = numpy().attr("broadcast_arrays")(numpy().attr("asarray")(x, "dtype"_a = "float64"),
+                                                          numpy().attr("asarray")(y, "dtype"_a = "float64"));
+  return {asDoubles(both[0]), asDoubles(both[1])};
+}
+
+// An uninitialised numpy array of `shape` (+ `trailing` if > 0) and its writable data pointer.
+template <typename T>
+std::pair<py::object, T*> emptyArray(std::vector<py::ssize_t> shape, py::ssize_t trailing, const char* dtype) {
+  if (trailing > 0) shape.push_back(trailing);
+  py::object array = numpy().attr("empty")(py::tuple(py::cast(shape)), "dtype"_a = dtype);
+  T* data = static_cast<T*>(py::buffer(array).request(true).ptr);
+  return {array, data};
+}
+
+// Scalar in → Python scalar out; array in → array of the same shape.
+py::object finish(py::object array, bool scalar) { return scalar ? array.attr("item")() : array; }
+
+template <typename F>
+py::object mapXY(const py::object& x, const py::object& y, F f) {
+  const auto [xs, ys] = broadcastPair(x, y);
+  auto [out, data] = emptyArray<double>(xs.shape, 0, "float64");
+  for (py::ssize_t i = 0; i < xs.size; ++i) data[i] = f(xs.data[i], ys.data[i]);
+  return finish(out, xs.shape.empty());
+}
+
+template <int N, typename F>
+py::object mapXYVector(const py::object& x, const py::object& y, F f) {
+  const auto [xs, ys] = broadcastPair(x, y);
+  auto [out, data] = emptyArray<double>(xs.shape, N, "float64");
+  for (py::ssize_t i = 0; i < xs.size; ++i) {
+    const Eigen::Matrix<double, N, 1> v = f(xs.data[i], ys.data[i]);
+    for (int k = 0; k < N; ++k) data[N * i + k] = v[k];
+  }
+  return out;
+}
+
+template <typename F>
+py::object mapT(const py::object& t, F f) {
+  const DoubleArray ts = asDoubles(t);
+  auto [out, data] = emptyArray<double>(ts.shape, 0, "float64");
+  for (py::ssize_t i = 0; i < ts.size; ++i) data[i] = f(ts.data[i]);
+  return finish(out, ts.shape.empty());
+}
+
+template <typename F>
+py::object mapTVector(const py::object& t, F f) {
+  const DoubleArray ts = asDoubles(t);
+  auto [out, data] = emptyArray<double>(ts.shape, 3, "float64");
+  for (py::ssize_t i = 0; i < ts.size; ++i) {
+    const Eigen::Vector3d v = f(ts.data[i]);
+    for (int k = 0; k < 3; ++k) data[3 * i + k] = v[k];
+  }
+  return out;
+}
+
+template <typename F>
+py::object mapPoints(const py::object& points, F f) {
+  const DoubleArray ps = asDoubles(points);
+  if (ps.shape.empty() || ps.shape.back() != 3) throw py::value_error("points must have shape (..., 3)");
+  std::vector<py::ssize_t> shape(ps.shape.begin(), ps.shape.end() - 1);
+  auto [out, data] = emptyArray<double>(shape, 0, "float64");
+  for (py::ssize_t i = 0; i < ps.size / 3; ++i) data[i] = f(Eigen::Vector3d(ps.data[3 * i], ps.data[3 * i + 1], ps.data[3 * i + 2]));
+  return finish(out, shape.empty());
+}
+
+template <int N>
+py::object vectorToNumpy(const Eigen::Matrix<double, N, 1>& v) {
+  auto [out, data] = emptyArray<double>({}, N, "float64");
+  for (int k = 0; k < N; ++k) data[k] = v[k];
+  return out;
+}
+
+py::object pointsToNumpy(const std::vector<Eigen::Vector3d>& points) {
+  auto [out, data] = emptyArray<double>({static_cast<py::ssize_t>(points.size())}, 3, "float64");
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    for (int k = 0; k < 3; ++k) data[3 * i + k] = points[i][k];
+  }
+  return out;
+}
+
+py::object doublesToNumpy(const std::vector<double>& values) {
+  auto [out, data] = emptyArray<double>({static_cast<py::ssize_t>(values.size())}, 0, "float64");
+  std::copy(values.begin(), values.end(), data);
+  return out;
+}
+
+py::dict specToDict(const PhantomSpec& spec) {
+  const PhantomArmSpec& arm = spec.arm;
+  py::list thrombi;
+  for (const PhantomThrombusSpec& thrombus : spec.thrombi) {
+    thrombi.append(py::dict("from"_a = thrombus.from, "to"_a = thrombus.to, "residual_open"_a = thrombus.residual_open));
+  }
+  return py::dict(
+      "name"_a = spec.name, "seed"_a = spec.seed,
+      "arm"_a = py::dict("origin"_a = py::cast(std::vector<double>(arm.origin.begin(), arm.origin.end())),
+                         "yaw_deg"_a = arm.yaw_deg, "length"_a = arm.length,
+                         "radius"_a = py::cast(std::vector<double>(arm.radius.begin(), arm.radius.end())),
+                         "flatten"_a = arm.flatten,
+                         "bumps"_a = py::dict("count"_a = arm.bumps.count, "amplitude"_a = arm.bumps.amplitude,
+                                              "width"_a = arm.bumps.width),
+                         "stiffness"_a = arm.stiffness, "damping"_a = arm.damping),
+      "vein"_a = py::dict("radius"_a = spec.vein.radius, "depth"_a = py::cast(spec.vein.depth),
+                          "lateral"_a = py::cast(spec.vein.lateral), "collapse_force"_a = spec.vein.collapse_force),
+      "artery"_a = py::dict("radius"_a = spec.artery.radius, "lateral_from_vein"_a = spec.artery.lateral_from_vein,
+                            "depth_from_vein"_a = spec.artery.depth_from_vein),
+      "thrombi"_a = thrombi, "stickers"_a = py::dict("start"_a = spec.stickers.start, "end"_a = spec.stickers.end),
+      "sensors"_a = py::dict("depth_noise"_a = spec.sensors.depth_noise, "ft_noise"_a = spec.sensors.ft_noise,
+                             "hand_eye_error"_a = py::dict("translation"_a = spec.sensors.hand_eye_error.translation,
+                                                           "rotation_deg"_a = spec.sensors.hand_eye_error.rotation_deg)));
+}
+
+py::dict heightfieldToDict(const HeightfieldGrid& grid) {
+  auto [data, values] = emptyArray<float>({grid.nrow, grid.ncol}, 0, "float32");
+  std::memcpy(values, grid.data.data(), grid.data.size() * sizeof(float));
+  return py::dict("center"_a = vectorToNumpy<2>(grid.center), "base_z"_a = grid.base_z,
+                  "size"_a = doublesToNumpy(std::vector<double>(grid.size.begin(), grid.size.end())),
+                  "nrow"_a = grid.nrow, "ncol"_a = grid.ncol, "cell_size"_a = grid.cell_size, "data"_a = data);
+}
+
+void bindPhantom(py::module_& m) {
+  py::register_exception<PhantomSpecError>(m, "PhantomSpecError", PyExc_ValueError);
+
+  m.def("load_phantom_spec", [](const std::filesystem::path& path) { return specToDict(loadPhantomSpec(path.string())); },
+        "path"_a, "Read and validate a phantom spec YAML file; every field filled in (defaults for missing ones).");
+  m.def("parse_phantom_spec",
+        [](const std::string& text, const std::string& source) { return specToDict(parsePhantomSpec(text, source)); },
+        "text"_a, "source"_a = "<string>", "Parse and validate phantom spec YAML text.");
+
+  py::class_<Phantom>(m, "Phantom",
+                      "Analytic arm phantom (B frame, metres): skin surface, vein/artery, thrombi, stickers.")
+      .def(py::init([](const std::optional<std::filesystem::path>& path) {
+             return path ? Phantom::fromFile(path->string()) : Phantom(PhantomSpec{});
+           }),
+           "path"_a = py::none(), "Phantom from a spec file, or the DESIGN.md default spec when path is None.")
+      .def_static("from_file", [](const std::filesystem::path& path) { return Phantom::fromFile(path.string()); },
+                  "path"_a)
+      .def_static("from_yaml", &Phantom::fromYaml, "text"_a, "source"_a = "<string>")
+      .def_property_readonly("spec", [](const Phantom& p) { return specToDict(p.spec()); })
+      .def_property_readonly("name", [](const Phantom& p) { return p.spec().name; })
+      .def("to_yaml", [](const Phantom& p) { return toYaml(p.spec()); })
+      .def_property_readonly("table_height", &Phantom::tableHeight)
+      .def_property_readonly("axis_direction", [](const Phantom& p) { return vectorToNumpy<3>(p.axisDirection()); })
+      .def_property_readonly("lateral_direction", [](const Phantom& p) { return vectorToNumpy<3>(p.lateralDirection()); })
+      .def_property_readonly("stiffness", &Phantom::stiffness)
+      .def_property_readonly("damping", &Phantom::damping)
+      .def_property_readonly("collapse_force", &Phantom::collapseForce)
+      .def_property_readonly("vein_length", &Phantom::veinLength)
+      .def("surface_height",
+           [](const Phantom& p, const py::object& x, const py::object& y) {
+             return mapXY(x, y, [&p](double a, double b) { return p.surfaceHeight(a, b); });
+           },
+           "x"_a, "y"_a)
+      .def("surface_gradient",
+           [](const Phantom& p, const py::object& x, const py::object& y) {
+             return mapXYVector<2>(x, y, [&p](double a, double b) { return p.surfaceGradient(a, b); });
+           },
+           "x"_a, "y"_a)
+      .def("surface_normal",
+           [](const Phantom& p, const py::object& x, const py::object& y) {
+             return mapXYVector<3>(x, y, [&p](double a, double b) { return p.surfaceNormal(a, b); });
+           },
+           "x"_a, "y"_a)
+      .def("on_arm",
+           [](const Phantom& p, const py::object& x, const py::object& y) {
+             py::object values = mapXY(x, y, [&p](double a, double b) { return p.onArm(a, b) ? 1.0 : 0.0; });
+             return py::isinstance<py::float_>(values) ? py::object(py::bool_(values.cast<double>() > 0.5))
+                                                       : values.attr("astype")("bool");
+           },
+           "x"_a, "y"_a)
+      .def("arm_radius", [](const Phantom& p, const py::object& t) { return mapT(t, [&p](double v) { return p.armRadius(v); }); },
+           "t"_a)
+      .def("arm_axis_point",
+           [](const Phantom& p, const py::object& t) { return mapTVector(t, [&p](double v) { return p.armAxisPoint(v); }); },
+           "t"_a)
+      .def("t_of_point",
+           [](const Phantom& p, const py::object& points) {
+             return mapPoints(points, [&p](const Eigen::Vector3d& q) { return p.tOfPoint(q); });
+           },
+           "p"_a)
+      .def("lateral_of_point",
+           [](const Phantom& p, const py::object& points) {
+             return mapPoints(points, [&p](const Eigen::Vector3d& q) { return p.lateralOfPoint(q); });
+           },
+           "p"_a)
+      .def("vein_center",
+           [](const Phantom& p, const py::object& t) { return mapTVector(t, [&p](double v) { return p.veinCenter(v); }); },
+           "t"_a)
+      .def("vein_tangent",
+           [](const Phantom& p, const py::object& t) { return mapTVector(t, [&p](double v) { return p.veinTangent(v); }); },
+           "t"_a)
+      .def("vein_depth", [](const Phantom& p, const py::object& t) { return mapT(t, [&p](double v) { return p.veinDepth(v); }); },
+           "t"_a)
+      .def("vein_lateral",
+           [](const Phantom& p, const py::object& t) { return mapT(t, [&p](double v) { return p.veinLateral(v); }); }, "t"_a)
+      .def("vein_radius", [](const Phantom& p, const py::object& t) { return mapT(t, [&p](double v) { return p.veinRadius(v); }); },
+           "t"_a)
+      .def("vein_arc_length",
+           [](const Phantom& p, const py::object& t) { return mapT(t, [&p](double v) { return p.veinArcLength(v); }); },
+           "t"_a)
+      .def("artery_center",
+           [](const Phantom& p, const py::object& t) { return mapTVector(t, [&p](double v) { return p.arteryCenter(v); }); },
+           "t"_a)
+      .def("artery_radius", &Phantom::arteryRadius)
+      .def("thrombus_residual_open",
+           [](const Phantom& p, const py::object& t) {
+             return mapT(t, [&p](double v) { return p.thrombusResidualOpen(v); });
+           },
+           "t"_a)
+      .def("sticker_center", [](const Phantom& p, bool start) { return vectorToNumpy<3>(p.stickerCenter(start)); },
+           "start"_a)
+      .def("sticker_t", &Phantom::stickerT, "start"_a)
+      .def("sticker_radius", &Phantom::stickerRadius)
+      .def_property_readonly("bumps",
+                             [](const Phantom& p) {
+                               std::vector<double> x, y, amplitude, sigma;
+                               for (const PhantomBump& bump : p.bumps()) {
+                                 x.push_back(bump.center.x());
+                                 y.push_back(bump.center.y());
+                                 amplitude.push_back(bump.amplitude);
+                                 sigma.push_back(bump.sigma);
+                               }
+                               return py::dict("x"_a = doublesToNumpy(x), "y"_a = doublesToNumpy(y),
+                                               "amplitude"_a = doublesToNumpy(amplitude), "sigma"_a = doublesToNumpy(sigma));
+                             })
+      .def("oracle_path",
+           [](const Phantom& p, int n) {
+             const OraclePath path = p.oraclePath(n);
+             return py::make_tuple(pointsToNumpy(path.points), pointsToNumpy(path.axes), doublesToNumpy(path.s));
+           },
+           "n"_a,
+           "Skin points above the vein centre between the stickers: (points n×3, probe axes n×3 into the skin, "
+           "normalised arc length s).")
+      .def("heightfield", [](const Phantom& p, double cell) { return heightfieldToDict(p.heightfield(cell)); },
+           "cell"_a = 0.001,
+           "MuJoCo hfield: center (x, y), base_z, size (4), nrow, ncol, cell_size, data nrow×ncol float32 in [0, 1] "
+           "(row r at y = center.y - size[1] + r*cell, column c at x = center.x - size[0] + c*cell).")
+      .def("write_heightfield",
+           [](const Phantom& p, const std::filesystem::path& path, double cell) {
+             const HeightfieldGrid grid = p.heightfield(cell);
+             writeHeightfieldFile(grid, path.string());
+             return heightfieldToDict(grid);
+           },
+           "path"_a, "cell"_a = 0.001, "Write a MuJoCo custom binary hfield file and return the grid dict.");
+}
+
+}  // namespace
+
+ROBDVT_REGISTER_BINDER(20, bindPhantom);
+
+}  // namespace robdvt::bindings

@@ -1,0 +1,196 @@
+"""robdvt._core phantom binding: spec dicts, error messages, vectorised geometry, oracle path."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robdvt import _core
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_SPEC = ROOT / "models" / "phantoms" / "default.yaml"
+BAD_SPECS = ROOT / "tests" / "data" / "phantoms"
+
+DESIGN_SPEC = {
+    "name": "default-arm",
+    "seed": 7,
+    "arm": {
+        "origin": [0.50, -0.18, 0.0],
+        "yaw_deg": 90.0,
+        "length": 0.34,
+        "radius": [0.045, 0.038],
+        "flatten": 0.85,
+        "bumps": {"count": 12, "amplitude": 0.003, "width": 0.02},
+        "stiffness": 1500.0,
+        "damping": 30.0,
+    },
+    "vein": {
+        "radius": 0.003,
+        "depth": [0.014, 0.012, 0.018],
+        "lateral": [-0.010, 0.006, 0.012],
+        "collapse_force": 4.0,
+    },
+    "artery": {"radius": 0.0022, "lateral_from_vein": 0.008, "depth_from_vein": 0.004},
+    "thrombi": [{"from": 0.55, "to": 0.70, "residual_open": 0.8}],
+    "stickers": {"start": 0.08, "end": 0.92},
+    "sensors": {
+        "depth_noise": 0.001,
+        "ft_noise": 0.02,
+        "hand_eye_error": {"translation": 0.002, "rotation_deg": 0.5},
+    },
+}
+
+
+@pytest.fixture(scope="module")
+def phantom() -> _core.Phantom:
+    return _core.Phantom.from_file(DEFAULT_SPEC)
+
+
+def test_default_spec_dict_is_the_design() -> None:
+    assert _core.load_phantom_spec(DEFAULT_SPEC) == DESIGN_SPEC
+    assert _core.load_phantom_spec(str(DEFAULT_SPEC)) == DESIGN_SPEC
+    assert _core.parse_phantom_spec("") == DESIGN_SPEC
+    assert _core.Phantom().spec == DESIGN_SPEC
+    assert _core.Phantom(DEFAULT_SPEC).name == "default-arm"
+
+
+def test_partial_spec_and_yaml_round_trip() -> None:
+    phantom = _core.Phantom.from_yaml("seed: 3\narm: {yaw_deg: 30}\nthrombi: []\n", "inline.yaml")
+    expected = dict(DESIGN_SPEC, seed=3, thrombi=[], arm=dict(DESIGN_SPEC["arm"], yaw_deg=30.0))
+    assert phantom.spec == expected
+    assert _core.Phantom.from_yaml(phantom.to_yaml(), "again.yaml").spec == expected
+
+
+@pytest.mark.parametrize(
+    ("file_name", "message"),
+    [
+        (
+            "bad_radius_count.yaml",
+            (
+                "bad_radius_count.yaml: field 'arm.radius': expected a list of 2 positive numbers, "
+                "got 3 items"
+            ),
+        ),
+        (
+            "misspelled_field.yaml",
+            "misspelled_field.yaml: field 'arm.lenght': unknown field (known: ",
+        ),
+        (
+            "thrombus_reversed.yaml",
+            "thrombus_reversed.yaml: field 'thrombi[0].to': must be greater than 'from' (0.55)",
+        ),
+        ("syntax_error.yaml", "syntax_error.yaml: invalid YAML at line "),
+    ],
+)
+def test_bad_files_raise_value_error_naming_file_and_field(file_name: str, message: str) -> None:
+    with pytest.raises(ValueError) as error:
+        _core.load_phantom_spec(BAD_SPECS / file_name)
+    assert str(error.value).startswith(message)
+    with pytest.raises(ValueError) as again:
+        _core.Phantom.from_file(BAD_SPECS / file_name)
+    assert str(again.value) == str(error.value)
+    assert isinstance(error.value, _core.PhantomSpecError)
+
+
+def test_inline_errors_and_missing_file() -> None:
+    with pytest.raises(ValueError, match=r"^inline\.yaml: field 'vein\.depth': must have the same"):
+        _core.Phantom.from_yaml("vein: {depth: [0.01, 0.012]}", "inline.yaml")
+    with pytest.raises(ValueError, match=r"field 'stickers\.end': must be greater than 'start'"):
+        _core.parse_phantom_spec("stickers: {start: 0.5, end: 0.2}")
+    missing = BAD_SPECS / "no_such_phantom.yaml"
+    with pytest.raises(ValueError, match="cannot open phantom spec '.*no_such_phantom.yaml'"):
+        _core.Phantom(missing)
+
+
+def test_vectorised_surface_queries(phantom: _core.Phantom) -> None:
+    x, y = np.meshgrid(np.linspace(0.42, 0.58, 7), np.linspace(-0.2, 0.18, 5))
+    heights = phantom.surface_height(x, y)
+    assert heights.shape == (5, 7)
+    assert heights[2, 3] == pytest.approx(phantom.surface_height(float(x[2, 3]), float(y[2, 3])))
+    assert isinstance(phantom.surface_height(0.5, 0.0), float)
+    normals = phantom.surface_normal(x, y)
+    assert normals.shape == (5, 7, 3)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=-1), 1.0, atol=1e-12)
+    assert np.all(normals[..., 2] > 0)
+    gradient = phantom.surface_gradient(x, y)
+    np.testing.assert_allclose(normals[..., :2], -gradient * normals[..., 2:], atol=1e-12)
+    # Broadcasting: one y for a row of x.
+    assert phantom.surface_height(np.linspace(0.4, 0.6, 11), 0.0).shape == (11,)
+    assert phantom.on_arm(0.5, 0.0) is True
+    assert phantom.on_arm(0.3, 0.0) is False
+    assert phantom.on_arm(x, y).dtype == bool
+
+
+def test_anatomy_queries(phantom: _core.Phantom) -> None:
+    t = np.linspace(0.0, 1.0, 21)
+    centres = phantom.vein_center(t)
+    assert centres.shape == (21, 3)
+    assert phantom.vein_center(0.5).shape == (3,)
+    depth_below_skin = phantom.surface_height(centres[:, 0], centres[:, 1]) - centres[:, 2]
+    np.testing.assert_allclose(depth_below_skin[[0, 10, 20]], [0.014, 0.012, 0.018], atol=1e-12)
+    np.testing.assert_allclose(depth_below_skin, phantom.vein_depth(t), atol=1e-12)
+    np.testing.assert_allclose(phantom.t_of_point(centres), t, atol=1e-12)
+    np.testing.assert_allclose(
+        phantom.lateral_of_point(centres)[[0, 10, 20]], [-0.010, 0.006, 0.012], atol=1e-12
+    )
+    offset = phantom.artery_center(t) - centres
+    np.testing.assert_allclose(offset @ phantom.lateral_direction, 0.008, atol=1e-12)
+    np.testing.assert_allclose(offset[:, 2], -0.004, atol=1e-12)
+    open_fraction = phantom.thrombus_residual_open(np.array([0.5, 0.6, 0.69, 0.75]))
+    np.testing.assert_array_equal(open_fraction, [1.0, 0.8, 0.8, 1.0])
+    start = phantom.sticker_center(True)
+    assert phantom.t_of_point(start) == pytest.approx(0.08)
+    assert start[2] == phantom.surface_height(start[0], start[1])
+    assert phantom.sticker_radius() == 0.006
+    assert phantom.vein_radius(0.3) == 0.003
+    assert phantom.artery_radius() == 0.0022
+
+
+def test_oracle_path(phantom: _core.Phantom) -> None:
+    points, axes, s = phantom.oracle_path(120)
+    assert points.shape == (120, 3)
+    assert axes.shape == (120, 3)
+    assert s.shape == (120,)
+    assert s[0] == 0.0
+    assert s[-1] == pytest.approx(1.0, abs=1e-15)
+    assert np.all(np.diff(s) > 0)
+    np.testing.assert_allclose(
+        points[:, 2], phantom.surface_height(points[:, 0], points[:, 1]), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        axes, -phantom.surface_normal(points[:, 0], points[:, 1]), atol=1e-15
+    )
+    vein = phantom.vein_center(np.linspace(0.08, 0.92, 120))
+    offset = vein - points
+    along = np.sum(offset * axes, axis=1)
+    off_axis = np.linalg.norm(offset - along[:, None] * axes, axis=1)
+    assert np.all(along > 0.011)
+    assert off_axis.max() < 1e-4  # the probe axis passes within 0.1 mm of the vein centre
+    with pytest.raises(ValueError):
+        phantom.oracle_path(1)
+
+
+def test_heightfield_dict_layout(phantom: _core.Phantom, tmp_path: Path) -> None:
+    grid = phantom.heightfield(0.002)
+    data = grid["data"]
+    assert data.dtype == np.float32
+    assert data.shape == (grid["nrow"], grid["ncol"])
+    assert data.max() == 1.0 and data.min() == 0.0
+    cx, cy = grid["center"]
+    size = grid["size"]
+    rows = [0, grid["nrow"] // 3, grid["nrow"] // 2, grid["nrow"] - 1]
+    cols = [0, grid["ncol"] // 2, 2 * grid["ncol"] // 3, grid["ncol"] - 1]
+    for r in rows:
+        for c in cols:
+            x = cx - size[0] + c * grid["cell_size"]
+            y = cy - size[1] + r * grid["cell_size"]
+            height = grid["base_z"] + data[r, c] * size[2]
+            assert height == pytest.approx(phantom.surface_height(x, y), abs=1e-7)
+    written = phantom.write_heightfield(tmp_path / "terrain.bin", 0.002)
+    raw = (tmp_path / "terrain.bin").read_bytes()
+    assert np.frombuffer(raw[:8], dtype=np.int32).tolist() == [written["nrow"], written["ncol"]]
+    np.testing.assert_array_equal(
+        np.frombuffer(raw[8:], dtype=np.float32).reshape(written["nrow"], written["ncol"]), data
+    )
+    with pytest.raises(ValueError):
+        phantom.heightfield(0.0)
