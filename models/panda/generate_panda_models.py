@@ -143,8 +143,8 @@ PROBE_PARTS = (  # holder + probe, 0.25 kg, in S
     Part("box", (0.020, 0.028, 0.020), (0.0, 0.0, 0.028), 0.06, "tool_dark"),  # clamp
     Part("box", (0.010, 0.010, 0.003), (0.0, 0.038, CAMERA_CENTRE_Z), 0.01, "tool_dark"),  # arm
     Part("box", (0.013, 0.023, 0.050), (0.0, 0.0, 0.070), 0.12, "probe_body"),  # housing
-    Part("box", (PROBE_FACE[0] / 2, PROBE_FACE[1] / 2, 0.017), (0.0, 0.0, 0.137), 0.03,
-         "probe_body"),  # head, its face at z_S = 0.154
+    Part("box", (PROBE_FACE[0] / 2, PROBE_FACE[1] / 2, 0.017), (0.0, 0.0, TCP_FROM_S - 0.017),
+         0.03, "probe_body"),  # head, its face (the transducer) at P
 )
 CAMERA_PARTS = (Part("box", (0.045, 0.0125, CAMERA_DEPTH / 2), (0.0, 0.0, 0.0), 0.07,
                      "tool_dark"),)  # D435-like, in camera_link (its centre)
@@ -168,11 +168,11 @@ LINK_CAPSULES = {
                     ((0.0, 0.0, 0.0), (0.0825, 0.0, 0.0), 0.05, "panda_white")),
     "panda_link4": (((0.0, 0.0, -0.05), (0.0, 0.0, 0.05), 0.055, "panda_grey"),
                     ((0.0, 0.0, 0.0), (-0.0825, 0.10, 0.0), 0.05, "panda_white")),
-    "panda_link5": (((0.0, 0.0, -0.26), (0.0, 0.0, -0.05), 0.05, "panda_white"),
+    "panda_link5": (((0.0, 0.0, -0.26), (0.0, 0.0, -0.05), 0.045, "panda_white"),
                     ((0.0, 0.08, -0.12), (0.0, 0.08, -0.23), 0.03, "panda_white")),
     "panda_link6": (((0.0, 0.0, -0.05), (0.0, 0.0, 0.04), 0.05, "panda_grey"),
                     ((0.0, 0.0, 0.0), (0.088, 0.0, 0.0), 0.045, "panda_white")),
-    "panda_link7": (((0.0, 0.0, -0.01), (0.0, 0.0, 0.067), 0.04, "panda_grey"),),
+    "panda_link7": (((0.0, 0.0, 0.02), (0.0, 0.0, 0.067), 0.04, "panda_grey"),),
 }
 
 MATERIALS = {
@@ -450,6 +450,10 @@ def outputs() -> dict[Path, str]:
             LIMITS_HEADER_PATH: write_limits_header()}
 
 
+def shown(path: Path) -> Path:
+    return path.relative_to(REPO_ROOT) if path.is_relative_to(REPO_ROOT) else path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true",
@@ -457,16 +461,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     stale = []
     for path, text in outputs().items():
-        current = path.read_text() if path.exists() else None
+        if (path.read_text() if path.exists() else None) == text:
+            continue
         if args.check:
-            if current != text:
-                stale.append(path.relative_to(REPO_ROOT))
-        elif current != text:
+            stale.append(str(shown(path)))
+        else:
             path.write_text(text)
-            print(f"wrote {path.relative_to(REPO_ROOT)}")
+            print(f"wrote {shown(path)}")
     if stale:
-        print("out of date (run models/panda/generate_panda_models.py): "
-              + ", ".join(str(p) for p in stale), file=sys.stderr)
+        print("out of date (run models/panda/generate_panda_models.py): " + ", ".join(stale),
+              file=sys.stderr)
         return 1
     return 0
 

@@ -42,7 +42,7 @@
               <body name="panda_link5" pos="-0.0825 0.384 0" quat="0.7071067811865476 -0.7071067811865475 0 0">
                 <inertial pos="-0.011953 0.041065 -0.038437" mass="1.225946" fullinertia="0.035549 0.029474 0.008627 -0.002117 -0.004037 0.000229"/>
                 <joint name="panda_joint5" type="hinge" axis="0 0 1" limited="true" range="-2.8973 2.8973" damping="0.1" armature="0"/>
-                <geom type="capsule" fromto="0 0 -0.26 0 0 -0.05" size="0.05" material="panda_white" contype="1" conaffinity="1"/>
+                <geom type="capsule" fromto="0 0 -0.26 0 0 -0.05" size="0.045" material="panda_white" contype="1" conaffinity="1"/>
                 <geom type="capsule" fromto="0 0.08 -0.12 0 0.08 -0.23" size="0.03" material="panda_white" contype="1" conaffinity="1"/>
                 <body name="panda_link6" pos="0 0 0" quat="0.7071067811865476 0.7071067811865475 0 0">
                   <inertial pos="0.060149 -0.014117 -0.010517" mass="1.666555" fullinertia="0.001964 0.004354 0.005433 0.000109 -0.001158 0.000341"/>
@@ -52,7 +52,7 @@
                   <body name="panda_link7" pos="0.088 0 0" quat="0.7071067811865476 0.7071067811865475 0 0">
                     <inertial pos="0.010517 -0.004252 0.061597" mass="0.735522" fullinertia="0.012516 0.010027 0.004815 -0.000428 -0.001196 -0.000741"/>
                     <joint name="panda_joint7" type="hinge" axis="0 0 1" limited="true" range="-2.8973 2.8973" damping="0.1" armature="0"/>
-                    <geom type="capsule" fromto="0 0 -0.01 0 0 0.067" size="0.04" material="panda_grey" contype="1" conaffinity="1"/>
+                    <geom type="capsule" fromto="0 0 0.02 0 0 0.067" size="0.04" material="panda_grey" contype="1" conaffinity="1"/>
                     <body name="panda_link8" pos="0 0 0.107">
                       <body name="handle" pos="0 -0.05 0.01">
                         <inertial pos="0 0.008 0" mass="0.06" fullinertia="1.16866666667e-05 1.42733333333e-05 2.27466666667e-05 0 0 0"/>

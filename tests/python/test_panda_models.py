@@ -73,6 +73,15 @@ def test_committed_models_are_what_the_generator_writes():
     assert result.returncode == 0, result.stderr
 
 
+def test_check_reports_a_stale_file(tmp_path, monkeypatch):
+    generator = load_generator()
+    stale = tmp_path / "panda.urdf"
+    stale.write_text("<robot/>\n")
+    monkeypatch.setattr(generator, "URDF_PATH", stale)
+    assert generator.main(["--check"]) == 1
+    assert stale.read_text() == "<robot/>\n"  # --check never writes
+
+
 def test_every_body_inertia_is_physically_valid():
     generator = load_generator()
     bodies = generator.all_inertials()
