@@ -57,6 +57,7 @@ class KdlVsMujoco : public ::testing::Test {
     ASSERT_NE(model_, nullptr) << kMjcf << ": " << error;
     data_ = mj_makeData(model_);
   }
+  void SetUp() override { mj_resetData(model_, data_); }  // no state leaks between tests
   static void TearDownTestSuite() {
     mj_deleteData(data_);
     mj_deleteModel(model_);
@@ -270,6 +271,7 @@ TEST_F(KdlVsMujoco, HandForceOnTheHandleBypassesTheFtSensor) {
   kdl_.gravity(q, g);
   kdl_.jacobian(q, J_P);
   kdl_.pose(q, T_B_P);
+  Eigen::Map<Vector7d>(data_->ctrl) = g;  // holds the robot still before any hand force
   forward(q, Vector7d::Zero());
   const auto ftForce = [&] {
     const int sensor = id(mjOBJ_SENSOR, "ft_force");
@@ -290,7 +292,6 @@ TEST_F(KdlVsMujoco, HandForceOnTheHandleBypassesTheFtSensor) {
     const Eigen::Matrix<double, 3, kDof> J_point = J_P.topRows<3>() - r_cross * J_P.bottomRows<3>();
 
     const int b = id(mjOBJ_BODY, body);
-    mju_zero(data_->xfrc_applied, 6 * model_->nbody);
     const Eigen::Vector3d arm = point - Eigen::Map<const Eigen::Vector3d>(data_->xipos + 3 * b);
     Eigen::Map<Eigen::Vector3d>(data_->xfrc_applied + 6 * b) = hand_force;
     Eigen::Map<Eigen::Vector3d>(data_->xfrc_applied + 6 * b + 3) = arm.cross(hand_force);
@@ -301,8 +302,8 @@ TEST_F(KdlVsMujoco, HandForceOnTheHandleBypassesTheFtSensor) {
     const Eigen::Vector3d expected_change =
         std::string(body) == "probe" ? Eigen::Vector3d(-hand_force) : Eigen::Vector3d::Zero();
     EXPECT_LE((ft_change - expected_change).norm(), 1e-6) << body;
+    mju_zero(data_->xfrc_applied, 6 * model_->nbody);
   }
-  mju_zero(data_->xfrc_applied, 6 * model_->nbody);
 }
 
 TEST_F(KdlVsMujoco, PerTickCallsDoNotAllocate) {
