@@ -36,19 +36,20 @@ bool isFixed(const KDL::Segment& segment) {
   return segment.getJoint().getType() == KDL::Joint::Fixed;
 }
 
-// Inertia of the rigid subtree rooted at `element`, in the segment's tip frame.
+// Inertia of the subtree hanging from `element` (its segment and all descendants), in the tip
+// frame of the segment it hangs from. Throws if a joint in it can move.
 KDL::RigidBodyInertia rigidSubtreeInertia(const KDL::SegmentMap::const_iterator& element,
                                           const std::string& urdf_path) {
-  KDL::RigidBodyInertia inertia = GetTreeElementSegment(element->second).getInertia();
-  for (const auto& child : GetTreeElementChildren(element->second)) {
-    const KDL::Segment& segment = GetTreeElementSegment(child->second);
-    if (!isFixed(segment)) {
-      throw std::runtime_error("KdlModel: " + urdf_path + ": link '" + segment.getName() +
-                               "' is off the chain but has a moving joint");
-    }
-    inertia = inertia + segment.pose(0.0) * rigidSubtreeInertia(child, urdf_path);
+  const KDL::Segment& segment = GetTreeElementSegment(element->second);
+  if (!isFixed(segment)) {
+    throw std::runtime_error("KdlModel: " + urdf_path + ": link '" + segment.getName() +
+                             "' is off the chain but has a moving joint");
   }
-  return inertia;
+  KDL::RigidBodyInertia inertia = segment.getInertia();
+  for (const auto& child : GetTreeElementChildren(element->second)) {
+    inertia = inertia + rigidSubtreeInertia(child, urdf_path);
+  }
+  return segment.pose(0.0) * inertia;
 }
 
 // The chain with every rigidly attached off-chain subtree folded into the link it hangs from.
@@ -61,13 +62,8 @@ KDL::Chain foldOffChainInertia(const KDL::Tree& tree, const KDL::Chain& chain,
   for (const auto& segment : chain.segments) {
     KDL::RigidBodyInertia inertia = segment.getInertia();
     for (const auto& child : GetTreeElementChildren(segments.at(segment.getName()))) {
-      const KDL::Segment& off = GetTreeElementSegment(child->second);
-      if (on_chain.count(off.getName()) > 0) continue;
-      if (!isFixed(off)) {
-        throw std::runtime_error("KdlModel: " + urdf_path + ": link '" + off.getName() +
-                                 "' is off the chain but has a moving joint");
-      }
-      inertia = inertia + off.pose(0.0) * rigidSubtreeInertia(child, urdf_path);
+      if (on_chain.count(child->first) > 0) continue;
+      inertia = inertia + rigidSubtreeInertia(child, urdf_path);
     }
     folded.addSegment(KDL::Segment(segment.getName(), segment.getJoint(), segment.getFrameToTip(),
                                    inertia));
