@@ -11,7 +11,7 @@
 //     flatten·r·sqrt(1 − (u/r)²) above the table, except near the table where a circular fillet of
 //     radius kFilletRatio·flatten·r, tangent to the ellipse and to the table, replaces the vertical
 //     edge (so the arm's footprint reaches slightly beyond |u| = r).
-//   * Ends: beyond t = 0 and t = 1 a half-ellipsoid cap of length kCapRatio·r(end) closes the arm,
+//   * Ends: beyond t = 0 and t = 1 a (nearly) half-ellipsoidal cap of length kCapRatio·r(end) closes the arm,
 //     with the same profile and fillet (the radius keeps its taper slope, so the join is C1).
 //   * Bumps: `count` isotropic Gaussian bumps, width = standard deviation σ (1σ, not FWHM), seeded
 //     centres at t ∈ [0, 1], u ∈ [−0.5, 0.5]·r(t), amplitudes seeded in [0.5, 1]·amplitude. They are
@@ -28,9 +28,10 @@
 // Randomness: only the bumps, from std::mt19937_64(seed ^ kBumpSeedSalt) with uniform doubles built
 // by hand from the top 53 bits, so results do not depend on the standard library.
 //
-// Real-time safety: construction, oraclePath() and heightfield() allocate and may throw. Every
+// Real-time safety: construction (and fromFile/fromYaml), oraclePath(), heightfield() and
+// writeHeightfieldFile() allocate and may throw. Every
 // other member function is real-time safe: no allocation, no exception, no lock, bounded time
-// (cost ~ bumps.count exponentials per surface query).
+// (cost ~ bumps.count exponentials per surface query: height + normal take ~0.4 µs with 12 bumps).
 #pragma once
 
 #include <Eigen/Core>
@@ -68,8 +69,10 @@ struct HeightfieldGrid {
   std::vector<float> data;                           // nrow·ncol elevations / size[2], in [0, 1]
 };
 
-// Writes `grid` as a MuJoCo custom binary hfield file (int32 nrow, int32 ncol, float32 data), in the
-// row order MuJoCo's file loader expects so that the loaded model matches the layout above.
+// Writes `grid` as a MuJoCo custom binary hfield file (int32 nrow, int32 ncol, float32 data). MuJoCo
+// 2.2.2 reads such a file in memory order (no row flip) and rescales it to [0, 1], which leaves our
+// data unchanged; `<hfield file=... size=grid.size>` therefore reproduces the layout above (tested).
+// Throws std::runtime_error when the file cannot be written.
 void writeHeightfieldFile(const HeightfieldGrid& grid, const std::string& path);
 
 // Right-handed frame on a vessel centre line: tangent along increasing t, lateral ≈ n, up ≈ z.
