@@ -11,8 +11,9 @@
 //     flatten·r·sqrt(1 − (u/r)²) above the table, except near the table where a circular fillet of
 //     radius kFilletRatio·flatten·r, tangent to the ellipse and to the table, replaces the vertical
 //     edge (so the arm's footprint reaches slightly beyond |u| = r).
-//   * Ends: beyond t = 0 and t = 1 a (nearly) half-ellipsoidal cap of length kCapRatio·r(end) closes the arm,
-//     with the same profile and fillet (the radius keeps its taper slope, so the join is C1).
+//   * Ends: beyond t = 0 and t = 1 a (nearly) half-ellipsoidal cap of length kCapRatio·r(end)
+//     closes the arm, with the same profile and fillet (the radius keeps its taper slope, so the
+//     join is C1).
 //   * Bumps: `count` isotropic Gaussian bumps, width = standard deviation σ (1σ, not FWHM), seeded
 //     centres at t ∈ [0, 1], u ∈ [−0.5, 0.5]·r(t), amplitudes seeded in [0.5, 1]·amplitude. They are
 //     multiplied by the arm's normalised profile height (1 on the ridge, 0 at the table), so they
@@ -29,9 +30,9 @@
 // by hand from the top 53 bits, so results do not depend on the standard library.
 //
 // Real-time safety: construction (and fromFile/fromYaml), oraclePath(), heightfield() and
-// writeHeightfieldFile() allocate and may throw. Every
-// other member function is real-time safe: no allocation, no exception, no lock, bounded time
-// (cost ~ bumps.count exponentials per surface query: height + normal take ~0.4 µs with 12 bumps).
+// writeHeightfieldFile() allocate and may throw. Every other member function is real-time safe:
+// no allocation, no exception, no lock, bounded time (cost ~ bumps.count exponentials per surface
+// query: height + normal take ~0.4 µs with 12 bumps).
 #pragma once
 
 #include <Eigen/Core>
