@@ -5,7 +5,7 @@ SHELL := /bin/bash
 APT_PACKAGES := build-essential cmake pkg-config git iproute2 util-linux \
   libeigen3-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev libmujoco-dev \
   libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java default-jdk-headless \
-  libosmesa6-dev libgl-dev libgtest-dev libbenchmark-dev pybind11-dev python3-dev \
+  libosmesa6-dev libgl-dev libgtest-dev libbenchmark-dev python3-dev \
   python3-ament-package
 VENV := .venv
 PYTHON := $(VENV)/bin/python
@@ -34,10 +34,11 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m pip install -q --no-build-isolation -e ".[dev]"
 	touch $@
 
-# CMake build (Release). Generated LCM Python types are put on the venv's path by a .pth file.
+# CMake build (Release), with the venv's pybind11 (NumPy 2 support). Generated LCM Python types
+# are put on the venv's path by a .pth file.
 build: apt venv
 	@test -f $(BUILD)/CMakeCache.txt || cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release \
-	  -DPython_EXECUTABLE=$(abspath $(PYTHON))
+	  -DPython_EXECUTABLE=$(abspath $(PYTHON)) -Dpybind11_DIR="$$($(PYTHON) -m pybind11 --cmakedir)"
 	cmake --build $(BUILD) -j$(JOBS)
 	@echo "$(abspath $(BUILD))/lcmgen/python" > \
 	  "$$($(PYTHON) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/robdvt_lcmgen.pth"

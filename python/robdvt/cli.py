@@ -11,7 +11,8 @@ import importlib
 import sys
 
 COMMAND_MODULES = [
-    "robdvt.sim.commands",
+    "robdvt.exam.demo",
+    "robdvt.bench.loop",
 ]
 
 

@@ -16,9 +16,13 @@ unsigned SafetyFilter::apply(const Vector7d& command, Vector7d& safe_command) {
   const Vector7d saturated = target.cwiseMax(-limits_.tau_max).cwiseMin(limits_.tau_max);
   if (saturated != target) flags |= kSaturated;
   const double max_step = limits_.tau_rate_max * limits_.period;
-  const Vector7d step = (saturated - last_command_).cwiseMax(-max_step).cwiseMin(max_step);
-  safe_command = last_command_ + step;
-  if (safe_command != saturated) flags |= kRateLimited;
+  const Vector7d step = saturated - last_command_;
+  if (step.cwiseAbs().maxCoeff() > max_step) {
+    flags |= kRateLimited;
+    safe_command = last_command_ + step.cwiseMax(-max_step).cwiseMin(max_step);
+  } else {
+    safe_command = saturated;
+  }
   last_command_ = safe_command;
   return flags;
 }

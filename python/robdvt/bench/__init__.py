@@ -1,0 +1,1 @@
+"""Benchmarks: each writes JSON and prints the line the README table quotes."""

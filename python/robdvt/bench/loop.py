@@ -1,0 +1,64 @@
+"""`robdvt bench loop`: the controller's own tick compute and the simulation's speed."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
+
+SIM_SECONDS = 10.0
+
+
+def run_loop_benchmark(phantom: Path, seconds: float = SIM_SECONDS) -> dict:
+    """Runs the controller headless in --fast mode (HOLD) and returns its timing summary.
+
+    LCM publishing runs for real but into LCM's in-process memory provider (memq://), so the
+    benchmark sends nothing on any network.
+    """
+    with tempfile.TemporaryDirectory() as scratch:
+        summary_path = Path(scratch) / "summary.json"
+        with ControllerProcess(
+            phantom, fast=True, duration=seconds, lcm_url="memq://", summary=summary_path
+        ) as controller:
+            summary = controller.wait(timeout=60.0 + 20.0 * seconds)
+    return {
+        "tick_compute_us": summary["tick_compute_us"],
+        "sim_step_us": {key: summary["sim_step_us"][key] for key in ("p50", "p99")},
+        "realtime_factor": summary["realtime_factor"],
+        "ticks": summary["ticks"],
+        "sim_time_s": summary["sim_time_s"],
+        "published_samples": summary["published_samples"],
+        "dropped_samples": summary["dropped_samples"],
+    }
+
+
+def readme_line(result: dict) -> str:
+    tick = result["tick_compute_us"]
+    return (
+        f"| loop (HOLD, --fast, {result['sim_time_s']:.0f} s) | tick compute p50/p99/max "
+        f"{tick['p50']:.1f}/{tick['p99']:.1f}/{tick['max']:.1f} µs | sim step p50 "
+        f"{result['sim_step_us']['p50']:.1f} µs | real-time factor "
+        f"{result['realtime_factor']:.1f} |"
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    result = run_loop_benchmark(args.phantom, args.seconds)
+    text = json.dumps(result, indent=2)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(text + "\n")
+    print(text)
+    print(readme_line(result))
+    return 0
+
+
+def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    parser = bench.add_parser("loop", help="controller tick compute and real-time factor (--fast)")
+    parser.add_argument("--json", type=Path, help="write the result here")
+    parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    parser.add_argument("--seconds", type=float, default=SIM_SECONDS, help="simulated seconds")
+    parser.set_defaults(run=_run)

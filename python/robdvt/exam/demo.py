@@ -1,0 +1,176 @@
+"""`robdvt demo`: the exam so far, end to end through the real processes.
+
+Starts the controller on the phantom, commands it over LCM to MOVE the probe to a pose above
+the arm (over the middle of the vein's oracle path, probe axis into the skin), HOLDs there, and
+writes plots of the trajectory and joint torques, pictures of the scene and metrics.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from robdvt import _core
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
+from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.netns import reexec_in_private_network
+from robdvt.runtime.trace import load_trace, stack
+
+HOVER_HEIGHT = 0.03  # m above the skin
+HOLD_SECONDS = 3.0
+
+
+def hover_pose(phantom_path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Probe pose HOVER_HEIGHT above the middle of the oracle path: z_P into the skin, x_P along
+    the path (the scan direction). Returns (position, quaternion w, x, y, z)."""
+    phantom = _core.Phantom.from_file(str(phantom_path))
+    points, axes, _ = phantom.oracle_path(101)
+    middle = len(points) // 2
+    z_axis = axes[middle] / np.linalg.norm(axes[middle])
+    tangent = points[middle + 1] - points[middle - 1]
+    x_axis = tangent - tangent.dot(z_axis) * z_axis
+    x_axis /= np.linalg.norm(x_axis)
+    y_axis = np.cross(z_axis, x_axis)
+    rotation = np.column_stack([x_axis, y_axis, z_axis])
+    return points[middle] - HOVER_HEIGHT * z_axis, quaternion_from_matrix(rotation)
+
+
+def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z), w ≥ 0, of a rotation matrix."""
+    q = Rotation.from_matrix(rotation).as_quat(scalar_first=True)
+    return q if q[0] >= 0 else -q
+
+
+def run_demo(phantom: Path, out: Path) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    trace_path = out / "trace.csv"
+    position, orientation = hover_pose(phantom)
+    print(f"demo: target probe pose {np.round(position, 4)} m, q = {np.round(orientation, 4)}")
+    with ControllerProcess(phantom, trace=trace_path) as controller:
+        client = ControllerClient()
+        client.wait_for_controller()
+        print("demo: controller up; MOVE above the arm")
+        client.command_and_wait("MOVE", 30.0, position=position, orientation=orientation)
+        print(f"demo: arrived; HOLD for {HOLD_SECONDS:g} s")
+        client.command_and_wait("HOLD", 5.0)
+        client.handle(HOLD_SECONDS)
+        summary = controller.stop()
+    trace = load_trace(trace_path)
+    metrics = trajectory_metrics(trace, position, orientation, summary)
+    plot_trajectory(trace, position, out / "trajectory.png")
+    plot_torques(trace, out / "torques.png")
+    render_pictures(phantom, stack(trace, *[f"q{j}" for j in range(1, 8)])[-1], out)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    print(json.dumps(metrics, indent=2))
+    print(f"demo: wrote {out}/trajectory.png, torques.png, scene.png, wrist_camera.png, metrics.json")
+    return metrics
+
+
+def trajectory_metrics(trace: dict, position: np.ndarray, orientation: np.ndarray,
+                       summary: dict) -> dict:
+    positions = stack(trace, "x", "y", "z")
+    quaternions = stack(trace, "qw", "qx", "qy", "qz")
+    speed = np.linalg.norm(stack(trace, "vx", "vy", "vz"), axis=1)
+    holding = trace["mode"] == "HOLD"
+    last_hold = np.flatnonzero(holding & (trace["t"] > trace["t"][~holding].max()))
+    final_angle = 2 * np.arccos(min(1.0, abs(float(quaternions[-1] @ orientation))))
+    hold_positions = positions[last_hold]
+    return {
+        "move_duration_s": float(np.ptp(trace["t"][trace["mode"] == "MOVE"])),
+        "final_position_error_mm": float(np.linalg.norm(positions[-1] - position) * 1e3),
+        "final_orientation_error_deg": float(np.degrees(final_angle)),
+        "peak_speed_m_s": float(speed.max()),
+        "hold_drift_mm": float(np.linalg.norm(hold_positions - hold_positions[0], axis=1).max() * 1e3),
+        "tick_compute_us": summary["tick_compute_us"],
+        "late_ticks": summary["late_ticks"],
+        "ticks": summary["ticks"],
+    }
+
+
+def plot_trajectory(trace: dict, target: np.ndarray, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = trace["t"]
+    figure, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for k, name in enumerate("xyz"):
+        axes[0].plot(t, trace[name], label=f"{name}", color=f"C{k}")
+        axes[0].plot(t, trace[f"ref_{name}"], "--", color=f"C{k}", alpha=0.6)
+        axes[0].axhline(target[k], color=f"C{k}", lw=0.5, ls=":")
+    axes[0].set_ylabel("probe position (m, B)")
+    axes[0].legend(ncol=3, title="measured (solid) / reference (dashed)")
+    speed = np.linalg.norm(stack(trace, "vx", "vy", "vz"), axis=1)
+    axes[1].plot(t, speed * 1e3)
+    axes[1].set_ylabel("probe speed (mm/s)")
+    error = np.linalg.norm(stack(trace, "x", "y", "z") - stack(trace, "ref_x", "ref_y", "ref_z"), axis=1)
+    axes[2].semilogy(t, np.maximum(error * 1e3, 1e-4))
+    axes[2].set_ylabel("|p − p_ref| (mm)")
+    axes[2].set_xlabel("time (s)")
+    shade_modes(axes, trace)
+    figure.suptitle("MOVE above the arm, then HOLD")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def plot_torques(trace: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = trace["t"]
+    figure, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    for j in range(1, 8):
+        axes[0].plot(t, trace[f"tau_cmd{j}"], label=f"joint {j}")
+        axes[1].plot(t, trace[f"tau_J{j}"])
+    axes[0].set_ylabel("command without gravity (N·m)")
+    axes[1].set_ylabel("measured tau_J (N·m)")
+    axes[1].set_xlabel("time (s)")
+    axes[0].legend(ncol=4, fontsize=8)
+    shade_modes(axes, trace)
+    figure.suptitle("Joint torques")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def shade_modes(axes: np.ndarray, trace: dict) -> None:
+    moving = trace["mode"] == "MOVE"
+    if moving.any():
+        start, end = trace["t"][moving].min(), trace["t"][moving].max()
+        for axis in axes:
+            axis.axvspan(start, end, color="0.9", zorder=0)
+
+
+def render_pictures(phantom: Path, q: np.ndarray, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    world = _core.World(str(phantom))
+    world.set_configuration(q)
+    rgb, _ = world.render()
+    plt.imsave(out / "scene.png", rgb)
+    rgb, _ = world.render(camera="wrist_camera")
+    plt.imsave(out / "wrist_camera.png", rgb)
+
+
+def _run(args: argparse.Namespace) -> int:
+    reexec_in_private_network()
+    run_demo(args.phantom, args.out)
+    return 0
+
+
+def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("demo", help="run the exam on a phantom and write a report")
+    parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    parser.add_argument("--out", type=Path, default=Path("out/demo"))
+    parser.set_defaults(run=_run)

@@ -1,0 +1,1 @@
+"""Running the controller process and talking to it over LCM."""

@@ -1,0 +1,91 @@
+"""Talking to the controller over LCM: latest ROBOT_STATE / CONTROLLER_STATUS, EXAM_COMMANDs."""
+
+from __future__ import annotations
+
+import select
+import time
+from collections.abc import Callable, Sequence
+
+import lcm
+
+from robdvt_lcm import controller_status_t, exam_command_t, robot_state_t
+
+ROBOT_STATE = "ROBOT_STATE"
+CONTROLLER_STATUS = "CONTROLLER_STATUS"
+EXAM_COMMAND = "EXAM_COMMAND"
+
+
+class ControllerClient:
+    """Keeps the newest state and status; sends commands with increasing ids."""
+
+    def __init__(self, url: str | None = None) -> None:
+        self.lcm = lcm.LCM(url) if url else lcm.LCM()
+        self.state: robot_state_t | None = None
+        self.status: controller_status_t | None = None
+        self.state_count = 0
+        self.status_count = 0
+        self._next_command_id = int(time.time() * 1e3)
+        self.lcm.subscribe(ROBOT_STATE, self._on_state)
+        self.lcm.subscribe(CONTROLLER_STATUS, self._on_status)
+
+    def _on_state(self, channel: str, data: bytes) -> None:
+        self.state = robot_state_t.decode(data)
+        self.state_count += 1
+
+    def _on_status(self, channel: str, data: bytes) -> None:
+        self.status = controller_status_t.decode(data)
+        self.status_count += 1
+
+    def handle(self, timeout: float) -> None:
+        """Dispatches every message that arrives within `timeout` seconds."""
+        deadline = time.monotonic() + timeout
+        while (remaining := deadline - time.monotonic()) > 0:
+            ready, _, _ = select.select([self.lcm.fileno()], [], [], remaining)
+            if ready:
+                self.lcm.handle()
+
+    def wait_for(
+        self, condition: Callable[[ControllerClient], bool], timeout: float, what: str
+    ) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition(self):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"controller: {what} not seen within {timeout:g} s")
+            self.handle(0.01)
+
+    def wait_for_controller(self, timeout: float = 10.0) -> None:
+        self.wait_for(lambda c: c.state is not None and c.status is not None, timeout,
+                      "ROBOT_STATE and CONTROLLER_STATUS")
+
+    def send(
+        self,
+        mode: str,
+        *,
+        position: Sequence[float] = (0.0, 0.0, 0.0),
+        orientation: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
+        max_speed: float = 0.0,
+    ) -> int:
+        """Publishes an EXAM_COMMAND; returns its command id. Orientation is w, x, y, z."""
+        message = exam_command_t()
+        message.utime = int(time.time() * 1e6)
+        self._next_command_id += 1
+        message.command_id = self._next_command_id
+        message.mode = mode
+        message.controller = ""
+        message.target_position = list(position)
+        message.target_orientation = list(orientation)
+        message.max_speed = max_speed
+        message.s_end = 1.0
+        self.lcm.publish(EXAM_COMMAND, message.encode())
+        return message.command_id
+
+    def command_and_wait(self, mode: str, timeout: float, **fields: object) -> None:
+        """Sends a command and waits until the controller reports it accepted and finished."""
+        command_id = self.send(mode, **fields)
+        self.wait_for(
+            lambda c: c.status is not None
+            and c.status.last_command_id == command_id
+            and c.status.motion_done,
+            timeout,
+            f"{mode} (command {command_id}) accepted and done",
+        )
