@@ -124,7 +124,7 @@ def test_binding_dynamics_shapes_and_symmetry():
     assert np.linalg.eigvalsh(mass).min() > 0
     np.testing.assert_allclose(model.coriolis(q, np.zeros(7)), np.zeros(7), atol=1e-12)
     np.testing.assert_allclose(model.flange_to_frame("probe_tcp")[:3, 3], [0, 0, 0.17], atol=1e-12)
-    with pytest.raises(ValueError):
+    with pytest.raises(TypeError):  # q must have 7 elements
         model.gravity(np.zeros(6))
 
 
