@@ -96,7 +96,10 @@ find_package(pybind11 CONFIG REQUIRED)
 file(GLOB ROBDVT_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cpp/bindings/*.cpp)
 pybind11_add_module(_core ${ROBDVT_BINDING_SOURCES})
 target_link_libraries(_core PRIVATE robdvt_core)
-set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/python/robdvt)
+# Into the package by default; a second build tree can put its own elsewhere and point
+# ROBDVT_CORE_DIR at it (python/robdvt/__init__.py) so that build trees do not overwrite each other.
+set(ROBDVT_CORE_OUTPUT_DIR ${CMAKE_SOURCE_DIR}/python/robdvt CACHE PATH "where robdvt._core is built")
+set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${ROBDVT_CORE_OUTPUT_DIR})
 
 # ---------------------------------------------------------------- tests
 enable_testing()

@@ -5,7 +5,7 @@ SHELL := /bin/bash
 APT_PACKAGES := build-essential cmake pkg-config git iproute2 util-linux \
   libeigen3-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev libmujoco-dev \
   libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java default-jdk-headless \
-  libosmesa6-dev libgl-dev libgtest-dev libbenchmark-dev python3-dev \
+  libosmesa6-dev libgl-dev libglib2.0-dev libqhull-dev libgtest-dev libbenchmark-dev python3-dev \
   python3-ament-package
 VENV := .venv
 PYTHON := $(VENV)/bin/python
@@ -54,6 +54,12 @@ test-cpp:
 # pytest exits 5 when it collected no test: that fails here like any other failure.
 test-python:
 	$(VENV)/bin/pytest -q
+
+# Benchmarks (not tests): each writes out/bench/NAME.json and prints its README table line.
+bench: setup
+	$(PYTHON) bench/bench_loop.py --json $(OUT)/bench/loop.json
+	$(PYTHON) bench/bench_path.py --json $(OUT)/bench/path.json
+	$(PYTHON) bench/bench_render.py --json $(OUT)/bench/render.json
 
 lint: venv
 	$(VENV)/bin/ruff check python tests/python bench

@@ -120,7 +120,7 @@ TEST_F(KdlVsMujoco, ModelHasTheNamesOthersRelyOn) {
     EXPECT_DOUBLE_EQ(model_->jnt_range[2 * j], kPandaQMin[i - 1]);
     EXPECT_DOUBLE_EQ(model_->jnt_range[2 * j + 1], kPandaQMax[i - 1]);
     EXPECT_DOUBLE_EQ(model_->actuator_ctrlrange[2 * a + 1], kPandaTauMax[i - 1]);
-    EXPECT_EQ(model_->dof_armature[model_->jnt_dofadr[j]], 0.0);
+    EXPECT_GT(model_->dof_armature[model_->jnt_dofadr[j]], 0.0);  // rotor inertia, sim only
   }
   for (const char* body :
        {"panda_link0", "panda_link8", "ft_sensor", "probe", "camera_link", "handle"}) {
@@ -163,7 +163,9 @@ TEST_F(KdlVsMujoco, KinematicsAndDynamicsAgreeAtRandomConfigurations) {
 
     kdl_.massMatrix(q, M_kdl);
     mj_fullM(model_, M_mj.data(), data_->qM);
-    err_mass = std::max(err_mass, (M_kdl - M_mj).cwiseAbs().maxCoeff());
+    // MuJoCo's M adds the rotor inertia (armature) on the diagonal; KDL's is the rigid body.
+    const Vector7d armature = Eigen::Map<const Vector7d>(model_->dof_armature);
+    err_mass = std::max(err_mass, (M_kdl + Matrix7d(armature.asDiagonal()) - M_mj).cwiseAbs().maxCoeff());
 
     kdl_.gravity(q, g_kdl);
     const Vector7d gravity_mj = Eigen::Map<const Vector7d>(data_->qfrc_bias);

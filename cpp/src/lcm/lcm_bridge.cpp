@@ -89,7 +89,7 @@ std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int s
 }
 
 LcmBridge::LcmBridge(ControlLoop& loop, const std::string& url)
-    : loop_(loop), samples_(loop.publishQueue()), lcm_(std::make_unique<lcm::LCM>(url)) {
+    : loop_(loop), samples_(loop.attachOutput()), lcm_(std::make_unique<lcm::LCM>(url)) {
   if (!lcm_->good()) {
     throw std::runtime_error("LCM: cannot open provider '" + (url.empty() ? "default" : url) +
                              "' (is there a multicast route? see README)");

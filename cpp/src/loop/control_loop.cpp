@@ -3,6 +3,8 @@
 #include <time.h>
 
 #include <chrono>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "robdvt/loop/faults.h"
@@ -85,19 +87,26 @@ void ControlLoop::tick() {
   ++counters_.ticks;
 }
 
-void ControlLoop::emit(const TickSample& sample) {
-  if (publish_attached_.load(std::memory_order_relaxed) && !publish_queue_.tryPush(sample)) {
-    ++counters_.dropped_samples;
+ControlLoop::SampleQueue& ControlLoop::attachOutput() {
+  if (output_count_ == kMaxOutputs) {
+    throw std::logic_error("ControlLoop: more than " + std::to_string(kMaxOutputs) + " outputs");
   }
-  if (trace_attached_.load(std::memory_order_relaxed) && !trace_queue_.tryPush(sample)) {
-    ++counters_.dropped_samples;
+  outputs_[output_count_] = std::make_unique<SampleQueue>();
+  return *outputs_[output_count_++];
+}
+
+void ControlLoop::emit(const TickSample& sample) {
+  for (int i = 0; i < output_count_; ++i) {
+    if (!outputs_[i]->tryPush(sample)) ++counters_.dropped_samples;
   }
 }
 
 bool ControlLoop::outputsBackedUp() const {
   constexpr std::size_t kHalf = SampleQueue::capacity() / 2;
-  return (publish_attached_ && publish_queue_.size() > kHalf) ||
-         (trace_attached_ && trace_queue_.size() > kHalf);
+  for (int i = 0; i < output_count_; ++i) {
+    if (outputs_[i]->size() > kHalf) return true;
+  }
+  return false;
 }
 
 void ControlLoop::run(double duration, Pacing pacing, const std::atomic<bool>& stop) {

@@ -6,7 +6,7 @@
 namespace robdvt {
 
 TraceWriter::TraceWriter(ControlLoop& loop, const std::string& path)
-    : samples_(loop.traceQueue()), path_(path), file_(std::fopen(path.c_str(), "w")) {
+    : samples_(loop.attachOutput()), path_(path), file_(std::fopen(path.c_str(), "w")) {
   if (!file_) throw std::runtime_error(path + ": cannot open the trace file for writing");
   std::fprintf(file_, "t,tick,mode");
   for (const char* name : {"q", "dq", "tau_cmd", "tau_J", "tau_ext"}) {

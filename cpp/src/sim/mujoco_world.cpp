@@ -45,6 +45,7 @@ std::string MujocoWorld::sceneXml(const Phantom& phantom, const WorldOptions& op
   xml.precision(9);
   xml << "<mujoco model=\"robdvt-" << spec.name << "\">\n"
       << "  <include file=\"" << options.robot_mjcf << "\"/>\n"
+      << "  <visual><quality shadowsize=\"1024\"/></visual>\n"
       << "  <asset>\n"
       << "    <hfield name=\"phantom\" nrow=\"" << grid.nrow << "\" ncol=\"" << grid.ncol
       << "\" size=\"" << grid.size[0] << ' ' << grid.size[1] << ' ' << grid.size[2] << ' '

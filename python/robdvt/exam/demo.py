@@ -24,9 +24,10 @@ HOVER_HEIGHT = 0.03  # m above the skin
 HOLD_SECONDS = 3.0
 
 
-def hover_pose(phantom_path: Path) -> tuple[np.ndarray, np.ndarray]:
+def hover_pose(phantom_path: Path, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Probe pose HOVER_HEIGHT above the middle of the oracle path: z_P into the skin, x_P along
-    the path (the scan direction). Returns (position, quaternion w, x, y, z)."""
+    the path (the scan direction, either way: the one nearer the `current` orientation, w x y z).
+    Returns (position, quaternion w, x, y, z)."""
     phantom = _core.Phantom.from_file(str(phantom_path))
     points, axes, _ = phantom.oracle_path(101)
     middle = len(points) // 2
@@ -35,8 +36,10 @@ def hover_pose(phantom_path: Path) -> tuple[np.ndarray, np.ndarray]:
     x_axis = tangent - tangent.dot(z_axis) * z_axis
     x_axis /= np.linalg.norm(x_axis)
     y_axis = np.cross(z_axis, x_axis)
-    rotation = np.column_stack([x_axis, y_axis, z_axis])
-    return points[middle] - HOVER_HEIGHT * z_axis, quaternion_from_matrix(rotation)
+    candidates = [quaternion_from_matrix(np.column_stack([sign * x_axis, sign * y_axis, z_axis]))
+                  for sign in (1.0, -1.0)]
+    nearest = max(candidates, key=lambda q: abs(float(q @ current)))
+    return points[middle] - HOVER_HEIGHT * z_axis, nearest
 
 
 def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
@@ -48,12 +51,12 @@ def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
 def run_demo(phantom: Path, out: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     trace_path = out / "trace.csv"
-    position, orientation = hover_pose(phantom)
-    print(f"demo: target probe pose {np.round(position, 4)} m, q = {np.round(orientation, 4)}")
     with ControllerProcess(phantom, trace=trace_path) as controller:
         client = ControllerClient()
         client.wait_for_controller()
-        print("demo: controller up; MOVE above the arm")
+        position, orientation = hover_pose(phantom, np.asarray(client.state.orientation))
+        print(f"demo: controller up; MOVE the probe to {np.round(position, 4)} m, "
+              f"q = {np.round(orientation, 4)}")
         client.command_and_wait("MOVE", 30.0, position=position, orientation=orientation)
         print(f"demo: arrived; HOLD for {HOLD_SECONDS:g} s")
         client.command_and_wait("HOLD", 5.0)
@@ -157,7 +160,8 @@ def render_pictures(phantom: Path, q: np.ndarray, out: Path) -> None:
 
     world = _core.World(str(phantom))
     world.set_configuration(q)
-    rgb, _ = world.render()
+    rgb, _ = world.render(lookat=np.array([0.42, 0.0, 0.12]), distance=1.5, azimuth=135.0,
+                          elevation=-28.0)
     plt.imsave(out / "scene.png", rgb)
     rgb, _ = world.render(camera="wrist_camera")
     plt.imsave(out / "wrist_camera.png", rgb)

@@ -8,8 +8,10 @@
 // attached output queue is more than half full, so recordings are never lost.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
+#include <memory>
 
 #include "robdvt/control/safety_filter.h"
 #include "robdvt/core/spsc_queue.h"
@@ -53,10 +55,14 @@ class ControlLoop {
 
   ControlLoop(RobotInterface& robot, KdlModel& model, const ControllerConfig& config);
 
-  // Producer: the LCM bridge thread. Consumers: the bridge and the trace writer, once attached.
+  static constexpr int kMaxOutputs = 4;
+
+  // Producer: the LCM bridge thread.
   CommandInbox& inbox() { return inbox_; }
-  SampleQueue& publishQueue() { publish_attached_ = true; return publish_queue_; }
-  SampleQueue& traceQueue() { trace_attached_ = true; return trace_queue_; }
+  // A new output queue that receives every tick's sample from now on (LCM bridge, trace writer,
+  // sensor thread, ...). Call before run(), from the thread that will run the loop; its single
+  // consumer is the caller's thread of choice. Throws std::logic_error beyond kMaxOutputs.
+  SampleQueue& attachOutput();
 
   // One control tick (real-time safe).
   void tick();
@@ -79,10 +85,8 @@ class ControlLoop {
   ExamStateMachine machine_;
   SafetyFilter safety_;
   CommandInbox inbox_;
-  SampleQueue publish_queue_;
-  SampleQueue trace_queue_;
-  std::atomic<bool> publish_attached_{false};
-  std::atomic<bool> trace_attached_{false};
+  std::array<std::unique_ptr<SampleQueue>, kMaxOutputs> outputs_;
+  int output_count_ = 0;
   TickKinematics kinematics_;
   TimingHistogram compute_times_;
   TimingHistogram step_times_;
