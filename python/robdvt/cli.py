@@ -13,6 +13,7 @@ import sys
 COMMAND_MODULES = [
     "robdvt.exam.demo",
     "robdvt.bench.loop",
+    "robdvt.path.commands",
 ]
 
 

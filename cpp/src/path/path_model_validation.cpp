@@ -87,7 +87,10 @@ std::optional<std::string> checkPathModelStructure(const PathModelData& data) {
 std::optional<std::string> validatePathModel(const PathModelData& data, const WorkspaceBox& workspace) {
   if (auto problem = checkPathModelStructure(data)) return problem;
   const PathModel model(data);
+  // Leaving the workspace is reported first; then the parameterisation, then the length.
   double length = 0.0;
+  double worst_ratio = 0.0;
+  double worst_ratio_s = 0.0;
   Eigen::Vector3d previous = Eigen::Vector3d::Zero();
   for (int k = 0; k < kPathValidationSamples; ++k) {
     const double s = static_cast<double>(k) / (kPathValidationSamples - 1);
@@ -101,13 +104,18 @@ std::optional<std::string> validatePathModel(const PathModelData& data, const Wo
              format("[%.3f, %.3f] × ", workspace.min.y(), workspace.max.y()) +
              format("[%.3f, %.3f] m", workspace.min.z(), workspace.max.z());
     }
-    const double speed_ratio = dp.norm() / data.path_length;
-    if (speed_ratio > kPathMaxSpeedRatio) {
-      return "path: not parameterised by arc length: " +
-             format("|dF_p/ds| = %.3g × path_length at s = %.4f (limit %g)", speed_ratio, s, kPathMaxSpeedRatio);
+    const double ratio = dp.norm() / data.path_length;
+    if (ratio > worst_ratio) {
+      worst_ratio = ratio;
+      worst_ratio_s = s;
     }
     if (k > 0) length += (p - previous).norm();
     previous = p;
+  }
+  if (worst_ratio > kPathMaxSpeedRatio) {
+    return "path: not parameterised by arc length: " +
+           format("|dF_p/ds| = %.3g × path_length at s = %.4f (limit %g)", worst_ratio, worst_ratio_s,
+                  kPathMaxSpeedRatio);
   }
   if (std::abs(length - data.path_length) > kPathLengthTolerance * data.path_length) {
     return "field 'path_length': " +

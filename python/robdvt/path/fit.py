@@ -1,0 +1,398 @@
+"""Arc-length 6D path fitting (paper Sec. IV-A, Alg. 1), producing a `robdvt._core.PathModel`.
+
+Steps, all vectorised over the samples:
+
+1. Linear resampling: every gap between consecutive waypoints longer than the spacing gets evenly
+   spaced points (spacing `delta_p`, 1 mm, or finer on short paths so that each orientation kernel
+   sees `min_samples_per_kernel` samples).
+2. Normalised arc length s (Eq. 3 with distances, not squared distances) and path length s_N.
+3. Position: F_p(s) per Eq. 6 by locally weighted regression, axis by axis.
+4. Arc-length re-parameterisation (ours): s and s_N are re-measured along the fitted curve and the
+   position refitted, so that noisy waypoints, whose zigzag inflates the polyline length, still give
+   s = normalised arc length and the true s_N (the controller's scan speed is v_s = s_N·ds/dt).
+5. Frames at the waypoints: z = probe axis, x = the local tangent of F_p projected
+   perpendicular to z, y = z × x. (The authors' code took the direction to the end point instead.)
+   The tangent is the derivative at s of the parabola through F_p at s − Δc, s, s + Δc (Δc the
+   position-kernel spacing; shifted inwards at the ends): differences over whole kernel spacings
+   cancel the small periodic ripple that normalised kernels put on dF_p/ds, which would otherwise
+   wobble the probe about its axis by up to ~1° on curved paths.
+6. Slerp of the waypoint orientations onto the resampled points, sign continuity, e_Q =
+   2·log(Q_g ⊗ conj(Q)) about the goal Q_g (the last orientation), and F_Q(s) per Eq. 8 by locally
+   weighted regression.
+
+Locally weighted regression is the paper's: each weight is the ψ_i-weighted least-squares fit of
+f ≈ w_i·M(s). One pass smooths curved paths by up to 0.15 mm and 1.5°, so further passes fit the
+residual the same way, up to `lwr_passes` in all (1 reproduces the paper's single pass). Passes are
+iterative regularisation: on noisy waypoints each one also fits more noise, so they stop as soon as
+the residual at the waypoints is down to the noise level estimated from the waypoints themselves
+(the discrepancy principle); clean waypoints get every pass, noisy ones the paper's smoothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robdvt import _core
+
+DUPLICATE_DISTANCE = 1e-7  # m: consecutive waypoints closer than this are one waypoint
+PARALLEL_SINE = 1e-3  # |sin| between probe axis and tangent below which no frame is defined
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Parameters of Alg. 1 (defaults: the paper's, h = 3, theta = 3.5, 41/81 kernels)."""
+
+    delta_p: float = 1e-3  # m, resampling distance threshold
+    position_kernels: int = 41
+    orientation_kernels: int = 81
+    h: float = 3.0
+    theta: float = 3.5
+    modulation_a: float = 2.0
+    lwr_passes: int = 3  # at most; fewer on noisy waypoints (see the module docstring)
+    # Residual/noise ratio at which LWR passes stop (0: never stop early). noise_level() sees only
+    # the noise across the path (noise along it moves s with the point), √(2/3) of it, so a fit
+    # down to pure noise has a ratio ≈ 1.2.
+    discrepancy_factor: float = 1.25
+    arc_length_passes: int = 1
+    min_samples_per_kernel: float = 3.0
+
+
+@dataclass
+class PathFit:
+    """A fitted model with the samples it was fitted to (for plots and diagnostics)."""
+
+    model: _core.PathModel
+    s: np.ndarray  # (K,) normalised arc length of the resampled samples
+    points: np.ndarray  # (K, 3) resampled positions, m
+    quaternions: np.ndarray  # (K, 4) target orientations of the samples, w x y z
+    waypoint_s: np.ndarray  # (N,) s of the waypoints kept (consecutive duplicates dropped)
+    waypoint_quaternions: np.ndarray  # (N, 4) frames built at the waypoints, w x y z
+    polyline_length: float  # m, length of the waypoint polyline (Eq. 3 before re-parameterisation)
+
+
+def fit_path(
+    points: np.ndarray,
+    axes: np.ndarray,
+    *,
+    source: str = "coarse",
+    model_id: int = 0,
+    settings: FitSettings | None = None,
+) -> _core.PathModel:
+    """Fits the 6D path model to waypoints (N, 3) in B (m) and probe-axis vectors (N, 3)."""
+    return fit_path_samples(points, axes, source=source, model_id=model_id, settings=settings).model
+
+
+def fit_path_samples(
+    points: np.ndarray,
+    axes: np.ndarray,
+    *,
+    source: str = "coarse",
+    model_id: int = 0,
+    settings: FitSettings | None = None,
+) -> PathFit:
+    """As fit_path, also returning the resampled samples and their target orientations."""
+    cfg = settings or FitSettings()
+    waypoints, probe_axes = _checked_waypoints(points, axes)
+    gaps = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    polyline_length = float(gaps.sum())
+    if polyline_length < _core.PATH_MIN_LENGTH:
+        raise ValueError(
+            f"waypoints span {polyline_length * 1e3:.2f} mm, less than the minimum path length"
+        )
+    spacing = min(
+        cfg.delta_p, polyline_length / ((cfg.orientation_kernels - 1) * cfg.min_samples_per_kernel)
+    )
+    pieces = np.maximum(np.ceil(gaps / spacing).astype(np.int64), 1)
+    segment, fraction, first = _resampling(pieces)
+    samples = waypoints[segment] + fraction[:, None] * (waypoints[segment + 1] - waypoints[segment])
+    samples = np.vstack([samples, waypoints[-1]])
+
+    chords = np.linalg.norm(np.diff(samples, axis=0), axis=1)
+    s, path_length = _normalised_cumulative(chords)
+    position_layout = _core.PathKernelLayout(cfg.position_kernels, cfg.h, cfg.theta)
+    orientation_layout = _core.PathKernelLayout(cfg.orientation_kernels, cfg.h, cfg.theta)
+    position_noise = cfg.discrepancy_factor * noise_level(s[first], waypoints)
+    position_weights = lwr_fit(
+        s, samples, position_layout, cfg.modulation_a, cfg.lwr_passes, first, position_noise
+    )
+    data = _core.PathModelData()
+    data.id = model_id
+    data.source = source
+    data.modulation_a = cfg.modulation_a
+    data.position_kernels = position_layout
+    data.orientation_kernels = orientation_layout
+    data.weights_orientation = np.zeros((3, cfg.orientation_kernels))
+    data.x0 = samples[0]
+    data.xg = samples[-1]
+    data.path_length = path_length
+    data.weights_position = position_weights
+    model = _core.PathModel(data)
+    for _ in range(cfg.arc_length_passes):
+        fitted = model.position(s)
+        s, data.path_length = _normalised_cumulative(
+            np.linalg.norm(np.diff(fitted, axis=0), axis=1)
+        )
+        data.weights_position = lwr_fit(
+            s, samples, position_layout, cfg.modulation_a, cfg.lwr_passes, first, position_noise
+        )
+        model = _core.PathModel(data)
+
+    waypoint_s = s[first]
+    tangents = kernel_scale_tangent(model, waypoint_s)
+    frames = probe_frames(tangents, probe_axes)
+    waypoint_q = sign_continuous(matrix_to_quaternion(frames))
+    quaternions = np.vstack(
+        [slerp(waypoint_q[segment], waypoint_q[segment + 1], fraction), waypoint_q[-1]]
+    )
+    goal = quaternions[-1]
+    e_q = 2.0 * quaternion_log(quaternion_multiply(goal, quaternion_conjugate(quaternions)))
+    orientation_noise = cfg.discrepancy_factor * noise_level(s[first], e_q[first])
+    data.weights_orientation = lwr_fit(
+        s, e_q, orientation_layout, cfg.modulation_a, cfg.lwr_passes, first, orientation_noise
+    )
+    data.eq0 = e_q[0]
+    data.eqg = e_q[-1]
+    data.qg = goal
+    return PathFit(
+        model=_core.PathModel(data),
+        s=s,
+        points=samples,
+        quaternions=quaternions,
+        waypoint_s=waypoint_s,
+        waypoint_quaternions=waypoint_q,
+        polyline_length=polyline_length,
+    )
+
+
+def _checked_waypoints(points: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    p = np.asarray(points, dtype=float)
+    a = np.asarray(axes, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"points: expected shape (N, 3), got {p.shape}")
+    if a.shape != p.shape:
+        raise ValueError(f"axes: expected shape {p.shape} like the points, got {a.shape}")
+    for name, values in (("points", p), ("axes", a)):
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if bad.size:
+            raise ValueError(f"{name}: waypoint {bad[0]} is not finite")
+    norms = np.linalg.norm(a, axis=1)
+    if (bad := np.flatnonzero(norms < 1e-9)).size:
+        raise ValueError(f"axes: waypoint {bad[0]} has a zero probe-axis vector")
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > DUPLICATE_DISTANCE])
+    p, a, norms = p[keep], a[keep], norms[keep]
+    if len(p) < 2:
+        raise ValueError("points: need at least two distinct waypoints")
+    return p, a / norms[:, None]
+
+
+def _resampling(pieces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segment index and fraction of every resampled point (the last waypoint excluded), and the
+    index of each waypoint among the resampled points."""
+    starts = np.concatenate([[0], np.cumsum(pieces)])
+    segment = np.repeat(np.arange(len(pieces)), pieces)
+    fraction = (np.arange(starts[-1]) - starts[segment]) / pieces[segment]
+    return segment, fraction, starts
+
+
+def _normalised_cumulative(lengths: np.ndarray) -> tuple[np.ndarray, float]:
+    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
+    total = float(cumulative[-1])
+    s = cumulative / total
+    s[-1] = 1.0
+    return s, total
+
+
+def kernel_activations(s: np.ndarray, layout: _core.PathKernelLayout) -> np.ndarray:
+    """ψ_i(s) of path_model.h, shape (len(s), count)."""
+    spacing = 1.0 / (layout.count - 1)
+    width = layout.h / (spacing * spacing)
+    radius = layout.theta / np.sqrt(width)
+    d = s[:, None] - np.arange(layout.count)[None, :] * spacing
+    psi = np.exp(-0.5 * width * d * d)
+    psi[np.abs(d) > radius] = 0.0
+    return psi
+
+
+def modulation(s: np.ndarray, a: float) -> np.ndarray:
+    """M(s) = s·(1 − exp(−a·(1 − s)))."""
+    return s * (1.0 - np.exp(-a * (1.0 - s)))
+
+
+def noise_level(s: np.ndarray, values: np.ndarray) -> float:
+    """Robust RMS noise (3D norm) of values (N, 3) sampled at increasing s, from each interior
+    sample's deviation from the chord of its two neighbours (a smooth curve deviates by ~κ·δ²/2,
+    micrometres at 1 mm spacing). The deviation's variance is σ²·(1 + α² + β²) per axis, α + β = 1
+    the chord weights; the median of a χ²(3) variable is 2.366."""
+    if len(values) < 3:
+        return 0.0
+    before, after = s[1:-1] - s[:-2], s[2:] - s[1:-1]
+    span = np.where(before + after > 0.0, before + after, 1.0)
+    alpha, beta = after / span, before / span
+    chord = alpha[:, None] * values[:-2] + beta[:, None] * values[2:]
+    deviation = np.sum((values[1:-1] - chord) ** 2, axis=1) / (1.0 + alpha**2 + beta**2)
+    return float(np.sqrt(3.0 * np.median(deviation) / 2.366))
+
+
+def lwr_fit(
+    s: np.ndarray,
+    values: np.ndarray,
+    layout: _core.PathKernelLayout,
+    a: float,
+    passes: int,
+    checkpoints: np.ndarray | None = None,
+    noise: float = 0.0,
+) -> np.ndarray:
+    """Weights (3, count) of u(s) = M(s)·Σψw/Σψ for values (K, 3) ≈ (1 − s)·v_0 + s·v_g + u(s).
+
+    Each pass is the paper's LWR on the current residual: w_i += Σ ψ_i ξ r / Σ ψ_i ξ², ξ = M(s).
+    After a pass, the fit stops once the RMS residual (3D norm) at the samples `checkpoints` (the
+    waypoints) is within `noise`.
+    """
+    if passes < 1:
+        raise ValueError(f"lwr_passes: must be ≥ 1, got {passes}")
+    target = values - (1.0 - s)[:, None] * values[0] - s[:, None] * values[-1]
+    psi = kernel_activations(s, layout)
+    xi = modulation(s, a)
+    basis = psi * (xi / psi.sum(axis=1))[:, None]
+    denominator = psi.T @ (xi * xi)
+    if (empty := np.flatnonzero(denominator <= 0.0)).size:
+        raise ValueError(f"kernel {empty[0]} of {layout.count} has no samples: too few waypoints")
+    weights = np.zeros((layout.count, 3))
+    at = slice(None) if checkpoints is None else checkpoints
+    residual = target
+    for _ in range(passes):
+        weights += (psi.T @ (xi[:, None] * residual)) / denominator[:, None]
+        residual = target - basis @ weights
+        if np.sqrt(np.mean(np.sum(residual[at] ** 2, axis=1))) <= noise:
+            break
+    return weights.T.copy()
+
+
+def kernel_scale_tangent(model: _core.PathModel, s: np.ndarray) -> np.ndarray:
+    """Unit tangent of F_p at s, from the parabola through F_p(c − Δc), F_p(c), F_p(c + Δc), with
+    c = s clamped to [Δc, 1 − Δc] and Δc the position-kernel spacing."""
+    step = 1.0 / (model.position_kernel_count - 1)
+    centre = np.clip(s, step, 1.0 - step)
+    before, middle, after = (model.position(centre + k * step) for k in (-1.0, 0.0, 1.0))
+    offset = (s - centre)[:, None]
+    tangent = (after - before) / (2.0 * step) + offset * (after - 2.0 * middle + before) / step**2
+    return tangent / np.linalg.norm(tangent, axis=1)[:, None]
+
+
+def probe_frames(tangents: np.ndarray, probe_axes: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3), columns x, y, z: z the probe axis, x the tangent made
+    perpendicular to z, y = z × x (right-handed)."""
+    z = probe_axes / np.linalg.norm(probe_axes, axis=1)[:, None]
+    y = np.cross(z, tangents)
+    sine = np.linalg.norm(y, axis=1)
+    if (bad := np.flatnonzero(sine < PARALLEL_SINE)).size:
+        raise ValueError(f"axes: waypoint {bad[0]}: the probe axis is parallel to the path tangent")
+    y /= sine[:, None]
+    x = np.cross(y, z)
+    return np.stack([x, y, z], axis=2)
+
+
+def matrix_to_quaternion(rotations: np.ndarray) -> np.ndarray:
+    """Unit quaternions (N, 4), w x y z, of rotation matrices (N, 3, 3) (Shepperd's method)."""
+    r = rotations
+    trace = np.trace(r, axis1=1, axis2=2)
+    diagonal = np.stack([trace, r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]], axis=1)
+    pivot = np.argmax(diagonal, axis=1)
+    q = np.empty((len(r), 4))
+    rows = np.arange(len(r))
+    q[:, 0] = np.select(
+        [pivot == 0, pivot == 1, pivot == 2, pivot == 3],
+        [1.0 + trace, r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]],
+    )
+    q[:, 1] = np.select(
+        [pivot == 0, pivot == 1, pivot == 2, pivot == 3],
+        [
+            r[:, 2, 1] - r[:, 1, 2],
+            1.0 + 2.0 * r[:, 0, 0] - trace,
+            r[:, 0, 1] + r[:, 1, 0],
+            r[:, 0, 2] + r[:, 2, 0],
+        ],
+    )
+    q[:, 2] = np.select(
+        [pivot == 0, pivot == 1, pivot == 2, pivot == 3],
+        [
+            r[:, 0, 2] - r[:, 2, 0],
+            r[:, 0, 1] + r[:, 1, 0],
+            1.0 + 2.0 * r[:, 1, 1] - trace,
+            r[:, 1, 2] + r[:, 2, 1],
+        ],
+    )
+    q[:, 3] = np.select(
+        [pivot == 0, pivot == 1, pivot == 2, pivot == 3],
+        [
+            r[:, 1, 0] - r[:, 0, 1],
+            r[:, 0, 2] + r[:, 2, 0],
+            r[:, 1, 2] + r[:, 2, 1],
+            1.0 + 2.0 * r[:, 2, 2] - trace,
+        ],
+    )
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    return q * np.where(q[rows, 0] < 0.0, -1.0, 1.0)[:, None]
+
+
+def sign_continuous(q: np.ndarray) -> np.ndarray:
+    """Flips quaternions so that consecutive ones lie in the same hemisphere (q·q_prev ≥ 0)."""
+    flips = np.concatenate([[1.0], np.where(np.sum(q[1:] * q[:-1], axis=1) < 0.0, -1.0, 1.0)])
+    return q * np.cumprod(flips)[:, None]
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Row-wise spherical linear interpolation of unit quaternions (same hemisphere)."""
+    cosine = np.clip(np.sum(q0 * q1, axis=1), -1.0, 1.0)
+    angle = np.arccos(cosine)
+    sine = np.sin(angle)
+    near = sine < 1e-9
+    safe = np.where(near, 1.0, sine)
+    a = np.where(near, 1.0 - t, np.sin((1.0 - t) * angle) / safe)
+    b = np.where(near, t, np.sin(t * angle) / safe)
+    q = a[:, None] * q0 + b[:, None] * q1
+    return q / np.linalg.norm(q, axis=1)[:, None]
+
+
+def quaternion_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product, w x y z, broadcasting over leading dimensions."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b), -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+def quaternion_conjugate(q: np.ndarray) -> np.ndarray:
+    return np.asarray(q) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quaternion_log(q: np.ndarray) -> np.ndarray:
+    """log of unit quaternions (N, 4): atan2(|v|, w)·v/|v| (the paper's arccos(w)·v/|v|, robust
+    near the identity), zero at the identity."""
+    v = q[:, 1:]
+    norm = np.linalg.norm(v, axis=1)
+    angle = np.arctan2(norm, q[:, 0])
+    scale = np.where(norm > 0.0, angle / np.where(norm > 0.0, norm, 1.0), 0.0)
+    return v * scale[:, None]
+
+
+def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4), w x y z."""
+    w, x, y, z = np.moveaxis(np.asarray(q), -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=-2,
+    )

@@ -1,0 +1,166 @@
+"""Reference paths with known geometry, and the errors of a fitted model against them.
+
+Each path is an analytic curve p(t), t in [0, 1], with its tangent and the probe axis (into the
+surface), inside the default workspace box:
+
+- straight: 0.31 m line, probe tilted 10° from vertical,
+- arc: 90° circular arc of radius 0.2 m in a horizontal plane, probe vertical (the frame turns
+  90° about z; the direction to the end point is 45° off the tangent at the ends),
+- s_curve: one full period of ±15 mm lateral sine across the top of a 45 mm-radius cylinder (an
+  arm), 0.3 m along it, probe along the inward surface normal (tilting ±19°).
+
+Errors are measured against the noise-free curve, sampled every ≈15 µm: the position error is the
+larger of the two directed distances (model → curve, curve → model) and the orientation error is
+the angle between F_Q(s) and the true frame (x = tangent ⊥ probe axis, z = probe axis) at the curve
+point closest to F_p(s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from robdvt import _core
+from robdvt.path.fit import matrix_to_quaternion, probe_frames
+
+TRUTH_SAMPLES = 20001
+MODEL_SAMPLES = 2001
+
+
+@dataclass(frozen=True)
+class ReferencePath:
+    name: str
+    position: Callable[[np.ndarray], np.ndarray]  # t (N,) -> (N, 3), m, B
+    tangent: Callable[[np.ndarray], np.ndarray]  # t (N,) -> (N, 3), dp/dt
+    axis: Callable[[np.ndarray], np.ndarray]  # t (N,) -> (N, 3), unit probe axis
+
+    def waypoints(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """`count` noise-free waypoints at evenly spaced t, and their probe axes."""
+        t = np.linspace(0.0, 1.0, count)
+        return self.position(t), self.axis(t)
+
+    def noisy_waypoints(
+        self, count: int, sigma: float, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Waypoints with isotropic Gaussian noise (σ per axis, m) on every point but the first
+        and the last, which are the operator's start and end marks and are taken as exact."""
+        points, axes = self.waypoints(count)
+        noise = rng.normal(0.0, sigma, points.shape)
+        noise[[0, -1]] = 0.0
+        return points + noise, axes
+
+    def frames(self, t: np.ndarray) -> np.ndarray:
+        """True probe orientations (N, 4), w x y z."""
+        tangent = self.tangent(t)
+        return matrix_to_quaternion(
+            probe_frames(tangent / np.linalg.norm(tangent, axis=1)[:, None], self.axis(t))
+        )
+
+
+def _straight() -> ReferencePath:
+    start = np.array([0.42, -0.15, 0.10])
+    end = np.array([0.50, 0.15, 0.13])
+    axis = np.array([np.sin(np.radians(10.0)), 0.0, -np.cos(np.radians(10.0))])
+    return ReferencePath(
+        "straight",
+        lambda t: start + t[:, None] * (end - start),
+        lambda t: np.tile(end - start, (len(t), 1)),
+        lambda t: np.tile(axis, (len(t), 1)),
+    )
+
+
+def _arc() -> ReferencePath:
+    centre = np.array([0.32, -0.10, 0.10])
+    radius = 0.2
+    sweep = np.pi / 2
+
+    def position(t: np.ndarray) -> np.ndarray:
+        phi = sweep * t
+        return centre + radius * np.column_stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)])
+
+    def tangent(t: np.ndarray) -> np.ndarray:
+        phi = sweep * t
+        return radius * sweep * np.column_stack([-np.sin(phi), np.cos(phi), np.zeros_like(phi)])
+
+    return ReferencePath("arc", position, tangent, lambda t: np.tile([0.0, 0.0, -1.0], (len(t), 1)))
+
+
+def _s_curve() -> ReferencePath:
+    axis_point = np.array([0.50, 0.0, 0.05])  # cylinder axis along y through this point
+    radius, amplitude, y0, length = 0.045, 0.015, -0.15, 0.30
+
+    def lateral(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return amplitude * np.sin(2 * np.pi * t), amplitude * 2 * np.pi * np.cos(2 * np.pi * t)
+
+    def position(t: np.ndarray) -> np.ndarray:
+        x, _ = lateral(t)
+        return np.column_stack(
+            [axis_point[0] + x, y0 + length * t, axis_point[2] + np.sqrt(radius**2 - x**2)]
+        )
+
+    def tangent(t: np.ndarray) -> np.ndarray:
+        x, dx = lateral(t)
+        return np.column_stack([dx, np.full_like(t, length), -x * dx / np.sqrt(radius**2 - x**2)])
+
+    def axis(t: np.ndarray) -> np.ndarray:
+        p = position(t)
+        outward = np.column_stack(
+            [p[:, 0] - axis_point[0], np.zeros_like(t), p[:, 2] - axis_point[2]]
+        )
+        return -outward / np.linalg.norm(outward, axis=1)[:, None]
+
+    return ReferencePath("s_curve", position, tangent, axis)
+
+
+REFERENCE_PATHS = {path.name: path for path in (_straight(), _arc(), _s_curve())}
+
+
+@dataclass(frozen=True)
+class PathErrors:
+    max_pos_err_mm: float
+    max_ori_err_deg: float
+    endpoint_err_mm: float  # max over both ends of |F_p − given end waypoint|
+    path_length_err_mm: float  # s_N − true curve length
+
+
+def path_errors(
+    model: _core.PathModel, reference: ReferencePath, start: np.ndarray, end: np.ndarray
+) -> PathErrors:
+    """Errors of `model` against the noise-free `reference`; start/end are the given end waypoints."""
+    t = np.linspace(0.0, 1.0, TRUTH_SAMPLES)
+    truth = reference.position(t)
+    truth_frames = reference.frames(t)
+    s = np.linspace(0.0, 1.0, MODEL_SAMPLES)
+    fitted = model.position(s)
+    fitted_frames = model.orientation(s)
+
+    model_to_curve, nearest = _distance_to_polyline(truth, fitted)
+    curve_to_model = np.linalg.norm(model.position(model.closest_s(truth)) - truth, axis=1)
+    cosine = np.abs(np.sum(fitted_frames * truth_frames[nearest], axis=1))
+    angle = 2.0 * np.arccos(np.clip(cosine, 0.0, 1.0))
+    true_length = float(np.linalg.norm(np.diff(truth, axis=0), axis=1).sum())
+    endpoint = max(np.abs(fitted[0] - start).max(), np.abs(fitted[-1] - end).max())
+    return PathErrors(
+        max_pos_err_mm=1e3 * float(max(model_to_curve.max(), curve_to_model.max())),
+        max_ori_err_deg=float(np.degrees(angle.max())),
+        endpoint_err_mm=1e3 * float(endpoint),
+        path_length_err_mm=1e3 * (model.path_length - true_length),
+    )
+
+
+def _distance_to_polyline(
+    vertices: np.ndarray, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance of each point to the polyline and the index of its nearest vertex."""
+    _, nearest = cKDTree(vertices).query(points)
+    best = np.full(len(points), np.inf)
+    for offset in (-1, 0):  # the two segments around the nearest vertex
+        a = vertices[np.clip(nearest + offset, 0, len(vertices) - 2)]
+        b = vertices[np.clip(nearest + offset + 1, 1, len(vertices) - 1)]
+        ab = b - a
+        u = np.clip(np.sum((points - a) * ab, axis=1) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(a + u[:, None] * ab - points, axis=1))
+    return best, nearest
