@@ -19,8 +19,15 @@ CartesianImpedanceOutput cartesianImpedanceTorque(const CartesianImpedanceInput&
   const Jacobian& J = *input.jacobian;
   CartesianImpedanceOutput output;
   output.pose_error = poseError(input.current, input.desired);
-  const Vector6d wrench = -gains.stiffness.cwiseProduct(output.pose_error) -
-                          gains.damping.cwiseProduct(input.twist - input.desired_twist);
+  const Eigen::Matrix3d R = input.current.orientation.toRotationMatrix();
+  const Vector6d velocity_error = input.twist - input.desired_twist;
+  Vector6d wrench;
+  for (int block = 0; block < 6; block += 3) {
+    const Eigen::Vector3d error_P = R.transpose() * output.pose_error.segment<3>(block);
+    const Eigen::Vector3d rate_P = R.transpose() * velocity_error.segment<3>(block);
+    wrench.segment<3>(block) = -R * (gains.stiffness.segment<3>(block).cwiseProduct(error_P) +
+                                     gains.damping.segment<3>(block).cwiseProduct(rate_P));
+  }
   const Matrix6d JJt = J * J.transpose() + kRegularisation * Matrix6d::Identity();
   const Eigen::Matrix<double, 6, kDof> J_transpose_pinv_t = JJt.ldlt().solve(J);
   const Matrix7d nullspace = Matrix7d::Identity() - J.transpose() * J_transpose_pinv_t;

@@ -9,6 +9,8 @@
 namespace robdvt {
 
 struct CartesianImpedanceGains {
+  // Diagonal in the probe frame P (x_P, y_P, z_P), so an axis-specific stiffness (e.g. a soft
+  // probe axis) follows the probe; isotropic gains are the same in any frame.
   Vector6d stiffness;            // [N/m ×3, N·m/rad ×3], on x_e = [p − p_d; e_o]
   Vector6d damping;              // [N·s/m ×3, N·m·s/rad ×3]
   Vector7d nullspace_stiffness;  // N·m/rad
@@ -36,7 +38,8 @@ struct CartesianImpedanceOutput {
   Vector6d pose_error;             // x_e, in B
 };
 
-// tau = Jᵀ(−K x_e − D (ẋ − ẋ_d)) + N (K_n (q_n − q) − D_n dq) + c,  N = I − Jᵀ (J Jᵀ)⁻¹ J.
+// tau = Jᵀ(−K x_e − D (ẋ − ẋ_d)) + N (K_n (q_n − q) − D_n dq) + c,  N = I − Jᵀ (J Jᵀ)⁻¹ J,
+// with K = blockdiag(R K_t Rᵀ, R K_r Rᵀ), R = R_B_P (D likewise).
 CartesianImpedanceOutput cartesianImpedanceTorque(const CartesianImpedanceInput& input,
                                                   const CartesianImpedanceGains& gains);
 

@@ -1,0 +1,89 @@
+// Velocity-based force laws along the probe axis n_z (paper Sec. III-B/C, Eq. 2–5) and the
+// baselines they are compared with. Pure, real-time safe. Sign convention: e_f = f − f_d (N);
+// a positive velocity moves the desired position along +n_z, i.e. into the tissue (m/s).
+#pragma once
+
+namespace robdvt {
+
+// Bounded-barrier-Lyapunov error transform of Eq. 2:
+//   ε_f = |e_f| k_n T(z) z,  z = tanh(k_h · clamp(e_f, ±k_c) / k_c),
+//   T(z) = (k_h k_s² / k_c) (1 − z²) / (1 − k_s² z²)²,
+// with k_n, k_h from k_s through ζ = sqrt((3k_s − sqrt(4 − 3k_s²)) / (2k_s)).
+class BoundedBarrierTransform {
+ public:
+  BoundedBarrierTransform(double k_c, double k_s);  // k_c > 0 (N), k_s in (0, 1)
+  double operator()(double e_f) const;               // ε_f, N; odd, and = e_f for |e_f| ≥ k_c
+  double kC() const { return k_c_; }
+  double kN() const { return k_n_; }
+  double kH() const { return k_h_; }
+  double zeta() const { return zeta_; }
+  double shape(double z) const;  // T(z)
+
+ private:
+  double k_c_;
+  double k_s_;
+  double zeta_;
+  double k_h_;
+  double k_n_;
+};
+
+// Log-type barrier-Lyapunov transform of the "constrained" baseline (Halt et al. 2019 style):
+// ε = e·k_c² / (k_c² − e²) with e clipped to ±clip (< k_c) for the feasibility condition.
+double logBarrierTransform(double e_f, double k_c, double clip);
+
+enum class ForceControllerType { kProposed, kConstrained, kImpedance, kFundamental };
+
+const char* forceControllerName(ForceControllerType type);
+
+struct ForceLawParams {
+  double k_c = 0.4;       // N, error constraint (proposed and constrained)
+  double k_s = 0.99;      // derivative shaping of Eq. 2
+  double k_mf = 0.008;    // m/s per N, gain on the transformed error
+  double k_f = 0.0065;    // m/s per N, gain on the raw error
+  double constrained_clip = 0.38;  // N, error clip of the constrained baseline
+  double fundamental_gain = 0.005; // m/s per N, k of the fundamental baseline
+};
+
+// v_f' for a velocity-type controller (not kImpedance, which has no force loop): Eq. 3 for
+// kProposed, the same law with the log-barrier transform for kConstrained, −k e_f for
+// kFundamental. m/s along n_z.
+class ForceLaw {
+ public:
+  ForceLaw(ForceControllerType type, const ForceLawParams& params);
+  double velocity(double e_f) const;
+  ForceControllerType type() const { return type_; }
+
+ private:
+  ForceControllerType type_;
+  ForceLawParams params_;
+  BoundedBarrierTransform transform_;
+};
+
+// Contact-establishment filter of Eq. 4: α̇ + f_high k_α α = k_α Clamp(f, f_low, f_high),
+// Clamp = 0 below f_low, f inside, f_high above; α ∈ [0, 1] rises to 1 once f ≥ f_high with time
+// constant 1/(k_α f_high). Integrated exactly over each period (stable for any period).
+struct ContactFilterParams {
+  double f_low = 1.0;    // N
+  double f_high = 2.0;   // N
+  double k_alpha = 10.0; // 1/(N·s)
+};
+
+class ContactEstablishmentFilter {
+ public:
+  explicit ContactEstablishmentFilter(const ContactFilterParams& params) : params_(params) {}
+  double update(double f, double dt);  // returns the new α
+  double alpha() const { return alpha_; }
+  void reset(double alpha = 0.0) { alpha_ = alpha; }
+  static double clampForce(double f, double f_low, double f_high);
+
+ private:
+  ContactFilterParams params_;
+  double alpha_ = 0.0;
+};
+
+// Eq. 5: v_f = α v_f' + (1 − α) v_0.
+inline double blendedForceVelocity(double alpha, double v_prime, double v_approach) {
+  return alpha * v_prime + (1.0 - alpha) * v_approach;
+}
+
+}  // namespace robdvt

@@ -1,0 +1,69 @@
+#include "robdvt/control/force_law.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace robdvt {
+
+BoundedBarrierTransform::BoundedBarrierTransform(double k_c, double k_s) : k_c_(k_c), k_s_(k_s) {
+  zeta_ = std::sqrt((3.0 * k_s - std::sqrt(4.0 - 3.0 * k_s * k_s)) / (2.0 * k_s));
+  k_h_ = std::log(std::sqrt((1.0 + zeta_) / (1.0 - zeta_)));
+  k_n_ = 1.0 / (shape(zeta_) * zeta_);
+}
+
+double BoundedBarrierTransform::shape(double z) const {
+  const double denominator = 1.0 - k_s_ * k_s_ * z * z;
+  return (k_h_ * k_s_ * k_s_ / k_c_) * (1.0 - z * z) / (denominator * denominator);
+}
+
+double BoundedBarrierTransform::operator()(double e_f) const {
+  const double z = std::tanh(k_h_ * std::clamp(e_f, -k_c_, k_c_) / k_c_);
+  return std::abs(e_f) * k_n_ * shape(z) * z;
+}
+
+double logBarrierTransform(double e_f, double k_c, double clip) {
+  const double e = std::clamp(e_f, -clip, clip);
+  return e * k_c * k_c / (k_c * k_c - e * e);
+}
+
+const char* forceControllerName(ForceControllerType type) {
+  switch (type) {
+    case ForceControllerType::kProposed: return "proposed";
+    case ForceControllerType::kConstrained: return "constrained";
+    case ForceControllerType::kImpedance: return "impedance";
+    case ForceControllerType::kFundamental: return "fundamental";
+  }
+  return "unknown";
+}
+
+ForceLaw::ForceLaw(ForceControllerType type, const ForceLawParams& params)
+    : type_(type), params_(params), transform_(params.k_c, params.k_s) {}
+
+double ForceLaw::velocity(double e_f) const {
+  switch (type_) {
+    case ForceControllerType::kProposed:
+      return -params_.k_mf * transform_(e_f) - params_.k_f * e_f;
+    case ForceControllerType::kConstrained:
+      return -params_.k_mf * logBarrierTransform(e_f, params_.k_c, params_.constrained_clip) -
+             params_.k_f * std::clamp(e_f, -params_.constrained_clip, params_.constrained_clip);
+    case ForceControllerType::kFundamental:
+      return -params_.fundamental_gain * e_f;
+    case ForceControllerType::kImpedance:
+      return 0.0;
+  }
+  return 0.0;
+}
+
+double ContactEstablishmentFilter::clampForce(double f, double f_low, double f_high) {
+  if (f < f_low) return 0.0;
+  return std::min(f, f_high);
+}
+
+double ContactEstablishmentFilter::update(double f, double dt) {
+  const double rate = params_.k_alpha * params_.f_high;  // 1/s
+  const double target = clampForce(f, params_.f_low, params_.f_high) / params_.f_high;
+  alpha_ = target + (alpha_ - target) * std::exp(-rate * dt);
+  return alpha_;
+}
+
+}  // namespace robdvt

@@ -1,0 +1,100 @@
+// The paper's force laws (Eq. 2–5) at its parameters, and the baselines.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "robdvt/control/force_law.h"
+
+namespace robdvt {
+namespace {
+
+TEST(BoundedBarrierTransform, ConstantsFollowFromKs) {
+  const BoundedBarrierTransform transform(0.4, 0.99);
+  // By hand: ζ = sqrt((2.97 − sqrt(4 − 3·0.9801)) / 1.98), k_h = atanh(ζ), k_n = 1/(T(ζ) ζ).
+  const double zeta = std::sqrt((2.97 - std::sqrt(4.0 - 2.9403)) / 1.98);
+  EXPECT_NEAR(transform.zeta(), zeta, 1e-12);
+  EXPECT_NEAR(transform.zeta(), 0.989996, 1e-6);
+  EXPECT_NEAR(transform.kH(), std::atanh(zeta), 1e-12);
+  EXPECT_NEAR(transform.kH(), 2.64646, 1e-5);
+  EXPECT_NEAR(transform.kN() * transform.shape(zeta) * zeta, 1.0, 1e-12);
+}
+
+TEST(BoundedBarrierTransform, IsOddContinuousAndEqualsTheErrorBeyondKc) {
+  const BoundedBarrierTransform transform(0.4, 0.99);
+  for (double e = 0.0; e <= 2.0; e += 0.01) {
+    EXPECT_NEAR(transform(-e), -transform(e), 1e-15);
+  }
+  for (double e : {0.4, 0.41, 0.6, 1.0, 5.0, 15.0}) {
+    EXPECT_NEAR(transform(e), e, 1e-12);
+    EXPECT_NEAR(transform(-e), -e, 1e-12);
+  }
+  // Continuous, no jump anywhere, including at ±k_c: steps of 1e-6 N change ε by < 1e-5 N.
+  double previous = transform(-1.0);
+  for (double e = -1.0; e <= 1.0; e += 1e-6) {
+    const double value = transform(e);
+    ASSERT_LT(std::abs(value - previous), 1e-5) << e;
+    previous = value;
+  }
+  // Inside ±k_c it is softer than the raw error (soft regulation near the target).
+  EXPECT_LT(std::abs(transform(0.1)), 0.1);
+  EXPECT_EQ(transform(0.0), 0.0);
+}
+
+TEST(ForceLaw, ProposedVelocityMatchesHandValues) {
+  const ForceLaw law(ForceControllerType::kProposed, ForceLawParams{});
+  // Beyond k_c, ε = e: v = −(0.008 + 0.0065) e.
+  EXPECT_NEAR(law.velocity(1.0), -0.0145, 1e-12);
+  EXPECT_NEAR(law.velocity(-2.0), 0.029, 1e-12);
+  // At e = 0.2 N: z = tanh(k_h/2), ε = 0.2 k_n T(z) z, by hand with the constants above.
+  const BoundedBarrierTransform transform(0.4, 0.99);
+  const double z = std::tanh(transform.kH() * 0.5);
+  const double t = (transform.kH() * 0.9801 / 0.4) * (1 - z * z) / std::pow(1 - 0.9801 * z * z, 2);
+  const double epsilon = 0.2 * transform.kN() * t * z;
+  EXPECT_NEAR(law.velocity(0.2), -0.008 * epsilon - 0.0065 * 0.2, 1e-12);
+  EXPECT_EQ(law.velocity(0.0), 0.0);
+}
+
+TEST(ForceLaw, BaselinesFollowTheirDefinitions) {
+  ForceLawParams params;
+  params.fundamental_gain = 0.015;
+  const ForceLaw fundamental(ForceControllerType::kFundamental, params);
+  EXPECT_NEAR(fundamental.velocity(0.5), -0.0075, 1e-15);
+  const ForceLaw constrained(ForceControllerType::kConstrained, params);
+  // Clipped at ±0.38 N: the same velocity for every larger error.
+  EXPECT_DOUBLE_EQ(constrained.velocity(1.0), constrained.velocity(5.0));
+  const double e = 0.38;
+  EXPECT_NEAR(constrained.velocity(1.0), -0.008 * e * 0.16 / (0.16 - e * e) - 0.0065 * e, 1e-12);
+  EXPECT_NEAR(constrained.velocity(-0.2), -constrained.velocity(0.2), 1e-15);
+  const ForceLaw impedance(ForceControllerType::kImpedance, params);
+  EXPECT_EQ(impedance.velocity(3.0), 0.0);
+}
+
+TEST(ContactEstablishmentFilter, RisesFrom0To1WithTheDocumentedTimeConstant) {
+  ContactFilterParams params;  // f_low 1 N, f_high 2 N, k_α 10 → τ = 1/(10·2) = 50 ms
+  ContactEstablishmentFilter filter(params);
+  const double dt = 0.001;
+  for (int k = 0; k < 100; ++k) filter.update(0.9, dt);  // below f_low: no contact
+  EXPECT_EQ(filter.alpha(), 0.0);
+  double alpha_at_tau = 0.0;
+  for (int k = 1; k <= 1000; ++k) {
+    filter.update(3.0, dt);
+    if (k == 50) alpha_at_tau = filter.alpha();
+  }
+  EXPECT_NEAR(alpha_at_tau, 1.0 - std::exp(-1.0), 1e-9);
+  EXPECT_NEAR(filter.alpha(), 1.0, 1e-8);
+  // Inside [f_low, f_high] the steady state is f / f_high.
+  for (int k = 0; k < 1000; ++k) filter.update(1.5, dt);
+  EXPECT_NEAR(filter.alpha(), 0.75, 1e-8);
+  EXPECT_EQ(ContactEstablishmentFilter::clampForce(0.99, 1.0, 2.0), 0.0);
+  EXPECT_EQ(ContactEstablishmentFilter::clampForce(1.5, 1.0, 2.0), 1.5);
+  EXPECT_EQ(ContactEstablishmentFilter::clampForce(7.0, 1.0, 2.0), 2.0);
+}
+
+TEST(ForceLaw, BlendsTheApproachVelocityWithAlphaAsEq5) {
+  EXPECT_DOUBLE_EQ(blendedForceVelocity(0.0, -0.01, 0.015), 0.015);
+  EXPECT_DOUBLE_EQ(blendedForceVelocity(1.0, -0.01, 0.015), -0.01);
+  EXPECT_DOUBLE_EQ(blendedForceVelocity(0.25, -0.01, 0.015), 0.25 * -0.01 + 0.75 * 0.015);
+}
+
+}  // namespace
+}  // namespace robdvt
