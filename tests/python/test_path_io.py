@@ -23,8 +23,6 @@ from robdvt.path.reference import REFERENCE_PATHS
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_path_model.json"
 
-pytest.importorskip("robdvt_lcm", reason="generated LCM types not built (make build)")
-
 
 @pytest.fixture(scope="module")
 def model() -> _core.PathModel:

@@ -153,7 +153,31 @@ void PathModel::positionAndDerivative(double s, Eigen::Vector3d& position,
   position_ds = xg_ - x0_ + du;
 }
 
-Eigen::Quaterniond PathModel::orientation(double s) const noexcept { return sample(s).orientation; }
+Eigen::Quaterniond PathModel::orientation(double s) const noexcept {
+  Eigen::Quaterniond q, dq;
+  if (!clampS(s)) {
+    q.coeffs().setConstant(kNaN);
+    return q;
+  }
+  orientationAndDerivative(s, q, dq);
+  return q;
+}
+
+void PathModel::orientationAndDerivative(double s, Eigen::Quaterniond& q, Eigen::Quaterniond& dq) const noexcept {
+  Eigen::Vector3d u, du;
+  modulated(orientation_, s, u, du);
+  const Eigen::Vector3d r = 0.5 * ((1.0 - s) * eq0_ + s * eqg_ + u);  // e/2
+  const Eigen::Vector3d dr = 0.5 * (eqg_ - eq0_ + du);
+  const double theta = r.norm();
+  const double sn = sinc(theta);
+  const double r_dr = r.dot(dr);
+  // E = exp(r) = [cos θ, sinc(θ)·r];  dE/ds = [−sinc(θ)·(r·r'), sinc(θ)·r' + c(θ)·(r·r')·r].
+  const Eigen::Vector4d e(std::cos(theta), sn * r.x(), sn * r.y(), sn * r.z());
+  const Eigen::Vector3d de_vec = sn * dr + sincDerivativeOverTheta(theta) * r_dr * r;
+  const Eigen::Vector4d de(-sn * r_dr, de_vec.x(), de_vec.y(), de_vec.z());
+  q = conjugateTimes(e, qg_);
+  dq = conjugateTimes(de, qg_);
+}
 
 PathSample PathModel::sample(double s) const noexcept {
   PathSample out;
@@ -168,20 +192,8 @@ PathSample PathModel::sample(double s) const noexcept {
   }
   out.s = s;
   positionAndDerivative(s, out.position, out.position_ds);
-
-  Eigen::Vector3d u, du;
-  modulated(orientation_, s, u, du);
-  const Eigen::Vector3d r = 0.5 * ((1.0 - s) * eq0_ + s * eqg_ + u);  // e/2
-  const Eigen::Vector3d dr = 0.5 * (eqg_ - eq0_ + du);
-  const double theta = r.norm();
-  const double sn = sinc(theta);
-  const double r_dr = r.dot(dr);
-  // E = exp(r) = [cos θ, sinc(θ)·r];  dE/ds = [−sinc(θ)·(r·r'), sinc(θ)·r' + c(θ)·(r·r')·r].
-  const Eigen::Vector4d e(std::cos(theta), sn * r.x(), sn * r.y(), sn * r.z());
-  const Eigen::Vector3d de_vec = sn * dr + sincDerivativeOverTheta(theta) * r_dr * r;
-  const Eigen::Vector4d de(-sn * r_dr, de_vec.x(), de_vec.y(), de_vec.z());
-  out.orientation = conjugateTimes(e, qg_);
-  const Eigen::Quaterniond dq = conjugateTimes(de, qg_);
+  Eigen::Quaterniond dq;
+  orientationAndDerivative(s, out.orientation, dq);
   out.orientation_ds = Eigen::Vector4d(dq.w(), dq.x(), dq.y(), dq.z());
   out.angular_rate_ds = 2.0 * (dq * out.orientation.conjugate()).vec();
   return out;

@@ -139,6 +139,8 @@ class PathModel {
 
   // u(s) = M(s)·a/b and du/ds for one group.
   void modulated(const KernelGroup& group, double s, Eigen::Vector3d& u, Eigen::Vector3d& du) const noexcept;
+  // F_Q(s) and dF_Q/ds at a clamped, finite s.
+  void orientationAndDerivative(double s, Eigen::Quaterniond& q, Eigen::Quaterniond& dq) const noexcept;
   PathClosestPoint closestPointIn(const Eigen::Vector3d& point, double s_lo, double s_hi,
                                   int samples) const noexcept;
 
