@@ -139,7 +139,7 @@ int main(int argc, char** argv) {
     auto loop = std::make_unique<robdvt::ControlLoop>(robot, model, config);
 
     std::unique_ptr<robdvt::LcmBridge> bridge;
-    if (options.use_lcm) bridge = std::make_unique<robdvt::LcmBridge>(*loop, options.lcm_url);
+    if (options.use_lcm) bridge = std::make_unique<robdvt::LcmBridge>(*loop, config, options.lcm_url);
     std::unique_ptr<robdvt::TraceWriter> trace;
     if (!options.trace.empty()) trace = std::make_unique<robdvt::TraceWriter>(*loop, options.trace);
 

@@ -31,16 +31,18 @@ std::vector<uint8_t> encode(const robdvt_lcm::exam_command_t& message) {
   return bytes;
 }
 
-std::string rejection(const robdvt_lcm::exam_command_t& message, std::int64_t last_id = -1) {
+const ControllerConfig kConfig = defaultControllerConfig();
+
+std::string rejection(const robdvt_lcm::exam_command_t& message) {
   const auto bytes = encode(message);
-  const auto result = decodeExamCommand(bytes.data(), static_cast<int>(bytes.size()), last_id);
+  const auto result = decodeExamCommand(bytes.data(), static_cast<int>(bytes.size()), kConfig);
   const auto* reason = std::get_if<std::string>(&result);
   return reason ? *reason : std::string();
 }
 
 TEST(DecodeExamCommand, AcceptsAValidMove) {
   const auto bytes = encode(moveMessage());
-  const auto result = decodeExamCommand(bytes.data(), static_cast<int>(bytes.size()), -1);
+  const auto result = decodeExamCommand(bytes.data(), static_cast<int>(bytes.size()), kConfig);
   ASSERT_TRUE(std::holds_alternative<ExamCommand>(result));
   const ExamCommand& command = std::get<ExamCommand>(result);
   EXPECT_EQ(command.mode, ExamMode::kMove);
@@ -53,7 +55,7 @@ TEST(DecodeExamCommand, AcceptsAValidMove) {
 TEST(DecodeExamCommand, RejectsTruncatedAndRandomBytes) {
   const auto bytes = encode(moveMessage());
   for (int size : {0, 4, 8, static_cast<int>(bytes.size()) - 1}) {
-    const auto result = decodeExamCommand(bytes.data(), size, -1);
+    const auto result = decodeExamCommand(bytes.data(), size, kConfig);
     ASSERT_TRUE(std::holds_alternative<std::string>(result)) << size;
     EXPECT_NE(std::get<std::string>(result).find("exam_command_t"), std::string::npos);
   }
@@ -61,7 +63,7 @@ TEST(DecodeExamCommand, RejectsTruncatedAndRandomBytes) {
   for (int trial = 0; trial < 1000; ++trial) {
     std::vector<uint8_t> noise(1 + rng() % 300);
     for (auto& byte : noise) byte = static_cast<uint8_t>(rng());
-    const auto result = decodeExamCommand(noise.data(), static_cast<int>(noise.size()), -1);
+    const auto result = decodeExamCommand(noise.data(), static_cast<int>(noise.size()), kConfig);
     EXPECT_TRUE(std::holds_alternative<std::string>(result));
   }
 }
@@ -72,8 +74,26 @@ TEST(DecodeExamCommand, NamesTheBadField) {
   EXPECT_NE(rejection(message).find("field 'mode': unknown mode 'DANCE'"), std::string::npos);
 
   message = moveMessage();
-  message.mode = "SWEEP";
+  message.mode = "INTERACT";
   EXPECT_NE(rejection(message).find("not available"), std::string::npos);
+
+  message = moveMessage();
+  message.mode = "SWEEP";
+  message.f_d = 6.0;
+  message.v_s = 0.05;  // above the 30 mm/s automatic scan speed limit
+  EXPECT_NE(rejection(message).find("field 'v_s'"), std::string::npos);
+  message.v_s = 0.015;
+  EXPECT_EQ(rejection(message), "");
+  message.f_d = 16.0;  // above the 15 N ceiling
+  EXPECT_NE(rejection(message).find("field 'f_d'"), std::string::npos);
+  message.f_d = 6.0;
+  message.s_end = 1.5;
+  EXPECT_NE(rejection(message).find("s_end"), std::string::npos);
+
+  message = moveMessage();
+  message.controller = "pid";
+  EXPECT_NE(rejection(message).find("field 'controller': unknown controller 'pid'"),
+            std::string::npos);
 
   message = moveMessage();
   message.target_position[1] = std::nan("");
@@ -91,7 +111,6 @@ TEST(DecodeExamCommand, NamesTheBadField) {
   message.max_speed = -1.0;
   EXPECT_NE(rejection(message).find("field 'max_speed'"), std::string::npos);
 
-  EXPECT_NE(rejection(moveMessage(), 5).find("field 'command_id'"), std::string::npos);
 }
 
 }  // namespace

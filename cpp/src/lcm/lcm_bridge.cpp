@@ -9,6 +9,8 @@
 #include "robdvt_lcm/controller_status_t.hpp"
 #include "robdvt_lcm/exam_command_t.hpp"
 #include "robdvt_lcm/robot_state_t.hpp"
+#include "robdvt/path/path_model_lcm.h"
+#include "robdvt/path/path_model_validation.h"
 
 namespace robdvt {
 namespace {
@@ -35,7 +37,7 @@ void copyTo(double (&out)[N], const Eigen::Matrix<double, N, 1>& in) {
 }  // namespace
 
 std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int size,
-                                                         std::int64_t last_command_id) {
+                                                         const ControllerConfig& limits) {
   robdvt_lcm::exam_command_t message;
   if (size <= 0 || message.decode(data, 0, size) != size) {
     return "not a valid robdvt_lcm.exam_command_t (" + std::to_string(size) +
@@ -46,11 +48,9 @@ std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int s
     return "field 'mode': unknown mode '" + message.mode +
            "' (expected HOLD, MOVE, LAND, SWEEP, INTERACT or RETRACT)";
   }
-  if (*mode != ExamMode::kHold && *mode != ExamMode::kMove) {
-    return "field 'mode': " + message.mode + " is not available in this controller yet (HOLD, MOVE)";
-  }
-  if (message.command_id == last_command_id) {
-    return "field 'command_id': " + std::to_string(message.command_id) + " was already accepted";
+  if (*mode == ExamMode::kInteract || *mode == ExamMode::kFault) {
+    return "field 'mode': " + message.mode +
+           " is not available in this controller yet (HOLD, MOVE, LAND, SWEEP, RETRACT)";
   }
   const double scalars[] = {message.max_speed, message.f_d, message.v_s, message.s_start,
                             message.s_end};
@@ -67,6 +67,33 @@ std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int s
   command.v_s = message.v_s;
   command.s_start = message.s_start;
   command.s_end = message.s_end;
+  if (!message.controller.empty()) {
+    const std::optional<ForceControllerType> controller = parseForceController(message.controller);
+    if (!controller) {
+      return "field 'controller': unknown controller '" + message.controller +
+             "' (expected proposed, constrained, impedance or fundamental)";
+    }
+    if (message.controller_gain < 0.0 || message.controller_gain > 0.1) {
+      return std::string("field 'controller_gain': expected 0 (default) to 0.1 m/s per N");
+    }
+    command.sets_controller = true;
+    command.controller = *controller;
+    command.controller_gain = message.controller_gain;
+  }
+  if (*mode == ExamMode::kLand || *mode == ExamMode::kSweep) {
+    if (!(message.f_d >= 0.5 && message.f_d < limits.max_contact_force)) {
+      return "field 'f_d': expected a contact force in [0.5, " +
+             std::to_string(limits.max_contact_force) + ") N, got " + std::to_string(message.f_d);
+    }
+    if (message.s_start < 0.0 || message.s_start > 1.0 || message.s_end < 0.0 ||
+        message.s_end > 1.0) {
+      return std::string("fields 's_start'/'s_end': expected normalised arc length in [0, 1]");
+    }
+  }
+  if (*mode == ExamMode::kSweep && !(message.v_s > 0.0 && message.v_s <= limits.max_scan_speed)) {
+    return "field 'v_s': expected a scan speed in (0, " + std::to_string(limits.max_scan_speed) +
+           "] m/s (the automatic scan speed limit), got " + std::to_string(message.v_s);
+  }
   if (*mode == ExamMode::kMove) {
     const double* q = message.target_orientation;
     const Eigen::Quaterniond orientation(q[0], q[1], q[2], q[3]);
@@ -88,13 +115,17 @@ std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int s
   return command;
 }
 
-LcmBridge::LcmBridge(ControlLoop& loop, const std::string& url)
-    : loop_(loop), samples_(loop.attachOutput()), lcm_(std::make_unique<lcm::LCM>(url)) {
+LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url)
+    : loop_(loop),
+      config_(config),
+      samples_(loop.attachOutput()),
+      lcm_(std::make_unique<lcm::LCM>(url)) {
   if (!lcm_->good()) {
     throw std::runtime_error("LCM: cannot open provider '" + (url.empty() ? "default" : url) +
                              "' (is there a multicast route? see README)");
   }
   lcm_->subscribe(kExamCommandChannel, &LcmBridge::onExamCommand, this);
+  lcm_->subscribe(kPathModelChannel, &LcmBridge::onPathModel, this);
 }
 
 LcmBridge::~LcmBridge() { stop(); }
@@ -116,29 +147,57 @@ void LcmBridge::run() {
     while (samples_.tryPop(sample)) publish(sample);
     if (!keep_running) break;
     lcm_->handleTimeout(1);
+    const double silence =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - commander_last_heard_).count();
+    loop_.setCommanderSilent(commander_heard_ && silence > config_.commander_timeout);
+  }
+}
+
+void LcmBridge::report(const std::string& channel, const std::string& reason) {
+  if (reported_rejections_++ < kReportedRejectionsMax) {
+    std::fprintf(stderr, "robdvt_controller: dropped %s message: %s\n", channel.c_str(),
+                 reason.c_str());
   }
 }
 
 void LcmBridge::onExamCommand(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
-  auto decoded = decodeExamCommand(buffer->data, static_cast<int>(buffer->data_size),
-                                   last_command_id_);
+  auto decoded = decodeExamCommand(buffer->data, static_cast<int>(buffer->data_size), config_);
   if (auto* reason = std::get_if<std::string>(&decoded)) {
     ++dropped_commands_;
-    if (reported_rejections_++ < kReportedRejectionsMax) {
-      std::fprintf(stderr, "robdvt_controller: dropped %s message: %s\n", channel.c_str(),
-                   reason->c_str());
-    }
+    report(channel, *reason);
     return;
   }
   const ExamCommand& command = std::get<ExamCommand>(decoded);
+  commander_heard_ = true;
+  commander_last_heard_ = std::chrono::steady_clock::now();
+  if (command.command_id == last_command_id_) return;  // heartbeat
   if (!loop_.inbox().tryPush(command)) {
     ++dropped_commands_;
-    std::fprintf(stderr, "robdvt_controller: dropped %s message: command inbox full\n",
-                 channel.c_str());
+    report(channel, "command inbox full");
     return;
   }
   last_command_id_ = command.command_id;
   ++accepted_commands_;
+}
+
+void LcmBridge::onPathModel(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
+  PathModelData data;
+  std::optional<std::string> reason =
+      decodePathModelMessage(buffer->data, buffer->data_size, data);
+  if (!reason) reason = validatePathModel(data, config_.workspace);
+  if (!reason) {
+    try {
+      if (loop_.pathInbox().tryPush(PathModel(data))) {
+        ++accepted_paths_;
+        return;
+      }
+      reason = "path inbox full";
+    } catch (const std::exception& error) {
+      reason = error.what();
+    }
+  }
+  ++rejected_paths_;
+  report(channel, "path model rejected: " + *reason);
 }
 
 void LcmBridge::publish(const TickSample& sample) {
@@ -164,16 +223,16 @@ void LcmBridge::publish(const TickSample& sample) {
   status.utime = state.utime;
   status.tick = sample.tick;
   status.mode = examModeName(sample.status.mode);
-  status.controller = sample.status.mode == ExamMode::kMove ? "cartesian_impedance"
-                                                            : "joint_impedance";
+  status.controller = forceControllerName(sample.status.controller);
   status.last_command_id = sample.status.last_command_id;
   status.motion_done = sample.status.motion_done;
-  status.s = 0.0;
-  status.f_d = 0.0;
-  status.f = 0.0;
-  status.e_f = 0.0;
-  status.alpha = 0.0;
-  status.v_f = 0.0;
+  status.path_model_id = sample.path_model_id;
+  status.s = sample.status.s;
+  status.f_d = sample.status.f_d;
+  status.f = sample.status.f;
+  status.e_f = sample.status.e_f;
+  status.alpha = sample.status.alpha;
+  status.v_f = sample.status.v_f;
   for (int k = 0; k < 3; ++k) {
     status.position_error[k] = sample.status.pose_error[k];
     status.orientation_error[k] = sample.status.pose_error[3 + k];

@@ -54,14 +54,24 @@ void ControlLoop::tick() {
   sample.tick = counters_.ticks;
   sample.state = state;
 
+  TickContext context;
+  context.t = state.time;
+  context.dt = robot_.period();
+  context.path = &path_;
+  context.commander_silent = commander_silent_.load(std::memory_order_relaxed);
   if (!(state.q.allFinite() && state.dq.allFinite())) {
     machine_.fault(kFaultNonFiniteState, state, kinematics_);
   } else {
     updateKinematics(state);
+    while (path_inbox_.tryPop(incoming_path_)) path_pending_ = true;
+    if (path_pending_ && !machine_.usesPath()) {
+      path_ = incoming_path_;
+      path_pending_ = false;
+    }
     ExamCommand command;
-    if (inbox_.tryPop(command)) machine_.accept(state.time, command, state, kinematics_);
+    if (inbox_.tryPop(command)) machine_.accept(context, command, state, kinematics_);
   }
-  const Vector7d law_torque = machine_.torque(state.time, state, kinematics_);
+  const Vector7d law_torque = machine_.torque(context, state, kinematics_);
   const unsigned safety_flags = safety_.apply(law_torque, sample.tau_command);
   if (safety_flags & SafetyFilter::kNonFinite) {
     machine_.fault(kFaultNonFiniteCommand, state, kinematics_);
@@ -73,6 +83,7 @@ void ControlLoop::tick() {
   sample.pose = kinematics_.pose;
   sample.twist = kinematics_.twist;
   sample.status = machine_.status();
+  sample.path_model_id = path_.empty() ? -1 : path_.id();
   if (counters_.ticks % kP99RefreshTicks == kP99RefreshTicks - 1) {
     tick_compute_p99_us_ = compute_times_.percentile(0.99);
   }

@@ -37,6 +37,57 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   config.move_limits.min_duration = move.number("min_duration", 0.5, 0.0, 10.0);
   move.rejectUnknown();
 
+  YamlFields contact = fields.child("contact");
+  const Vector6d contact_stiffness = contact.numbers("stiffness", move_stiffness, 0.0, 5000.0);
+  config.contact.stiffness = contact_stiffness;
+  config.contact.damping = criticalDamping(
+      contact_stiffness, contact.number("damping_ratio", kDampingRatio, 0.1, 2.0));
+  const double contact_nullspace = contact.number("nullspace_stiffness", 1e-3, 0.0, 200.0);
+  config.contact.nullspace_stiffness = Vector7d::Constant(contact_nullspace);
+  config.contact.nullspace_damping = criticalDamping(
+      Vector7d(config.contact.nullspace_stiffness), kDampingRatio);
+  config.approach_speed = contact.number("approach_speed", 0.015, 0.001, 0.05);
+  config.settle_error = contact.number("settle_error", 0.3, 0.01, 5.0);
+  config.settle_time = contact.number("settle_time", 0.5, 0.0, 10.0);
+  contact.rejectUnknown();
+
+  YamlFields force = fields.child("force_law");
+  config.force_law.k_c = force.number("k_c", 0.4, 0.01, 10.0);
+  config.force_law.k_s = force.number("k_s", 0.99, 0.5, 0.999);
+  config.force_law.k_mf = force.number("k_mf", 0.008, 0.0, 0.1);
+  config.force_law.k_f = force.number("k_f", 0.0065, 0.0, 0.1);
+  config.force_law.constrained_clip = force.number("constrained_clip", 0.38, 0.01, 10.0);
+  if (config.force_law.constrained_clip >= config.force_law.k_c) {
+    force.fail("constrained_clip", "must be below k_c (the log barrier is infinite at k_c)");
+  }
+  config.force_law.fundamental_gain = force.number("fundamental_gain", 0.005, 0.0, 0.1);
+  config.contact_filter.f_low = force.number("f_low", 1.0, 0.0, 10.0);
+  config.contact_filter.f_high = force.number("f_high", 2.0, 0.01, 20.0);
+  if (config.contact_filter.f_high <= config.contact_filter.f_low) {
+    force.fail("f_high", "must be greater than f_low");
+  }
+  config.contact_filter.k_alpha = force.number("k_alpha", 10.0, 0.1, 1000.0);
+  config.impedance_axis_stiffness = force.number("impedance_axis_stiffness", 100.0, 1.0, 5000.0);
+  config.impedance_offset = force.number("impedance_offset", 0.006, 0.0, 0.05);
+  force.rejectUnknown();
+
+  YamlFields payload = fields.child("payload");
+  config.payload.mass = payload.number("mass", 0.32, 0.0, 5.0);
+  config.payload.com_S = payload.numbers("com", Eigen::Vector3d(0.0, 0.014313, 0.057219), -0.5, 0.5);
+  payload.rejectUnknown();
+
+  YamlFields safety = fields.child("safety");
+  config.max_contact_force = safety.number("max_contact_force", 15.0, 1.0, 50.0);
+  config.max_scan_speed = safety.number("max_scan_speed", 0.030, 0.001, 0.1);
+  config.workspace.min = safety.numbers("workspace_min", Eigen::Vector3d(0.30, -0.25, 0.0), -2, 2);
+  config.workspace.max = safety.numbers("workspace_max", Eigen::Vector3d(0.70, 0.25, 0.30), -2, 2);
+  if ((config.workspace.max - config.workspace.min).minCoeff() <= 0.0) {
+    safety.fail("workspace_max", "must be above workspace_min on every axis");
+  }
+  config.retract_distance = safety.number("retract_distance", 0.05, 0.0, 0.3);
+  config.commander_timeout = safety.number("commander_timeout", 0.5, 0.01, 60.0);
+  safety.rejectUnknown();
+
   YamlFields noise = fields.child("sim_noise");
   config.sim_noise.ft_torque = noise.number("ft_torque", 0.002, 0.0, 1.0);
   config.sim_noise.ext_torque = noise.number("ext_torque", 0.05, 0.0, 5.0);

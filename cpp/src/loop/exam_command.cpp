@@ -30,4 +30,13 @@ std::optional<ExamMode> parseExamMode(const std::string& name) {
   return std::nullopt;
 }
 
+std::optional<ForceControllerType> parseForceController(const std::string& name) {
+  for (ForceControllerType type :
+       {ForceControllerType::kProposed, ForceControllerType::kConstrained,
+        ForceControllerType::kImpedance, ForceControllerType::kFundamental}) {
+    if (name == forceControllerName(type)) return type;
+  }
+  return std::nullopt;
+}
+
 }  // namespace robdvt

@@ -15,7 +15,7 @@ TraceWriter::TraceWriter(ControlLoop& loop, const std::string& path)
   std::fprintf(file_,
                ",x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ref_x,ref_y,ref_z,ref_qw,ref_qx,ref_qy,ref_qz"
                ",ft_fx,ft_fy,ft_fz,ft_tx,ft_ty,ft_tz,ext_fx,ext_fy,ext_fz,ext_tx,ext_ty,ext_tz"
-               ",motion_done,fault_flags,tick_compute_us\n");
+               ",s,f_d,f,e_f,alpha,v_f,motion_done,fault_flags,tick_compute_us\n");
 }
 
 TraceWriter::~TraceWriter() {
@@ -61,8 +61,9 @@ void TraceWriter::write(const TickSample& s) {
   write_pose(s.status.reference);
   for (int k = 0; k < 6; ++k) std::fprintf(file_, ",%.9g", s.state.ft_wrench_S[k]);
   for (int k = 0; k < 6; ++k) std::fprintf(file_, ",%.9g", s.state.O_F_ext_hat_K[k]);
-  std::fprintf(file_, ",%d,%d,%.3f\n", s.status.motion_done ? 1 : 0, s.status.fault_flags,
-               s.tick_compute_us);
+  const ControllerStatus& c = s.status;
+  std::fprintf(file_, ",%.9g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d,%.3f\n", c.s, c.f_d, c.f, c.e_f,
+               c.alpha, c.v_f, c.motion_done ? 1 : 0, c.fault_flags, s.tick_compute_us);
   ++rows_;
 }
 

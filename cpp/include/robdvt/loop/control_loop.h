@@ -33,6 +33,7 @@ struct TickSample {
   Vector6d twist = Vector6d::Zero();
   Vector7d tau_command = Vector7d::Zero();  // safety-filtered, without gravity
   ControllerStatus status;
+  std::int64_t path_model_id = -1;  // -1: no path model
   double tick_compute_us = 0.0;
   double tick_compute_p99_us = 0.0;  // running, refreshed once per second of ticks
   std::int64_t late_ticks = 0;
@@ -51,6 +52,7 @@ struct LoopCounters {
 class ControlLoop {
  public:
   using CommandInbox = SpscQueue<ExamCommand, 64>;
+  using PathInbox = SpscQueue<PathModel, 2>;
   using SampleQueue = SpscQueue<TickSample, 8192>;
 
   ControlLoop(RobotInterface& robot, KdlModel& model, const ControllerConfig& config);
@@ -59,6 +61,11 @@ class ControlLoop {
 
   // Producer: the LCM bridge thread.
   CommandInbox& inbox() { return inbox_; }
+  // Validated path models (producer: the bridge). The newest is taken when no contact mode uses
+  // the current one.
+  PathInbox& pathInbox() { return path_inbox_; }
+  // Set by the bridge (wall clock) when the exam workflow missed its heartbeat.
+  void setCommanderSilent(bool silent) { commander_silent_.store(silent, std::memory_order_relaxed); }
   // A new output queue that receives every tick's sample from now on (LCM bridge, trace writer,
   // sensor thread, ...). Call before run(), from the thread that will run the loop; its single
   // consumer is the caller's thread of choice. Throws std::logic_error beyond kMaxOutputs.
@@ -74,6 +81,7 @@ class ControlLoop {
   const LoopCounters& counters() const { return counters_; }
   const ControllerStatus& status() const { return machine_.status(); }
   const TickKinematics& kinematics() const { return kinematics_; }
+  const PathModel& path() const { return path_; }
 
  private:
   void updateKinematics(const RobotState& state);
@@ -85,6 +93,11 @@ class ControlLoop {
   ExamStateMachine machine_;
   SafetyFilter safety_;
   CommandInbox inbox_;
+  PathInbox path_inbox_;
+  PathModel path_;
+  PathModel incoming_path_;
+  bool path_pending_ = false;
+  std::atomic<bool> commander_silent_{false};
   std::array<std::unique_ptr<SampleQueue>, kMaxOutputs> outputs_;
   int output_count_ = 0;
   TickKinematics kinematics_;

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "robdvt/control/force_law.h"
 #include "robdvt/core/pose_math.h"
 
 namespace robdvt {
@@ -25,6 +26,11 @@ struct ExamCommand {
   double v_s = 0.0;            // m/s
   double s_start = 0.0;
   double s_end = 1.0;
+  bool sets_controller = false;  // false keeps the active force controller
+  ForceControllerType controller = ForceControllerType::kProposed;
+  double controller_gain = 0.0;  // fundamental k, m/s per N (0 = configured default)
 };
+
+std::optional<ForceControllerType> parseForceController(const std::string& name);
 
 }  // namespace robdvt
