@@ -183,13 +183,13 @@ void bindPath(py::module_& m) {
       "path_model_data_from_lcm",
       [](const py::bytes& encoded) {
         const std::string buffer = encoded;
-        robdvt_lcm::path_model_t message;
-        if (message.decode(buffer.data(), 0, static_cast<int>(buffer.size())) < 0) {
-          throw py::value_error("path_model_t: cannot decode " + std::to_string(buffer.size()) + " bytes");
+        PathModelData data;
+        if (const auto problem = decodePathModelMessage(buffer.data(), buffer.size(), data)) {
+          throw py::value_error(*problem);
         }
-        return pathModelDataFromLcm(message);
+        return data;
       },
-      py::arg("encoded"), "Decodes a path_model_t with the C++ LCM type.");
+      py::arg("encoded"), "Decodes a path_model_t with the C++ decoder (decodePathModelMessage).");
   m.def(
       "path_model_data_to_lcm",
       [](const PathModelData& data, std::int64_t utime) {

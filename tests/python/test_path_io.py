@@ -144,6 +144,9 @@ def test_garbage_messages_are_rejected_never_crash(model):
     flipped = bytearray(encoded)
     flipped[3] ^= 0xFF  # breaks the fingerprint
     buffers.append(bytes(flipped))
+    count_at = 24 + 4 + len("golden") + 1 + 16  # n_position_kernels
+    for count in (b"\x7f\xff\xff\xff", b"\xff\xff\xff\xff"):  # 2^31 - 1 and -1
+        buffers.append(encoded[:count_at] + count + encoded[count_at + 4 :])
     for buffer in buffers:
         with pytest.raises(ValueError, match="path_model_t"):
             receive_model(buffer)

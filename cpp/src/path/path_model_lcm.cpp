@@ -1,5 +1,6 @@
 #include "robdvt/path/path_model_lcm.h"
 
+#include <climits>
 #include <stdexcept>
 
 #include "robdvt/path/path_model_validation.h"
@@ -22,7 +23,69 @@ void fromAxisMajor(const std::vector<double>& weights, int count, Rows& rows) {
   }
 }
 
+// Walks the encoded layout of path_model_t (big-endian, lcmtypes/path_model_t.lcm) without
+// allocating, checking every length before it is used.
+class EncodedReader {
+ public:
+  EncodedReader(const void* buffer, std::size_t size) : bytes_(static_cast<const unsigned char*>(buffer)), size_(size) {}
+
+  bool skip(std::size_t count) {
+    if (size_ - position_ < count) return false;
+    position_ += count;
+    return true;
+  }
+
+  bool int32(std::int32_t& value) {
+    if (size_ - position_ < 4) return false;
+    const unsigned char* b = bytes_ + position_;
+    value = static_cast<std::int32_t>((std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) |
+                                      (std::uint32_t{b[2]} << 8) | std::uint32_t{b[3]});
+    position_ += 4;
+    return true;
+  }
+
+ private:
+  const unsigned char* bytes_;
+  std::size_t size_;
+  std::size_t position_ = 0;
+};
+
+std::optional<std::string> checkEncodedLayout(const void* buffer, std::size_t size) {
+  const std::string truncated = "path_model_t: truncated (" + std::to_string(size) + " bytes)";
+  if (size > static_cast<std::size_t>(INT_MAX)) return "path_model_t: " + std::to_string(size) + " bytes is too long";
+  EncodedReader reader(buffer, size);
+  if (!reader.skip(8 + 8 + 8)) return truncated;  // fingerprint, utime, model_id
+  std::int32_t source_length = 0;
+  if (!reader.int32(source_length)) return truncated;
+  if (source_length < 1 || source_length > kPathMaxSourceLength + 1) {
+    return "path_model_t: field 'source': encoded length " + std::to_string(source_length) + " is outside [1, " +
+           std::to_string(kPathMaxSourceLength + 1) + "]";
+  }
+  if (!reader.skip(static_cast<std::size_t>(source_length)) || !reader.skip(8 + 8)) return truncated;
+  for (const char* field : {"n_position_kernels", "n_orientation_kernels"}) {
+    std::int32_t count = 0;
+    if (!reader.int32(count)) return truncated;
+    if (count < 0 || count > kPathMaxKernels) {
+      return std::string("path_model_t: field '") + field + "': " + std::to_string(count) + " is outside [0, " +
+             std::to_string(kPathMaxKernels) + "]";
+    }
+    if (!reader.skip(8 + 8 + 3 * 8 * static_cast<std::size_t>(count))) return truncated;  // h, theta, weights
+  }
+  if (!reader.skip(4 * 3 * 8 + 4 * 8)) return truncated;  // x0, xg, eq0, eqg, qg
+  return std::nullopt;
+}
+
 }  // namespace
+
+std::optional<std::string> decodePathModelMessage(const void* buffer, std::size_t size, PathModelData& data) {
+  if (auto problem = checkEncodedLayout(buffer, size)) return problem;
+  robdvt_lcm::path_model_t message;
+  if (message.decode(buffer, 0, static_cast<int>(size)) < 0) {
+    return "path_model_t: cannot decode " + std::to_string(size) + " bytes (not a path_model_t)";
+  }
+  data = pathModelDataFromLcm(message);
+  return std::nullopt;
+}
 
 PathModelData pathModelDataFromLcm(const robdvt_lcm::path_model_t& message) {
   PathModelData data;
