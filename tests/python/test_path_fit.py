@@ -7,7 +7,7 @@ import pytest
 
 from robdvt.path import FitSettings, fit_path, fit_path_samples
 from robdvt.path.fit import quaternion_to_matrix
-from robdvt.path.reference import REFERENCE_PATHS, ReferencePath, _distance_to_polyline, path_errors
+from robdvt.path.reference import REFERENCE_PATHS, ReferencePath, distance_to_polyline, path_errors
 
 WAYPOINTS = 300
 NOISE_SIGMA = 0.5e-3  # m per axis
@@ -46,8 +46,8 @@ def test_noisy_reference_paths_are_smoothed(name, seed):
     errors = path_errors(model, reference, points[0], points[-1])
     np.testing.assert_array_equal(model.position(0.0), points[0])
     np.testing.assert_array_equal(model.position(1.0), points[-1])
-    waypoint_error = _distance_to_polyline(reference.position(np.linspace(0, 1, 20001)), points)[0]
-    fit_error = _distance_to_polyline(
+    waypoint_error = distance_to_polyline(reference.position(np.linspace(0, 1, 20001)), points)[0]
+    fit_error = distance_to_polyline(
         reference.position(np.linspace(0, 1, 20001)), model.position(np.linspace(0, 1, 2001))
     )[0]
     # The fit is at least 3× closer to the true curve than the waypoints are (RMS).

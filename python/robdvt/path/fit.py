@@ -94,6 +94,7 @@ def fit_path_samples(
 ) -> PathFit:
     """As fit_path, also returning the resampled samples and their target orientations."""
     cfg = settings or FitSettings()
+    _check_settings(cfg)
     waypoints, probe_axes = _checked_waypoints(points, axes)
     gaps = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
     polyline_length = float(gaps.sum())
@@ -164,6 +165,19 @@ def fit_path_samples(
         waypoint_quaternions=waypoint_q,
         polyline_length=polyline_length,
     )
+
+
+def _check_settings(cfg: FitSettings) -> None:
+    if not cfg.delta_p > 0.0:
+        raise ValueError(f"delta_p: must be > 0, got {cfg.delta_p}")
+    if not cfg.min_samples_per_kernel > 0.0:
+        raise ValueError(f"min_samples_per_kernel: must be > 0, got {cfg.min_samples_per_kernel}")
+    if cfg.lwr_passes < 1 or cfg.arc_length_passes < 0:
+        raise ValueError(
+            f"lwr_passes ≥ 1 and arc_length_passes ≥ 0, got {cfg.lwr_passes}, {cfg.arc_length_passes}"
+        )
+    if not cfg.discrepancy_factor >= 0.0:
+        raise ValueError(f"discrepancy_factor: must be ≥ 0, got {cfg.discrepancy_factor}")
 
 
 def _checked_waypoints(points: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -137,7 +137,7 @@ def path_errors(
     fitted = model.position(s)
     fitted_frames = model.orientation(s)
 
-    model_to_curve, nearest = _distance_to_polyline(truth, fitted)
+    model_to_curve, nearest = distance_to_polyline(truth, fitted)
     curve_to_model = np.linalg.norm(model.position(model.closest_s(truth)) - truth, axis=1)
     cosine = np.abs(np.sum(fitted_frames * truth_frames[nearest], axis=1))
     angle = 2.0 * np.arccos(np.clip(cosine, 0.0, 1.0))
@@ -151,9 +151,7 @@ def path_errors(
     )
 
 
-def _distance_to_polyline(
-    vertices: np.ndarray, points: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def distance_to_polyline(vertices: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance of each point to the polyline and the index of its nearest vertex."""
     _, nearest = cKDTree(vertices).query(points)
     best = np.full(len(points), np.inf)
