@@ -14,6 +14,7 @@ COMMAND_MODULES = [
     "robdvt.exam.demo",
     "robdvt.bench.loop",
     "robdvt.path.commands",
+    "robdvt.planning.oracle",
 ]
 
 

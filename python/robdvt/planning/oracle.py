@@ -1,0 +1,43 @@
+"""The oracle path: skin points right above the phantom's true vein centre line, probe axis into
+the skin, fitted with the path model. For benchmarks and tests only — the pipeline must find the
+vein itself.
+
+    robdvt phantom path --phantom models/phantoms/default.yaml --out oracle.json
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from robdvt import _core
+from robdvt.path.fit import fit_path
+from robdvt.path.io import save_model
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+
+ORACLE_WAYPOINTS = 300  # waypoints between the stickers before the fit's 1 mm resampling
+
+
+def oracle_path_model(phantom_path: Path, waypoints: int = ORACLE_WAYPOINTS) -> _core.PathModel:
+    """Fits the path model to the oracle waypoints of the phantom (between the stickers)."""
+    phantom = _core.Phantom.from_file(str(phantom_path))
+    points, axes, _ = phantom.oracle_path(waypoints)
+    return fit_path(points, axes, source="oracle")
+
+
+def _run(args: argparse.Namespace) -> int:
+    model = oracle_path_model(args.phantom)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    save_model(model, args.out)
+    print(f"robdvt phantom path: {args.out}: oracle path of {args.phantom}, "
+          f"{model.path_length * 1e3:.1f} mm")
+    return 0
+
+
+def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    phantom = commands.add_parser("phantom", help="ground truth of a phantom (benchmarks, tests)")
+    actions = phantom.add_subparsers(dest="phantom_command", required=True, metavar="ACTION")
+    parser = actions.add_parser("path", help="fit the oracle path above the true vein")
+    parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    parser.add_argument("--out", type=Path, required=True, help="model JSON to write")
+    parser.set_defaults(run=_run)
