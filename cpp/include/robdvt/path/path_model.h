@@ -13,12 +13,11 @@
 // Orientation (Eq. 8):  e(s)   = (1 − s)·e_Q0 + s·e_Qg + u_Q(s),   e = 2·log(Q_g ⊗ conj(Q)),
 //                       F_Q(s) = conj(exp(e(s)/2)) ⊗ Q_g          (unit, P → B, w x y z)
 // with log/exp the quaternion maps of the paper (|e| is the angle of the rotation from F_Q(s) to
-// Q_g). M vanishes at
-// both ends, so F_p(0) = x0, F_p(1) = xg, F_Q(0) = conj(exp(e_Q0/2)) ⊗ Q_g, F_Q(1) = Q_g (e_Qg = 0
-// for fitted models) hold exactly. The truncation makes ψ_i step by exp(−θ²/2) of its peak
-// (2.2e-3 for θ = 3.5) at |s − c_i| = θ/√w: F_p steps there by up to ~10 µm (7 µm on the 0.3 m
-// S-curve of tests/data/golden_path_model.json) and the analytic s-derivatives below are those of
-// the smooth pieces.
+// Q_g). M vanishes at both ends, so F_p(0) = x0, F_p(1) = xg, F_Q(0) = conj(exp(e_Q0/2)) ⊗ Q_g and
+// F_Q(1) = Q_g (e_Qg = 0 for fitted models) hold exactly.
+// The truncation makes ψ_i step by exp(−θ²/2) of its peak (2.2e-3 for θ = 3.5) at |s − c_i| = θ/√w:
+// F_p steps there by up to ~10 µm (7 µm on the 0.3 m S-curve of tests/data/golden_path_model.json)
+// and the analytic s-derivatives below are those of the smooth pieces.
 //
 // s outside [0, 1] is clamped to it; a non-finite s gives non-finite outputs (so that the safety
 // filter, not a silent jump to an end of the path, deals with an upstream bug).
