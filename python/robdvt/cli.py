@@ -15,6 +15,7 @@ COMMAND_MODULES = [
     "robdvt.bench.loop",
     "robdvt.path.commands",
     "robdvt.planning.oracle",
+    "robdvt.exam.sweep",
 ]
 
 

@@ -13,10 +13,13 @@ from robdvt_lcm import controller_status_t, exam_command_t, robot_state_t
 ROBOT_STATE = "ROBOT_STATE"
 CONTROLLER_STATUS = "CONTROLLER_STATUS"
 EXAM_COMMAND = "EXAM_COMMAND"
+PATH_MODEL = "PATH_MODEL"
+HEARTBEAT_PERIOD = 0.05  # s: the last command is re-sent this often while waiting (watchdog)
 
 
 class ControllerClient:
-    """Keeps the newest state and status; sends commands with increasing ids."""
+    """Keeps the newest state and status; sends commands with increasing ids and, while waiting,
+    re-sends the last one as the exam workflow's heartbeat."""
 
     def __init__(self, url: str | None = None) -> None:
         self.lcm = lcm.LCM(url) if url else lcm.LCM()
@@ -25,6 +28,8 @@ class ControllerClient:
         self.state_count = 0
         self.status_count = 0
         self._next_command_id = int(time.time() * 1e3)
+        self._last_command: bytes | None = None
+        self._last_heartbeat = 0.0
         self.lcm.subscribe(ROBOT_STATE, self._on_state)
         self.lcm.subscribe(CONTROLLER_STATUS, self._on_status)
 
@@ -49,8 +54,12 @@ class ControllerClient:
     ) -> None:
         deadline = time.monotonic() + timeout
         while not condition(self):
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 raise TimeoutError(f"controller: {what} not seen within {timeout:g} s")
+            if self._last_command is not None and now - self._last_heartbeat > HEARTBEAT_PERIOD:
+                self.lcm.publish(EXAM_COMMAND, self._last_command)
+                self._last_heartbeat = now
             self.handle(0.01)
 
     def wait_for_controller(self, timeout: float = 10.0) -> None:
@@ -64,6 +73,12 @@ class ControllerClient:
         position: Sequence[float] = (0.0, 0.0, 0.0),
         orientation: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
         max_speed: float = 0.0,
+        f_d: float = 0.0,
+        v_s: float = 0.0,
+        s_start: float = 0.0,
+        s_end: float = 1.0,
+        controller: str = "",
+        controller_gain: float = 0.0,
     ) -> int:
         """Publishes an EXAM_COMMAND; returns its command id. Orientation is w, x, y, z."""
         message = exam_command_t()
@@ -71,13 +86,25 @@ class ControllerClient:
         self._next_command_id += 1
         message.command_id = self._next_command_id
         message.mode = mode
-        message.controller = ""
+        message.controller = controller
+        message.controller_gain = controller_gain
         message.target_position = list(position)
         message.target_orientation = list(orientation)
         message.max_speed = max_speed
-        message.s_end = 1.0
-        self.lcm.publish(EXAM_COMMAND, message.encode())
+        message.f_d = f_d
+        message.v_s = v_s
+        message.s_start = s_start
+        message.s_end = s_end
+        self._last_command = message.encode()
+        self._last_heartbeat = time.monotonic()
+        self.lcm.publish(EXAM_COMMAND, self._last_command)
         return message.command_id
+
+    def publish_path(self, encoded_model: bytes, model_id: int, timeout: float = 10.0) -> None:
+        """Publishes an encoded path_model_t and waits until the controller uses it."""
+        self.lcm.publish(PATH_MODEL, encoded_model)
+        self.wait_for(lambda c: c.status is not None and c.status.path_model_id == model_id,
+                      timeout, f"path model {model_id} in use")
 
     def command_and_wait(self, mode: str, timeout: float, **fields: object) -> None:
         """Sends a command and waits until the controller reports it accepted and finished."""

@@ -12,8 +12,10 @@
 //            for settle_time. z_f is counted from the path point (not from the base origin) so
 //            that the probe's rotation along the path does not swing it: 0.5 m from the origin,
 //            1° of n_z would move an absolute n_z·x by 9 mm.
-//            The damping acts on ẋ − ẋ_d (ẋ_d: path feed-forward + n_z v_f), not on ẋ as in Eq. 1,
-//            so that sweeping does not lag the path by D·v_s/K (0.7 mm at 15 mm/s).
+//            The damping acts on ẋ − ẋ_d (ẋ_d = F_p'(s)·ṡ + n_z v_f, the motion of x_d), not on
+//            ẋ as in Eq. 1, so that sweeping does not lag the path by D·v_s/K (0.7 mm at 15 mm/s).
+//            Measured on the default phantom (land at 6 N): with the n_z term, no overshoot and
+//            0.42 s settling; damping ẋ along n_z as in Eq. 1 gave 0.25 N overshoot and 0.47 s.
 //   SWEEP    the same law while s moves from its current value to s_end at v_s / s_N
 //            (v_s ≤ max_scan_speed); done at s_end.
 //   RETRACT  MOVE of retract_distance along −z_P, keeping the orientation.

@@ -1,0 +1,190 @@
+"""`robdvt sweep`: land at s = 0, sweep the path to s = 1 under force control, retract.
+
+Runs the real controller process (--fast, lockstep) and commands it over LCM in a private
+network namespace, then scores the run from the controller's per-tick trace: landing overshoot
+and settling time, force error while s moves, probe position and orientation off the path.
+Writes DIR/metrics.json and DIR/force.png (desired and measured force, contact shaded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robdvt import _core
+from robdvt.path.io import encode_lcm, load_model
+from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
+from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.netns import reexec_in_private_network
+from robdvt.runtime.trace import load_trace, stack
+
+CONTROLLERS = ("proposed", "constrained", "impedance", "fundamental")
+HOVER_HEIGHT = 0.01      # m above the path start before LAND
+F_LOW = 1.0              # N, contact sensed (paper f_low)
+SETTLE_ERROR = 0.3       # N
+SETTLE_WINDOW = 0.5      # s
+WAIT_TIMEOUT = 180.0     # s of wall clock for one phase
+
+
+@dataclass
+class SweepSettings:
+    force: float = 6.0        # N
+    speed: float = 0.015      # m/s
+    controller: str = "proposed"
+    gain: float = 0.0         # fundamental k, m/s per N (0: configured default)
+
+
+def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, out: Path,
+              quiet: bool = False) -> dict:
+    """One land–sweep–retract run; returns its metrics (also written to out/metrics.json)."""
+    out.mkdir(parents=True, exist_ok=True)
+    trace_path = out / "trace.csv"
+    say = (lambda *a: None) if quiet else print
+    with ControllerProcess(phantom, fast=True, trace=trace_path) as controller:
+        client = ControllerClient()
+        client.wait_for_controller(timeout=30.0)
+        client.publish_path(encode_lcm(model, int(time.time() * 1e6)), model.id)
+        start_orientation = np.asarray(model.orientation(0.0))
+        axis = _core_rotate_z(start_orientation)
+        hover = np.asarray(model.position(0.0)) - HOVER_HEIGHT * axis
+        say(f"sweep: MOVE above s = 0, LAND at {settings.force:g} N ({settings.controller})")
+        client.command_and_wait("MOVE", WAIT_TIMEOUT, position=hover, orientation=start_orientation)
+        client.command_and_wait("LAND", WAIT_TIMEOUT, f_d=settings.force, s_start=0.0,
+                                controller=settings.controller, controller_gain=settings.gain)
+        say(f"sweep: SWEEP to s = 1 at {settings.speed * 1e3:g} mm/s")
+        client.command_and_wait("SWEEP", WAIT_TIMEOUT, f_d=settings.force, v_s=settings.speed,
+                                s_start=0.0, s_end=1.0)
+        client.command_and_wait("RETRACT", WAIT_TIMEOUT)
+        summary = controller.stop()
+    trace = load_trace(trace_path)
+    metrics = sweep_metrics(trace, model, settings.force)
+    metrics["settings"] = settings.__dict__
+    metrics["controller_summary"] = {k: summary[k] for k in ("tick_compute_us", "late_ticks",
+                                                            "realtime_factor", "ticks")}
+    plot_force(trace, settings, out / "force.png")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics
+
+
+def _core_rotate_z(quaternion: np.ndarray) -> np.ndarray:
+    """z axis of the frame with orientation (w, x, y, z)."""
+    w, x, y, z = quaternion
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def settling_time(t: np.ndarray, f: np.ndarray, e_f: np.ndarray) -> float:
+    """From the first sample with f > F_LOW to the start of the first SETTLE_WINDOW in which
+    |e_f| < SETTLE_ERROR throughout; NaN if it never settles."""
+    contact = np.flatnonzero(f > F_LOW)
+    if contact.size == 0:
+        return float("nan")
+    first = contact[0]
+    dt = float(np.median(np.diff(t)))
+    window = int(round(SETTLE_WINDOW / dt))
+    inside = (np.abs(e_f[first:]) < SETTLE_ERROR).astype(np.int64)
+    if inside.size < window:
+        return float("nan")
+    counts = np.convolve(inside, np.ones(window, dtype=np.int64), mode="valid")
+    settled = np.flatnonzero(counts == window)
+    return float(t[first + settled[0]] - t[first]) if settled.size else float("nan")
+
+
+def sweep_metrics(trace: dict, model: _core.PathModel, f_d: float) -> dict:
+    mode = trace["mode"]
+    t, f, e_f, s = trace["t"], trace["f"], trace["e_f"], trace["s"]
+    landing = mode == "LAND"
+    contact_phase = landing | (mode == "SWEEP")
+    moving = (mode == "SWEEP") & np.concatenate([[False], np.diff(s) != 0.0])
+    if not moving.any():
+        raise RuntimeError("sweep: the trace has no SWEEP samples with s moving")
+    positions = stack(trace, "x", "y", "z")[moving]
+    quaternions = stack(trace, "qw", "qx", "qy", "qz")[moving]
+    closest = model.closest_s(positions)
+    on_path = np.asarray(model.position(closest))
+    path_q = np.asarray(model.orientation(closest))
+    axes = np.array([_core_rotate_z(q) for q in path_q])
+    offset = positions - on_path
+    lateral = offset - np.sum(offset * axes, axis=1, keepdims=True) * axes
+    angle = 2 * np.degrees(np.arccos(np.clip(np.abs(np.sum(quaternions * path_q, axis=1)), 0, 1)))
+    error = np.abs(e_f[moving])
+    return {
+        "landing": {
+            "overshoot_n": float(f[contact_phase].max() - f_d),
+            "settling_time_s": settling_time(t[contact_phase], f[contact_phase], e_f[contact_phase]),
+        },
+        "sweep": {
+            "force_error_mean_n": float(error.mean()),
+            "force_error_std_n": float(error.std()),
+            "force_error_max_n": float(error.max()),
+            "position_error_mean_mm": float(np.linalg.norm(lateral, axis=1).mean() * 1e3),
+            "position_error_max_mm": float(np.linalg.norm(lateral, axis=1).max() * 1e3),
+            "orientation_error_max_deg": float(angle.max()),
+            "duration_s": float(np.ptp(t[moving])),
+            "samples": int(moving.sum()),
+        },
+        "abs_force_errors_n": error[:: max(1, error.size // 2000)].tolist(),
+    }
+
+
+def plot_force(trace: dict, settings: SweepSettings, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    active = np.isin(trace["mode"], ["LAND", "SWEEP", "RETRACT"])
+    t = trace["t"][active]
+    t = t - t[0]
+    f, f_d = trace["f"][active], trace["f_d"][active]
+    contact = f > F_LOW
+    figure, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True,
+                                gridspec_kw={"height_ratios": [2, 1]})
+    axes[0].plot(t, f, lw=0.8, label="measured f")
+    axes[0].plot(t, np.where(np.isin(trace["mode"][active], ["LAND", "SWEEP"]), f_d, np.nan),
+                 "k--", lw=1, label="desired f_d")
+    for axis in axes:
+        axis.fill_between(t, 0, 1, where=contact, color="C2", alpha=0.12,
+                          transform=axis.get_xaxis_transform(), label="contact (f > 1 N)")
+    axes[0].set_ylabel("contact force (N)")
+    axes[0].legend(loc="lower right")
+    axes[1].plot(t, trace["e_f"][active], lw=0.8, color="C3")
+    axes[1].axhline(0.6, color="0.5", ls=":")
+    axes[1].axhline(-0.6, color="0.5", ls=":")
+    axes[1].set_ylim(-1.5, 1.5)
+    axes[1].set_ylabel("e_f (N)")
+    axes[1].set_xlabel("time since LAND (s)")
+    figure.suptitle(f"{settings.controller}: f_d = {settings.force:g} N, "
+                    f"v = {settings.speed * 1e3:g} mm/s")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def _run(args: argparse.Namespace) -> int:
+    reexec_in_private_network()
+    model = load_model(args.path) if args.path else oracle_path_model(args.phantom)
+    settings = SweepSettings(args.force, args.speed, args.controller, args.gain)
+    metrics = run_sweep(args.phantom, model, settings, args.out)
+    metrics.pop("abs_force_errors_n")
+    print(json.dumps(metrics, indent=2))
+    print(f"sweep: wrote {args.out}/metrics.json, force.png, trace.csv")
+    return 0
+
+
+def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("sweep", help="land, sweep the path under force control, retract")
+    parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    parser.add_argument("--path", type=Path, help="path model JSON (default: the oracle path)")
+    parser.add_argument("--force", type=float, default=6.0, help="desired contact force, N")
+    parser.add_argument("--speed", type=float, default=0.015, help="scan speed, m/s (≤ 0.03)")
+    parser.add_argument("--controller", choices=CONTROLLERS, default="proposed")
+    parser.add_argument("--gain", type=float, default=0.0,
+                        help="fundamental controller k, m/s per N (default 0.005)")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.set_defaults(run=_run)
