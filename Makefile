@@ -46,7 +46,7 @@ build: apt venv
 demo: setup
 	$(VENV)/bin/robdvt demo --out $(OUT)/demo
 
-test: setup test-cpp test-python
+test: setup test-cpp test-python lint
 
 test-cpp:
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)

@@ -101,8 +101,7 @@ Options parseOptions(int argc, char** argv) {
   return options;
 }
 
-std::string summaryJson(const robdvt::ControlLoop& loop, std::int64_t dropped_commands,
-                        std::int64_t published) {
+std::string summaryJson(const robdvt::ControlLoop& loop, const robdvt::LcmBridge* bridge) {
   const auto& compute = loop.tickComputeTimes();
   const auto& step = loop.robotStepTimes();
   const auto& counters = loop.counters();
@@ -117,8 +116,11 @@ std::string summaryJson(const robdvt::ControlLoop& loop, std::int64_t dropped_co
        << "}, \"late_ticks\": " << counters.late_ticks
        << ", \"safety_clamps\": " << counters.safety_clamps
        << ", \"dropped_samples\": " << counters.dropped_samples
-       << ", \"dropped_commands\": " << dropped_commands
-       << ", \"published_samples\": " << published << ", \"final_mode\": \""
+       << ", \"dropped_commands\": " << (bridge ? bridge->droppedCommands() : 0)
+       << ", \"rejected_paths\": " << (bridge ? bridge->rejectedPaths() : 0)
+       << ", \"published_samples\": " << (bridge ? bridge->publishedSamples() : 0)
+       << ", \"skipped_publications\": " << (bridge ? bridge->skippedSamples() : 0)
+       << ", \"final_mode\": \""
        << robdvt::examModeName(loop.status().mode) << "\"}";
   return json.str();
 }
@@ -139,7 +141,12 @@ int main(int argc, char** argv) {
     auto loop = std::make_unique<robdvt::ControlLoop>(robot, model, config);
 
     std::unique_ptr<robdvt::LcmBridge> bridge;
-    if (options.use_lcm) bridge = std::make_unique<robdvt::LcmBridge>(*loop, config, options.lcm_url);
+    if (options.use_lcm) {
+      constexpr double kFastPublishRate = 1000.0;  // per wall-clock second, see LcmBridge
+      bridge = std::make_unique<robdvt::LcmBridge>(
+          *loop, config, options.lcm_url,
+          options.pacing == robdvt::Pacing::kFast ? kFastPublishRate : 0.0);
+    }
     std::unique_ptr<robdvt::TraceWriter> trace;
     if (!options.trace.empty()) trace = std::make_unique<robdvt::TraceWriter>(*loop, options.trace);
 
@@ -154,9 +161,7 @@ int main(int argc, char** argv) {
     if (bridge) bridge->stop();
     if (trace) trace->stop();
 
-    const std::string summary =
-        summaryJson(*loop, bridge ? bridge->droppedCommands() : 0,
-                    bridge ? bridge->publishedSamples() : 0);
+    const std::string summary = summaryJson(*loop, bridge.get());
     std::cout << summary << std::endl;
     if (!options.summary.empty()) {
       std::ofstream file(options.summary);

@@ -16,6 +16,7 @@ COMMAND_MODULES = [
     "robdvt.path.commands",
     "robdvt.planning.oracle",
     "robdvt.exam.sweep",
+    "robdvt.bench.controllers",
 ]
 
 

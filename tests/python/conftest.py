@@ -22,7 +22,8 @@ def run_scenario():
     def run(name: str, *args: str, timeout: float = 120.0) -> dict:
         argv = private_network_argv([sys.executable, str(SCENARIOS / f"{name}.py"), *args])
         result = subprocess.run(
-            argv, env=private_network_env(), capture_output=True, text=True, timeout=timeout
+            argv, env=private_network_env(), capture_output=True, text=True, timeout=timeout,
+            check=False,
         )
         assert result.returncode == 0, f"scenario {name} failed:\n{result.stdout}\n{result.stderr}"
         lines = [line for line in result.stdout.splitlines() if line.startswith("{")]

@@ -115,7 +115,8 @@ std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int s
   return command;
 }
 
-LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url)
+LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url,
+                     double max_publish_rate)
     : loop_(loop),
       config_(config),
       samples_(loop.attachOutput()),
@@ -123,6 +124,10 @@ LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const st
   if (!lcm_->good()) {
     throw std::runtime_error("LCM: cannot open provider '" + (url.empty() ? "default" : url) +
                              "' (is there a multicast route? see README)");
+  }
+  if (max_publish_rate > 0.0) {
+    min_publish_interval_ = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(1.0 / max_publish_rate));
   }
   lcm_->subscribe(kExamCommandChannel, &LcmBridge::onExamCommand, this);
   lcm_->subscribe(kPathModelChannel, &LcmBridge::onPathModel, this);
@@ -144,7 +149,15 @@ void LcmBridge::run() {
   TickSample sample;
   while (true) {
     const bool keep_running = running_.load();
-    while (samples_.tryPop(sample)) publish(sample);
+    while (samples_.tryPop(sample)) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_publish_ < min_publish_interval_) {
+        ++skipped_samples_;
+        continue;
+      }
+      last_publish_ = now;
+      publish(sample);
+    }
     if (!keep_running) break;
     lcm_->handleTimeout(1);
     const double silence =

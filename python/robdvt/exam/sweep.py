@@ -51,7 +51,7 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
         client.wait_for_controller(timeout=30.0)
         client.publish_path(encode_lcm(model, int(time.time() * 1e6)), model.id)
         start_orientation = np.asarray(model.orientation(0.0))
-        axis = _core_rotate_z(start_orientation)
+        axis = probe_axis(start_orientation)
         hover = np.asarray(model.position(0.0)) - HOVER_HEIGHT * axis
         say(f"sweep: MOVE above s = 0, LAND at {settings.force:g} N ({settings.controller})")
         client.command_and_wait("MOVE", WAIT_TIMEOUT, position=hover, orientation=start_orientation)
@@ -72,8 +72,8 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
     return metrics
 
 
-def _core_rotate_z(quaternion: np.ndarray) -> np.ndarray:
-    """z axis of the frame with orientation (w, x, y, z)."""
+def probe_axis(quaternion: np.ndarray) -> np.ndarray:
+    """z axis (the probe axis, into the skin) of the frame with orientation (w, x, y, z)."""
     w, x, y, z = quaternion
     return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
@@ -86,7 +86,7 @@ def settling_time(t: np.ndarray, f: np.ndarray, e_f: np.ndarray) -> float:
         return float("nan")
     first = contact[0]
     dt = float(np.median(np.diff(t)))
-    window = int(round(SETTLE_WINDOW / dt))
+    window = round(SETTLE_WINDOW / dt)
     inside = (np.abs(e_f[first:]) < SETTLE_ERROR).astype(np.int64)
     if inside.size < window:
         return float("nan")
@@ -108,7 +108,7 @@ def sweep_metrics(trace: dict, model: _core.PathModel, f_d: float) -> dict:
     closest = model.closest_s(positions)
     on_path = np.asarray(model.position(closest))
     path_q = np.asarray(model.orientation(closest))
-    axes = np.array([_core_rotate_z(q) for q in path_q])
+    axes = np.array([probe_axis(q) for q in path_q])
     offset = positions - on_path
     lateral = offset - np.sum(offset * axes, axis=1, keepdims=True) * axes
     angle = 2 * np.degrees(np.arccos(np.clip(np.abs(np.sum(quaternions * path_q, axis=1)), 0, 1)))

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 from pathlib import Path
+from typing import Self
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_PHANTOM = REPO_ROOT / "models" / "phantoms" / "default.yaml"
@@ -57,7 +58,7 @@ class ControllerProcess:
         self.summary: dict | None = None
         self.stderr = ""
 
-    def __enter__(self) -> ControllerProcess:
+    def __enter__(self) -> Self:
         self.process = subprocess.Popen(
             self.argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )

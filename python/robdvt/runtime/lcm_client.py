@@ -7,7 +7,6 @@ import time
 from collections.abc import Callable, Sequence
 
 import lcm
-
 from robdvt_lcm import controller_status_t, exam_command_t, robot_state_t
 
 ROBOT_STATE = "ROBOT_STATE"
@@ -101,10 +100,14 @@ class ControllerClient:
         return message.command_id
 
     def publish_path(self, encoded_model: bytes, model_id: int, timeout: float = 10.0) -> None:
-        """Publishes an encoded path_model_t and waits until the controller uses it."""
-        self.lcm.publish(PATH_MODEL, encoded_model)
-        self.wait_for(lambda c: c.status is not None and c.status.path_model_id == model_id,
-                      timeout, f"path model {model_id} in use")
+        """Publishes an encoded path_model_t until the controller reports it in use (UDP may
+        drop a datagram when a receiver's buffer is full, as in --fast at 30× real time)."""
+        deadline = time.monotonic() + timeout
+        while not (self.status is not None and self.status.path_model_id == model_id):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"controller: path model {model_id} not in use within {timeout:g} s")
+            self.lcm.publish(PATH_MODEL, encoded_model)
+            self.handle(0.2)
 
     def command_and_wait(self, mode: str, timeout: float, **fields: object) -> None:
         """Sends a command and waits until the controller reports it accepted and finished."""

@@ -36,7 +36,12 @@ std::variant<ExamCommand, std::string> decodeExamCommand(const void* data, int s
 class LcmBridge {
  public:
   // `url`: an LCM provider URL; empty = LCM's default (LCM_DEFAULT_URL or udpm multicast).
-  LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url);
+  // `max_publish_rate`: 0 publishes every tick (--realtime: 1 kHz); > 0 caps ROBOT_STATE and
+  // CONTROLLER_STATUS at that many per wall-clock second, skipping ticks in between (--fast runs
+  // 20–40× real time, and 60k datagrams/s would drown every receiver's socket buffer). The trace
+  // still records every tick.
+  LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url,
+            double max_publish_rate = 0.0);
   ~LcmBridge();
 
   void start();
@@ -48,6 +53,7 @@ class LcmBridge {
   std::int64_t acceptedPaths() const { return accepted_paths_.load(); }
   std::int64_t acceptedCommands() const { return accepted_commands_.load(); }
   std::int64_t publishedSamples() const { return published_samples_.load(); }
+  std::int64_t skippedSamples() const { return skipped_samples_.load(); }
 
  private:
   void run();
@@ -65,6 +71,9 @@ class LcmBridge {
   std::atomic<std::int64_t> dropped_commands_{0};
   std::atomic<std::int64_t> accepted_commands_{0};
   std::atomic<std::int64_t> published_samples_{0};
+  std::atomic<std::int64_t> skipped_samples_{0};
+  std::chrono::steady_clock::duration min_publish_interval_{};
+  std::chrono::steady_clock::time_point last_publish_;
   std::atomic<std::int64_t> rejected_paths_{0};
   std::atomic<std::int64_t> accepted_paths_{0};
   bool commander_heard_ = false;
