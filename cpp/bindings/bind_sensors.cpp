@@ -1,0 +1,325 @@
+// robdvt._core: the simulated sensors (ultrasound B-mode, RGBD camera) for Python tools, tests
+// and dataset generation. Same code as the controller's sensor thread.
+//   UltrasoundSimulator(phantom, width=256, height=256, footprint=0.0375, depth=0.055, params=None)
+//     .simulate(position, quaternion, twist=None) -> dict (image, mask, contact, ground truth)
+//     .place_on_oracle_path(s, force, lateral=0.0) -> (position, quaternion w, x, y, z)
+//     .place_probe(skin_point, axis, scan_direction, force) -> (position, quaternion)
+//     .pixel_to_base(position, quaternion, rows, cols) -> N×3 (^B_I T)
+//     .image_to_probe() -> 4×4 ^P_I T;  .params, .geometry -> dict
+//   ultrasound_default_params() -> dict of every UltrasoundParams field
+//   RgbdCamera(phantom, width=640, height=480, shadows=False)
+//     .capture(q) -> dict (rgb, depth, intrinsics, T_B_C calibrated and true)
+//   camera_survey_configuration(phantom, urdf_path, height=0.42) -> q (rad)
+// Images are numpy arrays, row 0 first; positions m in B; quaternions w, x, y, z. The contact
+// state of a pose comes from the same TissueContact spring model as the simulated world's.
+// Simulation and rendering release the GIL; one call at a time per object.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstring>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "binders.h"
+#include "robdvt/sim/rgbd_camera.h"
+#include "robdvt/sim/tissue_contact.h"
+#include "robdvt/sim/ultrasound_simulator.h"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+
+namespace robdvt::bindings {
+namespace {
+
+struct ParamField {
+  const char* name;
+  double UltrasoundParams::*member;
+};
+
+constexpr ParamField kParamFields[] = {
+    {"skin_thickness", &UltrasoundParams::skin_thickness},
+    {"fat_thickness", &UltrasoundParams::fat_thickness},
+    {"fat_variation", &UltrasoundParams::fat_variation},
+    {"fascia_thickness", &UltrasoundParams::fascia_thickness},
+    {"bone_height_ratio", &UltrasoundParams::bone_height_ratio},
+    {"bone_radius_ratio", &UltrasoundParams::bone_radius_ratio},
+    {"echo_skin", &UltrasoundParams::echo_skin},
+    {"echo_fat", &UltrasoundParams::echo_fat},
+    {"echo_septa", &UltrasoundParams::echo_septa},
+    {"echo_muscle", &UltrasoundParams::echo_muscle},
+    {"echo_muscle_fibres", &UltrasoundParams::echo_muscle_fibres},
+    {"echo_fascia", &UltrasoundParams::echo_fascia},
+    {"echo_blood", &UltrasoundParams::echo_blood},
+    {"echo_clot", &UltrasoundParams::echo_clot},
+    {"echo_wall", &UltrasoundParams::echo_wall},
+    {"echo_bone", &UltrasoundParams::echo_bone},
+    {"echo_table", &UltrasoundParams::echo_table},
+    {"attenuation_gel", &UltrasoundParams::attenuation_gel},
+    {"attenuation_skin", &UltrasoundParams::attenuation_skin},
+    {"attenuation_fat", &UltrasoundParams::attenuation_fat},
+    {"attenuation_muscle", &UltrasoundParams::attenuation_muscle},
+    {"attenuation_blood", &UltrasoundParams::attenuation_blood},
+    {"attenuation_clot", &UltrasoundParams::attenuation_clot},
+    {"attenuation_bone", &UltrasoundParams::attenuation_bone},
+    {"tgc_db_per_m", &UltrasoundParams::tgc_db_per_m},
+    {"gain_db", &UltrasoundParams::gain_db},
+    {"dynamic_range_db", &UltrasoundParams::dynamic_range_db},
+    {"speckle", &UltrasoundParams::speckle},
+    {"psf_axial_sigma", &UltrasoundParams::psf_axial_sigma},
+    {"psf_lateral_sigma", &UltrasoundParams::psf_lateral_sigma},
+    {"psf_lateral_growth", &UltrasoundParams::psf_lateral_growth},
+    {"focus_depth", &UltrasoundParams::focus_depth},
+    {"scatterer_cell", &UltrasoundParams::scatterer_cell},
+    {"scatterer_cell_elevation", &UltrasoundParams::scatterer_cell_elevation},
+};
+
+py::dict paramsToDict(const UltrasoundParams& params) {
+  py::dict out;
+  for (const ParamField& field : kParamFields) out[field.name] = params.*(field.member);
+  out["seed"] = params.seed;
+  return out;
+}
+
+UltrasoundParams paramsFromDict(const std::optional<py::dict>& values) {
+  UltrasoundParams params;
+  if (!values) return params;
+  for (const auto& [key_object, value] : *values) {
+    const std::string key = py::cast<std::string>(key_object);
+    if (key == "seed") {
+      params.seed = py::cast<std::uint64_t>(value);
+      continue;
+    }
+    bool known = false;
+    for (const ParamField& field : kParamFields) {
+      if (key == field.name) {
+        try {
+          params.*(field.member) = py::cast<double>(value);
+        } catch (const py::cast_error&) {
+          throw py::value_error("ultrasound params: field '" + key + "' must be a number");
+        }
+        known = true;
+        break;
+      }
+    }
+    if (!known) throw py::value_error("ultrasound params: unknown field '" + key + "'");
+  }
+  return params;
+}
+
+Pose poseFrom(const Eigen::Vector3d& position, const Eigen::Vector4d& wxyz) {
+  const Eigen::Quaterniond q(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
+  if (std::abs(q.norm() - 1.0) > 1e-3) {
+    throw py::value_error("quaternion (w, x, y, z) must have unit norm, has " + std::to_string(q.norm()));
+  }
+  Pose pose;
+  pose.position = position;
+  pose.orientation = q.normalized();
+  return pose;
+}
+
+py::tuple poseTuple(const Pose& pose) {
+  const Eigen::Quaterniond& q = pose.orientation;
+  return py::make_tuple(Eigen::Vector3d(pose.position), Eigen::Vector4d(q.w(), q.x(), q.y(), q.z()));
+}
+
+py::array_t<std::uint8_t> imageArray(const std::vector<std::uint8_t>& data, int height, int width) {
+  py::array_t<std::uint8_t> out({height, width});
+  std::memcpy(out.mutable_data(), data.data(), data.size());
+  return out;
+}
+
+py::dict vesselDict(const VesselTruth& v) {
+  return py::dict("present"_a = v.present, "visible"_a = v.visible, "t"_a = v.t,
+                  "center_b"_a = Eigen::Vector3d(v.center_B), "center_px"_a = Eigen::Vector2d(v.center_px),
+                  "rest_center_b"_a = Eigen::Vector3d(v.rest_center_B), "rest_radius"_a = v.rest_radius,
+                  "collapse"_a = v.collapse, "pressure_ratio"_a = v.pressure_ratio,
+                  "thrombosed"_a = v.thrombosed, "residual_open"_a = v.residual_open, "area"_a = v.area, "rest_area"_a = v.rest_area);
+}
+
+class PyUltrasound {
+ public:
+  PyUltrasound(const Phantom& phantom, int width, int height, double footprint, double depth,
+               const std::optional<py::dict>& params)
+      : phantom_(std::make_unique<Phantom>(phantom)),
+        tissue_(std::make_unique<TissueContact>(*phantom_, probeContactParams(*phantom_))) {
+    UltrasoundGeometry geometry;
+    geometry.width = width;
+    geometry.height = height;
+    geometry.footprint = footprint;
+    geometry.depth = depth;
+    simulator_ = std::make_unique<UltrasoundSimulator>(*phantom_, *tissue_, geometry, paramsFromDict(params));
+  }
+
+  py::dict simulate(const Eigen::Vector3d& position, const Eigen::Vector4d& wxyz,
+                    const std::optional<Vector6d>& twist) {
+    const Pose pose = poseFrom(position, wxyz);
+    {
+      py::gil_scoped_release release;
+      tissue_->compute(pose.position, pose.orientation.toRotationMatrix(),
+                       twist.value_or(Vector6d::Zero()), contact_);
+      simulator_->simulate(pose, contact_, frame_);
+    }
+    return frameDict();
+  }
+
+  py::tuple placeOnOraclePath(double s, double force, double lateral) {
+    return poseTuple(placeProbeOnOraclePath(*phantom_, *tissue_, s, force, lateral, contact_));
+  }
+
+  py::tuple place(const Eigen::Vector3d& skin_point, const Eigen::Vector3d& axis,
+                  const Eigen::Vector3d& scan_direction, double force) {
+    return poseTuple(placeProbe(*tissue_, skin_point, axis, scan_direction, force, contact_));
+  }
+
+  Eigen::MatrixXd pixelToBase(const Eigen::Vector3d& position, const Eigen::Vector4d& wxyz,
+                              const Eigen::VectorXd& rows, const Eigen::VectorXd& cols) const {
+    if (rows.size() != cols.size()) {
+      throw py::value_error("pixel_to_base: rows and cols differ in length (" +
+                            std::to_string(rows.size()) + " vs " + std::to_string(cols.size()) + ")");
+    }
+    const Pose pose = poseFrom(position, wxyz);
+    Eigen::MatrixXd out(rows.size(), 3);
+    for (Eigen::Index i = 0; i < rows.size(); ++i) {
+      out.row(i) = simulator_->pixelToBase(pose, rows[i], cols[i]).transpose();
+    }
+    return out;
+  }
+
+  py::dict geometry() const {
+    const UltrasoundGeometry& g = simulator_->geometry();
+    return py::dict("width"_a = g.width, "height"_a = g.height, "footprint"_a = g.footprint,
+                    "depth"_a = g.depth, "col_spacing"_a = g.colSpacing(), "row_spacing"_a = g.rowSpacing());
+  }
+  py::dict params() const { return paramsToDict(simulator_->params()); }
+  Eigen::Matrix4d imageToProbe() const { return simulator_->geometry().imageToProbe(); }
+
+ private:
+  py::dict frameDict() const {
+    const UltrasoundFrame& f = frame_;
+    py::dict contact("in_contact"_a = contact_.in_contact, "normal_force"_a = contact_.normal_force,
+                     "indentation"_a = contact_.indentation);
+    return py::dict("image"_a = imageArray(f.image, f.height, f.width),
+                    "mask"_a = imageArray(f.mask, f.height, f.width), "in_contact"_a = f.in_contact,
+                    "contact_force"_a = f.contact_force, "contact"_a = contact,
+                    "vein"_a = vesselDict(f.vein), "artery"_a = vesselDict(f.artery),
+                    "mask_pixels"_a = f.mask_pixels, "mask_area"_a = f.maskArea(simulator_->geometry()),
+                    "mask_centroid_px"_a = Eigen::Vector2d(f.mask_centroid_px),
+                    "mask_centroid_b"_a = Eigen::Vector3d(f.mask_centroid_B));
+  }
+
+  std::unique_ptr<Phantom> phantom_;
+  std::unique_ptr<TissueContact> tissue_;
+  std::unique_ptr<UltrasoundSimulator> simulator_;
+  TissueContactState contact_;
+  UltrasoundFrame frame_;
+};
+
+Eigen::Matrix4d matrixOf(const Eigen::Isometry3d& T) { return T.matrix(); }
+
+py::dict intrinsicsDict(const Intrinsics& k) {
+  return py::dict("width"_a = k.width, "height"_a = k.height, "fx"_a = k.fx, "fy"_a = k.fy,
+                  "cx"_a = k.cx, "cy"_a = k.cy);
+}
+
+class PyRgbdCamera {
+ public:
+  PyRgbdCamera(const Phantom& phantom, int width, int height, bool shadows) {
+    RgbdCameraOptions options;
+    options.width = width;
+    options.height = height;
+    options.shadows = shadows;
+    camera_ = std::make_unique<RgbdCamera>(phantom, options);
+  }
+
+  py::dict capture(const Vector7d& q) {
+    {
+      py::gil_scoped_release release;
+      camera_->capture(q, frame_);
+    }
+    const int h = frame_.rgb.height, w = frame_.rgb.width;
+    py::array_t<std::uint8_t> rgb({h, w, 3});
+    std::memcpy(rgb.mutable_data(), frame_.rgb.data.data(), frame_.rgb.data.size());
+    py::array_t<std::uint16_t> raw({h, w});
+    std::memcpy(raw.mutable_data(), frame_.depth.data(), frame_.depth.size() * sizeof(std::uint16_t));
+    py::array_t<float> depth({h, w});
+    float* out = depth.mutable_data();
+    for (std::size_t i = 0; i < frame_.depth.size(); ++i) {
+      out[i] = static_cast<float>(frame_.depth[i] * RgbdCamera::kDepthUnit);
+    }
+    return py::dict("rgb"_a = rgb, "depth"_a = depth, "depth_raw"_a = raw,
+                    "depth_unit"_a = RgbdCamera::kDepthUnit, "intrinsics"_a = intrinsicsDict(frame_.intrinsics),
+                    "T_B_C"_a = matrixOf(frame_.T_B_C_calibrated), "T_B_C_true"_a = matrixOf(frame_.T_B_C_true),
+                    "index"_a = frame_.index);
+  }
+
+  py::dict intrinsics() const { return intrinsicsDict(camera_->intrinsics()); }
+  Eigen::Matrix4d calibrationError() const { return camera_->calibrationError().matrix(); }
+  double depthNoise() const { return camera_->depthNoise(); }
+
+ private:
+  std::unique_ptr<RgbdCamera> camera_;
+  RgbdFrame frame_;
+};
+
+void bindSensors(py::module_& module) {
+  module.def("ultrasound_default_params", [] { return paramsToDict(UltrasoundParams{}); },
+             "Every UltrasoundParams field with its default (see ultrasound_simulator.h for units "
+             "and the ranges --randomize draws from).");
+  py::class_<PyUltrasound>(module, "UltrasoundSimulator",
+                           "Simulated B-mode of a phantom (copy kept): image geometry per the "
+                           "paper's ^P_I T, contact from the world's spring model.")
+      .def(py::init<const Phantom&, int, int, double, double, const std::optional<py::dict>&>(),
+           "phantom"_a, "width"_a = 256, "height"_a = 256, "footprint"_a = 0.0375, "depth"_a = 0.055,
+           "params"_a = py::none())
+      .def("simulate", &PyUltrasound::simulate, "position"_a, "quaternion"_a, "twist"_a = py::none(),
+           "Frame for probe pose T_B_P (position m, quaternion w, x, y, z) moving with `twist` "
+           "(linear m/s, angular rad/s in B; default at rest). Returns image and mask (H×W "
+           "uint8), contact, and ground truth of vein and artery.")
+      .def("place_on_oracle_path", &PyUltrasound::placeOnOraclePath, "s"_a, "force"_a,
+           "lateral"_a = 0.0,
+           "Quasi-static probe pose over the oracle path at s with contact force `force` N, "
+           "shifted `lateral` m along y_P: (position, quaternion w, x, y, z).")
+      .def("place_probe", &PyUltrasound::place, "skin_point"_a, "axis"_a, "scan_direction"_a,
+           "force"_a, "Probe pose at a skin point with z_P = axis, pushed to `force` N.")
+      .def("pixel_to_base", &PyUltrasound::pixelToBase, "position"_a, "quaternion"_a, "rows"_a, "cols"_a,
+           "^B_I T of pixels (rows, cols) for probe pose T_B_P: N×3 points in B (m).")
+      .def("image_to_probe", &PyUltrasound::imageToProbe, "The paper's 4×4 ^P_I T.")
+      .def_property_readonly("geometry", &PyUltrasound::geometry)
+      .def_property_readonly("params", &PyUltrasound::params);
+
+  py::class_<PyRgbdCamera>(module, "RgbdCamera",
+                           "Simulated eye-in-hand RGBD camera on its own render model of the "
+                           "phantom's scene: rendered RGB, noisy 1 mm depth, T_B_C.")
+      .def(py::init<const Phantom&, int, int, bool>(), "phantom"_a, "width"_a = 640, "height"_a = 480,
+           "shadows"_a = false)
+      .def("capture", &PyRgbdCamera::capture, "q"_a,
+           "Puts the robot at q (rad) and captures: rgb (H×W×3 uint8), depth (H×W float32 m, 0 = "
+           "no return), depth_raw (uint16 units of depth_unit m), intrinsics, T_B_C (4×4, as "
+           "calibrated: what the pipeline gets), T_B_C_true (4×4, ground truth), index.")
+      .def_property_readonly("intrinsics", &PyRgbdCamera::intrinsics)
+      .def_property_readonly("calibration_error", &PyRgbdCamera::calibrationError,
+                             "ΔT = T_{C_true C_cal} (4×4): T_B_C = T_B_C_true · ΔT.")
+      .def_property_readonly("depth_noise", &PyRgbdCamera::depthNoise, "m, 1σ");
+
+  module.def(
+      "camera_survey_configuration",
+      [](const Phantom& phantom, const std::string& urdf_path, double height) {
+        KdlModel model(urdf_path);
+        return cameraSurveyConfiguration(phantom, model, height);
+      },
+      "phantom"_a, "urdf_path"_a, "height"_a = 0.42,
+      "Joint positions (rad) putting the wrist camera `height` m above the middle of the arm, "
+      "looking straight down with image x along the arm.");
+}
+
+}  // namespace
+
+ROBDVT_REGISTER_BINDER(50, bindSensors);
+
+}  // namespace robdvt::bindings
