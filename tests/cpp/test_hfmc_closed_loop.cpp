@@ -175,6 +175,18 @@ TEST_F(HfmcTest, SilentCommanderStopsTheSweep) {
   EXPECT_LT(loop_->status().s - s_at_silence, 1e-3);
 }
 
+TEST_F(HfmcTest, ImpedanceBaselinePressesWithItsSpringOffset) {
+  hoverAbove(0.0, 0.01);
+  ExamCommand command = land(6.0);
+  command.sets_controller = true;
+  command.controller = ForceControllerType::kImpedance;
+  this->command(command);
+  ASSERT_LT(runUntilDone(10.0), 10.0);
+  EXPECT_EQ(loop_->status().controller, ForceControllerType::kImpedance);
+  // f = f_d + 100 N/m · (6 mm − f/k_e): 6 N into 1500 N/m tissue leaves 2 mm of spring, +0.2 N.
+  EXPECT_NEAR(loop_->status().f, 6.2, 0.15);
+}
+
 TEST_F(HfmcTest, LandWithoutAPathIsIgnoredAndFlagged) {
   ControlLoop bare(*robot_, *model_, defaultControllerConfig());
   ExamCommand command = land(6.0);

@@ -166,9 +166,12 @@ Vector7d ExamStateMachine::contactTorque(const TickContext& context, const Robot
   const double alpha = contact_filter_.update(status_.f, context.dt);
   CartesianImpedanceGains gains = config_.contact;
   double v_f = 0.0;
+  Vector6d feed_forward = Vector6d::Zero();  // wrench on the environment, B
   if (force_law_.type() == ForceControllerType::kImpedance) {
-    // Baseline: a soft spring along z_P towards the path pushed impedance_offset into the skin,
-    // reached at v_0 from wherever the probe starts.
+    // Baseline (Dyck et al. 2022): presses with f_d along n_z through a soft spring (100 N/m)
+    // towards the path pushed impedance_offset into the skin, reached at v_0; the press is
+    // faded in with the contact filter α so that the approach stays soft.
+    feed_forward.head<3>() = alpha * status_.f_d * n_z;
     gains.stiffness[2] = config_.impedance_axis_stiffness;
     gains.damping[2] = 2.0 * 0.8 * std::sqrt(config_.impedance_axis_stiffness);
     v_f = std::clamp((config_.impedance_offset - z_f_) / context.dt, -config_.approach_speed,
@@ -196,6 +199,7 @@ Vector7d ExamStateMachine::contactTorque(const TickContext& context, const Robot
   status_.pose_error = output.pose_error;
   status_.alpha = alpha;
   status_.v_f = v_f;
+  const Vector7d torque = output.torque + kinematics.jacobian.transpose() * feed_forward;
   if (status_.mode == ExamMode::kLand && !status_.motion_done) {
     const bool settled = force_law_.type() == ForceControllerType::kImpedance
                              ? std::abs(v_f) < 1e-9
@@ -208,7 +212,7 @@ Vector7d ExamStateMachine::contactTorque(const TickContext& context, const Robot
       status_.motion_done = true;
     }
   }
-  return output.torque;
+  return torque;
 }
 
 Vector7d ExamStateMachine::torque(const TickContext& context, const RobotState& state,

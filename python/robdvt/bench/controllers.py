@@ -94,6 +94,14 @@ def readme_table(result: dict) -> str:
                 sweep = cell(result["cells"], label, force, speed)["sweep"]
                 row.append(f"{sweep['force_error_mean_n']:.3f} / {sweep['force_error_max_n']:.2f}")
         lines.append(f"| {label} | " + " | ".join(row) + " |")
+    lines += ["", "| controller | landing overshoot mean / max (N) | settling time mean / max (s) |",
+              "|---|---|---|"]
+    for label, _, _ in CONTROLLERS:
+        landings = [c["landing"] for c in result["cells"] if c["controller"] == label]
+        overshoot = [landing["overshoot_n"] for landing in landings]
+        settling = [landing["settling_time_s"] for landing in landings]
+        lines.append(f"| {label} | {np.mean(overshoot):.2f} / {np.max(overshoot):.2f} | "
+                     f"{np.mean(settling):.2f} / {np.max(settling):.2f} |")
     return "\n".join(lines)
 
 

@@ -44,7 +44,8 @@ struct ForceLawParams {
   double fundamental_gain = 0.005; // m/s per N, k of the fundamental baseline
 };
 
-// v_f' for a velocity-type controller (not kImpedance, which has no force loop): Eq. 3 for
+// v_f' for a velocity-type controller (not kImpedance: f_d feed-forward through a soft spring,
+// no force loop, see ExamStateMachine): Eq. 3 for
 // kProposed, the same law with the log-barrier transform for kConstrained, −k e_f for
 // kFundamental. m/s along n_z.
 class ForceLaw {
