@@ -17,6 +17,7 @@ COMMAND_MODULES = [
     "robdvt.planning.oracle",
     "robdvt.exam.sweep",
     "robdvt.bench.controllers",
+    "robdvt.sim.commands",
 ]
 
 

@@ -1,0 +1,6 @@
+"""Simulated sensors from Python: ultrasound B-mode frames, RGBD captures, training datasets.
+
+The simulation itself is C++ (robdvt._core.UltrasoundSimulator, RgbdCamera), the same code the
+controller's sensor thread runs; this package places the probe and camera, draws randomised
+phantoms and writes pictures, datasets and metrics.
+"""

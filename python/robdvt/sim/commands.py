@@ -1,0 +1,155 @@
+"""`robdvt sim ...`: the simulated sensors from the command line.
+
+    robdvt sim probe --phantom P --s S --force F --out DIR [--lateral M]
+        probe over the oracle path at s with contact force F (quasi-static): us.png, mask.png,
+        metrics.json (lumen_area_mm2, centroid_px, centroid_b, ...)
+    robdvt sim snapshot --phantom P --out DIR
+        wrist camera from the survey pose: rgb.png, depth.png (colour-mapped), metrics.json
+    robdvt sim us-dataset --phantom P --n N --out DIR [--randomize] [--seed K]
+        segmentation training data (robdvt.sim.dataset)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from robdvt import _core
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
+from robdvt.sim.dataset import write_dataset
+from robdvt.sim.images import depth_colour, write_grey, write_mask, write_rgb
+
+URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
+
+
+def _phantom(path: Path) -> _core.Phantom:
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"{path}: phantom spec not found")
+    return _core.Phantom.from_file(str(path))
+
+
+def run_probe(phantom_path: Path, s: float, force: float, out: Path, lateral: float = 0.0) -> dict:
+    """One quasi-static B-mode frame over the oracle path; writes us.png, mask.png, metrics.json."""
+    if not 0.0 <= s <= 1.0:
+        raise ValueError(f"--s: normalised arc length must be in [0, 1], got {s:g}")
+    if not 0.0 <= force <= 15.0:
+        raise ValueError(f"--force: contact force must be in [0, 15] N (the system's limit), got {force:g}")
+    simulator = _core.UltrasoundSimulator(_phantom(phantom_path))
+    position, quaternion = simulator.place_on_oracle_path(s, force, lateral)
+    frame = simulator.simulate(position, quaternion)
+    out.mkdir(parents=True, exist_ok=True)
+    write_grey(out / "us.png", frame["image"])
+    write_mask(out / "mask.png", frame["mask"])
+    vein, artery = frame["vein"], frame["artery"]
+    has_lumen = frame["mask_pixels"] > 0
+    metrics = {
+        "phantom": str(phantom_path),
+        "s": s,
+        "force_n": force,
+        "lateral_m": lateral,
+        "contact_force_n": frame["contact_force"],
+        "in_contact": frame["in_contact"],
+        "probe_position": position.tolist(),
+        "probe_quaternion_wxyz": quaternion.tolist(),
+        "lumen_area_mm2": frame["mask_area"] * 1e6,
+        "centroid_px": frame["mask_centroid_px"].tolist() if has_lumen else None,
+        "centroid_b": frame["mask_centroid_b"].tolist() if has_lumen else None,
+        "vein": {
+            "visible": vein["visible"],
+            "thrombosed": vein["thrombosed"],
+            "residual_open": vein["residual_open"],
+            "t": vein["t"],
+            "collapse": vein["collapse"],
+            "pressure_ratio": vein["pressure_ratio"],
+            "area_mm2": vein["area"] * 1e6,
+            "rest_area_mm2": vein["rest_area"] * 1e6,
+            "area_ratio": vein["area"] / vein["rest_area"] if vein["rest_area"] > 0 else None,
+            "center_px": vein["center_px"].tolist(),
+            "center_b": vein["center_b"].tolist(),
+            "rest_center_b": vein["rest_center_b"].tolist(),
+        },
+        "artery": {"visible": artery["visible"], "area_mm2": artery["area"] * 1e6,
+                   "center_px": artery["center_px"].tolist()},
+        "geometry": simulator.geometry,
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics
+
+
+def run_snapshot(phantom_path: Path, out: Path, height: float = 0.42) -> dict:
+    """The wrist camera from the survey pose; writes rgb.png, depth.png, metrics.json."""
+    phantom = _phantom(phantom_path)
+    q = _core.camera_survey_configuration(phantom, str(URDF), height)
+    camera = _core.RgbdCamera(phantom)
+    frame = camera.capture(q)
+    out.mkdir(parents=True, exist_ok=True)
+    write_rgb(out / "rgb.png", frame["rgb"])
+    write_rgb(out / "depth.png", depth_colour(frame["depth"]))
+    depth = frame["depth"]
+    valid = depth > 0
+    metrics = {
+        "phantom": str(phantom_path),
+        "q": np.asarray(q).tolist(),
+        "intrinsics": frame["intrinsics"],
+        "T_B_C_calibrated": frame["T_B_C"].tolist(),
+        "T_B_C_true": frame["T_B_C_true"].tolist(),
+        "depth_unit_m": frame["depth_unit"],
+        "depth_noise_m": camera.depth_noise,
+        "depth_range_m": [float(depth[valid].min()), float(depth[valid].max())] if valid.any() else None,
+        "valid_depth_fraction": float(valid.mean()),
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics
+
+
+def _probe(args: argparse.Namespace) -> int:
+    metrics = run_probe(args.phantom, args.s, args.force, args.out, args.lateral)
+    print(json.dumps({key: metrics[key] for key in ("lumen_area_mm2", "centroid_px", "centroid_b")}))
+    print(f"sim probe: wrote {args.out}/us.png, mask.png, metrics.json")
+    return 0
+
+
+def _snapshot(args: argparse.Namespace) -> int:
+    run_snapshot(args.phantom, args.out, args.height)
+    print(f"sim snapshot: wrote {args.out}/rgb.png, depth.png, metrics.json")
+    return 0
+
+
+def _dataset(args: argparse.Namespace) -> int:
+    summary = write_dataset(args.phantom, args.n, args.out, args.randomize, args.seed)
+    print(f"sim us-dataset: {summary['count']} samples ({summary['vein_visible']} with the vein "
+          f"in view, {summary['empty_masks']} empty masks) in {args.out}")
+    return 0
+
+
+def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("sim", help="simulated sensors: US frames, RGBD snapshots, datasets")
+    sim = parser.add_subparsers(dest="sim_command", required=True, metavar="SIM_COMMAND")
+
+    probe = sim.add_parser("probe", help="B-mode frame over the oracle path at s with force F")
+    probe.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    probe.add_argument("--s", type=float, required=True, help="normalised arc length on the oracle path")
+    probe.add_argument("--force", type=float, required=True, help="contact force, N")
+    probe.add_argument("--lateral", type=float, default=0.0,
+                       help="move the probe this far along y_P over the skin, m (vein off-centre)")
+    probe.add_argument("--out", type=Path, default=Path("out/sim/probe"))
+    probe.set_defaults(run=_probe)
+
+    snapshot = sim.add_parser("snapshot", help="RGB and depth of the arm from the camera survey pose")
+    snapshot.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    snapshot.add_argument("--height", type=float, default=0.42, help="camera above the arm, m")
+    snapshot.add_argument("--out", type=Path, default=Path("out/sim/snapshot"))
+    snapshot.set_defaults(run=_snapshot)
+
+    dataset = sim.add_parser("us-dataset", help="B-mode images and vein masks for segmentation")
+    dataset.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    dataset.add_argument("--n", type=int, required=True, help="number of samples")
+    dataset.add_argument("--out", type=Path, required=True)
+    dataset.add_argument("--randomize", action="store_true",
+                         help="draw phantom geometry, depths, radii, stiffness and US appearance "
+                              "from robdvt.sim.randomize's documented ranges")
+    dataset.add_argument("--seed", type=int, default=0, help="seed of the sampling")
+    dataset.set_defaults(run=_dataset)
