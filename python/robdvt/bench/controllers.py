@@ -53,9 +53,20 @@ def run_grid(phantom: Path, plot_dir: Path | None) -> dict:
     return result
 
 
+def sweep_value(cell: dict, key: str) -> float:
+    """A sweep metric of a cell; infinite when the cell faulted before sweeping."""
+    return float("inf") if cell["sweep"] is None else cell["sweep"][key]
+
+
 def cell(cells: list[dict], controller: str, force: float, speed: float) -> dict:
     return next(c for c in cells
                 if c["controller"] == controller and c["f_d"] == force and c["v"] == speed)
+
+
+def settling_or_inf(cell: dict) -> float:
+    """Settling time of a cell, infinite if it never settled."""
+    value = cell["landing"]["settling_time_s"]
+    return float("inf") if value is None else value
 
 
 def checks(cells: list[dict]) -> dict:
@@ -63,17 +74,18 @@ def checks(cells: list[dict]) -> dict:
     beats_baselines = {}
     for speed in (0.015, 0.030):
         for force in FORCES:
-            mine = cell(cells, "proposed", force, speed)["sweep"]["force_error_mean_n"]
-            others = [cell(cells, label, force, speed)["sweep"]["force_error_mean_n"]
+            mine = sweep_value(cell(cells, "proposed", force, speed), "force_error_mean_n")
+            others = [sweep_value(cell(cells, label, force, speed), "force_error_mean_n")
                       for label, _, _ in CONTROLLERS[1:]]
             beats_baselines[f"{force:g}N_{speed * 1e3:g}mms"] = bool(mine < min(others))
     return {
-        "proposed_force_error_max_n": max(c["sweep"]["force_error_max_n"] for c in proposed),
-        "proposed_force_error_max_le_0_6": all(c["sweep"]["force_error_max_n"] <= 0.6
+        "proposed_force_error_max_n": max(sweep_value(c, "force_error_max_n") for c in proposed),
+        "proposed_force_error_max_le_0_6": all(sweep_value(c, "force_error_max_n") <= 0.6
                                                for c in proposed),
-        "proposed_settling_time_max_s": max(c["landing"]["settling_time_s"] for c in proposed),
-        "proposed_settling_time_mean_s": float(np.mean([c["landing"]["settling_time_s"]
-                                                        for c in proposed])),
+        "faulted_cells": [f"{c['controller']} {c['f_d']:g} N {c['v'] * 1e3:g} mm/s: {c['fault']}"
+                          for c in cells if c["fault"]],
+        "proposed_settling_time_max_s": max(settling_or_inf(c) for c in proposed),
+        "proposed_settling_time_mean_s": float(np.mean([settling_or_inf(c) for c in proposed])),
         "proposed_lowest_mean_error_at_15_and_30_mms": beats_baselines,
         # Whole runs (MOVE, LAND, SWEEP, RETRACT), mostly SWEEP ticks under HFMC.
         "tick_compute_p99_us_max": max(c["controller_summary"]["tick_compute_us"]["p99"]
@@ -91,15 +103,19 @@ def readme_table(result: dict) -> str:
         row = []
         for force in FORCES:
             for speed in SPEEDS:
-                sweep = cell(result["cells"], label, force, speed)["sweep"]
-                row.append(f"{sweep['force_error_mean_n']:.3f} / {sweep['force_error_max_n']:.2f}")
+                this = cell(result["cells"], label, force, speed)
+                if this["sweep"] is None:
+                    row.append("fault")
+                else:
+                    row.append(f"{this['sweep']['force_error_mean_n']:.3f} / "
+                               f"{this['sweep']['force_error_max_n']:.2f}")
         lines.append(f"| {label} | " + " | ".join(row) + " |")
     lines += ["", "| controller | landing overshoot mean / max (N) | settling time mean / max (s) |",
               "|---|---|---|"]
     for label, _, _ in CONTROLLERS:
         landings = [c["landing"] for c in result["cells"] if c["controller"] == label]
         overshoot = [landing["overshoot_n"] for landing in landings]
-        settling = [landing["settling_time_s"] for landing in landings]
+        settling = [settling_or_inf(c) for c in result["cells"] if c["controller"] == label]
         lines.append(f"| {label} | {np.mean(overshoot):.2f} / {np.max(overshoot):.2f} | "
                      f"{np.mean(settling):.2f} / {np.max(settling):.2f} |")
     return "\n".join(lines)
@@ -116,11 +132,13 @@ def plot_violins(cells: list[dict], path: Path) -> None:
         for j, speed in enumerate(SPEEDS):
             data = [cell(cells, label, force, speed)["abs_force_errors_n"]
                     for label, _, _ in CONTROLLERS]
+            positions = [k + 1 for k, values in enumerate(data) if values]
             axis = axes[i, j]
-            axis.violinplot(data, showmedians=True)
+            axis.violinplot([values for values in data if values], positions, showmedians=True)
+            names = ["prop.", "constr.", "imped.", "fund.\n0.005", "fund.\n0.015"]
             axis.set_xticks(range(1, len(CONTROLLERS) + 1),
-                            ["prop.", "constr.", "imped.", "fund.\n0.005", "fund.\n0.015"],
-                            fontsize=8)
+                            [name if values else f"{name}\n(fault)"
+                             for name, values in zip(names, data, strict=True)], fontsize=8)
             axis.axhline(0.6, color="0.5", ls=":", lw=1)
             axis.set_title(f"f_d = {force:g} N, v = {speed * 1e3:g} mm/s", fontsize=9)
             if j == 0:

@@ -20,7 +20,7 @@ from robdvt import _core
 from robdvt.path.io import encode_lcm, load_model
 from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
-from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.lcm_client import ControllerClient, ControllerFault
 from robdvt.runtime.netns import reexec_in_private_network
 from robdvt.runtime.trace import load_trace, stack
 
@@ -55,15 +55,21 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
         hover = np.asarray(model.position(0.0)) - HOVER_HEIGHT * axis
         say(f"sweep: MOVE above s = 0, LAND at {settings.force:g} N ({settings.controller})")
         client.command_and_wait("MOVE", WAIT_TIMEOUT, position=hover, orientation=start_orientation)
-        client.command_and_wait("LAND", WAIT_TIMEOUT, f_d=settings.force, s_start=0.0,
-                                controller=settings.controller, controller_gain=settings.gain)
-        say(f"sweep: SWEEP to s = 1 at {settings.speed * 1e3:g} mm/s")
-        client.command_and_wait("SWEEP", WAIT_TIMEOUT, f_d=settings.force, v_s=settings.speed,
-                                s_start=0.0, s_end=1.0)
+        fault = None
+        try:
+            client.command_and_wait("LAND", WAIT_TIMEOUT, f_d=settings.force, s_start=0.0,
+                                    controller=settings.controller, controller_gain=settings.gain)
+            say(f"sweep: SWEEP to s = 1 at {settings.speed * 1e3:g} mm/s")
+            client.command_and_wait("SWEEP", WAIT_TIMEOUT, f_d=settings.force, v_s=settings.speed,
+                                    s_start=0.0, s_end=1.0)
+        except ControllerFault as error:
+            fault = str(error)
+            say(f"sweep: {fault}")
         client.command_and_wait("RETRACT", WAIT_TIMEOUT)
         summary = controller.stop()
     trace = load_trace(trace_path)
     metrics = sweep_metrics(trace, model, settings.force)
+    metrics["fault"] = fault
     metrics["settings"] = settings.__dict__
     metrics["controller_summary"] = {k: summary[k] for k in ("tick_compute_us", "late_ticks",
                                                             "realtime_factor", "ticks")}
@@ -78,21 +84,21 @@ def probe_axis(quaternion: np.ndarray) -> np.ndarray:
     return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
 
-def settling_time(t: np.ndarray, f: np.ndarray, e_f: np.ndarray) -> float:
+def settling_time(t: np.ndarray, f: np.ndarray, e_f: np.ndarray) -> float | None:
     """From the first sample with f > F_LOW to the start of the first SETTLE_WINDOW in which
-    |e_f| < SETTLE_ERROR throughout; NaN if it never settles."""
+    |e_f| < SETTLE_ERROR throughout; None if it never settles."""
     contact = np.flatnonzero(f > F_LOW)
     if contact.size == 0:
-        return float("nan")
+        return None
     first = contact[0]
     dt = float(np.median(np.diff(t)))
     window = round(SETTLE_WINDOW / dt)
     inside = (np.abs(e_f[first:]) < SETTLE_ERROR).astype(np.int64)
     if inside.size < window:
-        return float("nan")
+        return None
     counts = np.convolve(inside, np.ones(window, dtype=np.int64), mode="valid")
     settled = np.flatnonzero(counts == window)
-    return float(t[first + settled[0]] - t[first]) if settled.size else float("nan")
+    return float(t[first + settled[0]] - t[first]) if settled.size else None
 
 
 def sweep_metrics(trace: dict, model: _core.PathModel, f_d: float) -> dict:
@@ -101,8 +107,12 @@ def sweep_metrics(trace: dict, model: _core.PathModel, f_d: float) -> dict:
     landing = mode == "LAND"
     contact_phase = landing | (mode == "SWEEP")
     moving = (mode == "SWEEP") & np.concatenate([[False], np.diff(s) != 0.0])
+    landing_metrics = {
+        "overshoot_n": float(f[contact_phase].max() - f_d),
+        "settling_time_s": settling_time(t[contact_phase], f[contact_phase], e_f[contact_phase]),
+    }
     if not moving.any():
-        raise RuntimeError("sweep: the trace has no SWEEP samples with s moving")
+        return {"landing": landing_metrics, "sweep": None, "abs_force_errors_n": []}
     positions = stack(trace, "x", "y", "z")[moving]
     quaternions = stack(trace, "qw", "qx", "qy", "qz")[moving]
     closest = model.closest_s(positions)
@@ -114,10 +124,7 @@ def sweep_metrics(trace: dict, model: _core.PathModel, f_d: float) -> dict:
     angle = 2 * np.degrees(np.arccos(np.clip(np.abs(np.sum(quaternions * path_q, axis=1)), 0, 1)))
     error = np.abs(e_f[moving])
     return {
-        "landing": {
-            "overshoot_n": float(f[contact_phase].max() - f_d),
-            "settling_time_s": settling_time(t[contact_phase], f[contact_phase], e_f[contact_phase]),
-        },
+        "landing": landing_metrics,
         "sweep": {
             "force_error_mean_n": float(error.mean()),
             "force_error_std_n": float(error.std()),

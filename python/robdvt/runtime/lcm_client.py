@@ -110,12 +110,38 @@ class ControllerClient:
             self.handle(0.2)
 
     def command_and_wait(self, mode: str, timeout: float, **fields: object) -> None:
-        """Sends a command and waits until the controller reports it accepted and finished."""
+        """Sends a command and waits until the controller reports it accepted and finished in
+        that mode. Raises ControllerFault if the controller left the mode for a fault (e.g. the
+        force ceiling retracted the probe) or flagged the command."""
         command_id = self.send(mode, **fields)
-        self.wait_for(
-            lambda c: c.status is not None
-            and c.status.last_command_id == command_id
-            and c.status.motion_done,
-            timeout,
-            f"{mode} (command {command_id}) accepted and done",
-        )
+
+        def finished(client: ControllerClient) -> bool:
+            status = client.status
+            if status is None or status.last_command_id != command_id:
+                return False
+            if status.fault_flags:
+                raise ControllerFault(mode, status.mode, status.fault_flags)
+            return status.mode == mode and status.motion_done
+
+        self.wait_for(finished, timeout, f"{mode} (command {command_id}) accepted and done")
+
+
+# Bits of controller_status_t.fault_flags (cpp/include/robdvt/loop/faults.h).
+FAULT_NAMES = {
+    1 << 0: "non-finite command",
+    1 << 1: "non-finite state",
+    1 << 2: "force limit",
+    1 << 3: "left the workspace",
+    1 << 4: "commander silent",
+    1 << 5: "no path model",
+}
+
+
+class ControllerFault(RuntimeError):
+    """The controller reported a fault while carrying out a command."""
+
+    def __init__(self, commanded: str, mode: str, flags: int) -> None:
+        self.flags = flags
+        names = [name for bit, name in FAULT_NAMES.items() if flags & bit]
+        super().__init__(f"controller fault during {commanded}: {', '.join(names)} "
+                         f"(now in {mode})")
