@@ -56,6 +56,19 @@ class HfmcTest : public ::testing::Test {
     ASSERT_LT(runUntilDone(20.0), 20.0);
   }
 
+  // Hovers above s = 0, lands at f_d and starts sweeping to s = 1 at v_s.
+  void landAndSweep(double f_d, double v_s) {
+    hoverAbove(0.0, 0.01);
+    command(land(f_d));
+    ASSERT_LT(runUntilDone(10.0), 10.0);
+    ExamCommand sweep;
+    sweep.mode = ExamMode::kSweep;
+    sweep.f_d = f_d;
+    sweep.v_s = v_s;
+    sweep.s_end = 1.0;
+    command(sweep);
+  }
+
   ExamCommand land(double f_d) {
     ExamCommand land;
     land.mode = ExamMode::kLand;
@@ -97,15 +110,7 @@ TEST_F(HfmcTest, LandsAt15mmPerSecondWithLessThan1NOvershoot) {
 }
 
 TEST_F(HfmcTest, SweepsAt6NAnd15mmPerSecondWithin06N) {
-  hoverAbove(0.0, 0.01);
-  command(land(6.0));
-  ASSERT_LT(runUntilDone(10.0), 10.0);
-  ExamCommand sweep;
-  sweep.mode = ExamMode::kSweep;
-  sweep.f_d = 6.0;
-  sweep.v_s = 0.015;
-  sweep.s_end = 1.0;
-  command(sweep);
+  landAndSweep(6.0, 0.015);
   double max_error = 0.0;
   double max_off_path = 0.0;
   double sum_error = 0.0;
@@ -156,14 +161,7 @@ TEST_F(HfmcTest, ForceCeilingRetractsTheProbeFromAnObstacle) {
 }
 
 TEST_F(HfmcTest, SilentCommanderStopsTheSweep) {
-  hoverAbove(0.0, 0.01);
-  command(land(6.0));
-  ASSERT_LT(runUntilDone(10.0), 10.0);
-  ExamCommand sweep;
-  sweep.mode = ExamMode::kSweep;
-  sweep.f_d = 6.0;
-  sweep.v_s = 0.02;
-  command(sweep);
+  landAndSweep(6.0, 0.02);
   for (int k = 0; k < 1000; ++k) loop_->tick();
   const double s_at_silence = loop_->status().s;
   loop_->setCommanderSilent(true);

@@ -190,15 +190,7 @@ PressResult press(MujocoWorld& world, RobotInterface& robot, KdlModel& model, do
   above.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
 
   TickKinematics k;
-  auto kinematics = [&](const RobotState& state) {
-    Eigen::Isometry3d T;
-    model.pose(state.q, T);
-    k.pose.position = T.translation();
-    k.pose.orientation = Eigen::Quaterniond(T.rotation());
-    model.jacobian(state.q, k.jacobian);
-    k.twist = k.jacobian * state.dq;
-    model.coriolis(state.q, state.dq, k.coriolis);
-  };
+  auto kinematics = [&](const RobotState& state) { computeTickKinematics(model, state, k); };
   const Payload payload = world.payload();
   auto contactForce = [&]() {
     return environmentWrench(robot.state().ft_wrench_S, world.sensorRotation(), payload)[2];

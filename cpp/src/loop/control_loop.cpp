@@ -33,18 +33,8 @@ constexpr std::int64_t kP99RefreshTicks = 1000;
 
 ControlLoop::ControlLoop(RobotInterface& robot, KdlModel& model, const ControllerConfig& config)
     : robot_(robot), model_(model), machine_(config), safety_(pandaSafetyLimits(config)) {
-  updateKinematics(robot_.state());
+  computeTickKinematics(model_, robot_.state(), kinematics_);
   machine_.start(robot_.state(), kinematics_);
-}
-
-void ControlLoop::updateKinematics(const RobotState& state) {
-  Eigen::Isometry3d T_B_P;
-  model_.pose(state.q, T_B_P);
-  kinematics_.pose.position = T_B_P.translation();
-  kinematics_.pose.orientation = Eigen::Quaterniond(T_B_P.rotation());
-  model_.jacobian(state.q, kinematics_.jacobian);
-  kinematics_.twist = kinematics_.jacobian * state.dq;
-  model_.coriolis(state.q, state.dq, kinematics_.coriolis);
 }
 
 void ControlLoop::tick() {
@@ -62,7 +52,7 @@ void ControlLoop::tick() {
   if (!(state.q.allFinite() && state.dq.allFinite())) {
     machine_.fault(kFaultNonFiniteState, state, kinematics_);
   } else {
-    updateKinematics(state);
+    computeTickKinematics(model_, state, kinematics_);
     while (path_inbox_.tryPop(incoming_path_)) path_pending_ = true;
     if (path_pending_ && !machine_.usesPath()) {
       path_ = incoming_path_;

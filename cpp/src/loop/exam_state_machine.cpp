@@ -19,6 +19,16 @@ bool insideBox(const Eigen::Vector3d& p, const WorkspaceBox& box) {
 
 }  // namespace
 
+void computeTickKinematics(KdlModel& model, const RobotState& state, TickKinematics& kinematics) {
+  Eigen::Isometry3d T_B_P;
+  model.pose(state.q, T_B_P);
+  kinematics.pose.position = T_B_P.translation();
+  kinematics.pose.orientation = Eigen::Quaterniond(T_B_P.rotation());
+  model.jacobian(state.q, kinematics.jacobian);
+  kinematics.twist = kinematics.jacobian * state.dq;
+  model.coriolis(state.q, state.dq, kinematics.coriolis);
+}
+
 ExamStateMachine::ExamStateMachine(const ControllerConfig& config)
     : config_(config),
       force_law_(ForceControllerType::kProposed, config.force_law),

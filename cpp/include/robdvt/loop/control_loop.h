@@ -84,7 +84,6 @@ class ControlLoop {
   const PathModel& path() const { return path_; }
 
  private:
-  void updateKinematics(const RobotState& state);
   void emit(const TickSample& sample);
   bool outputsBackedUp() const;
 

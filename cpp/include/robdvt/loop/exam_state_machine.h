@@ -32,6 +32,7 @@
 #include "robdvt/loop/controller_config.h"
 #include "robdvt/loop/exam_command.h"
 #include "robdvt/path/path_model.h"
+#include "robdvt/robot/kdl_model.h"
 #include "robdvt/robot/robot_interface.h"
 
 namespace robdvt {
@@ -43,6 +44,9 @@ struct TickKinematics {
   Jacobian jacobian = Jacobian::Zero();
   Vector7d coriolis = Vector7d::Zero();  // c(q, dq), N·m
 };
+
+// Fills `kinematics` for `state` from the robot model (real-time safe).
+void computeTickKinematics(KdlModel& model, const RobotState& state, TickKinematics& kinematics);
 
 struct ControllerStatus {
   ExamMode mode = ExamMode::kHold;
