@@ -1,6 +1,7 @@
 // robdvt_controller: the 1 kHz controller process on the simulated robot world.
 //   robdvt_controller --phantom FILE [--realtime|--fast] [--duration S] [--trace FILE.csv]
 //                     [--lcm-url URL] [--config FILE] [--summary FILE.json]
+//                     [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ]
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -19,6 +20,7 @@
 #include "robdvt/robot/panda_limits.h"
 #include "robdvt/sim/mujoco_world.h"
 #include "robdvt/sim/phantom_spec.h"
+#include "robdvt/sim/sensor_thread.h"
 
 namespace {
 
@@ -30,6 +32,7 @@ constexpr const char* kUsage =
     "usage: robdvt_controller --phantom FILE [--realtime | --fast] [--duration S]\n"
     "                         [--trace FILE.csv] [--lcm-url URL] [--config FILE]\n"
     "                         [--summary FILE.json] [--no-lcm]\n"
+    "                         [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ]\n"
     "\n"
     "Runs the 1 kHz robdvt controller on the MuJoCo world built from a phantom spec.\n"
     "  --phantom FILE     phantom YAML (models/phantoms/default.yaml)\n"
@@ -40,7 +43,10 @@ constexpr const char* kUsage =
     "  --lcm-url URL      LCM provider (default: LCM_DEFAULT_URL or udpm multicast, TTL 0)\n"
     "  --config FILE      controller parameters (default: config/controller.yaml)\n"
     "  --summary FILE     write timing statistics as JSON at exit\n"
-    "  --no-lcm           do not open LCM (benchmarks of the loop alone)\n";
+    "  --no-lcm           do not open LCM (benchmarks of the loop alone)\n"
+    "  --no-sensors       no simulated ultrasound / RGBD camera (US_FRAME, CAMERA_RGBD)\n"
+    "  --us-rate HZ       ultrasound frames per second of robot time (default 30, 0 = off)\n"
+    "  --rgbd-rate HZ     periodic RGBD frames per second (default 1, 0 = on CAMERA_REQUEST only)\n";
 
 struct Options {
   std::string phantom;
@@ -50,6 +56,9 @@ struct Options {
   std::string summary;
   std::string lcm_url;
   bool use_lcm = true;
+  bool sensors = true;
+  double us_rate = 30.0;
+  double rgbd_rate = 1.0;
   robdvt::Pacing pacing = robdvt::Pacing::kRealtime;
   double duration = 1e12;
 };
@@ -82,6 +91,16 @@ Options parseOptions(int argc, char** argv) {
       options.lcm_url = value("--lcm-url");
     } else if (arg == "--no-lcm") {
       options.use_lcm = false;
+    } else if (arg == "--no-sensors") {
+      options.sensors = false;
+    } else if (arg == "--us-rate" || arg == "--rgbd-rate") {
+      const std::string text = value(arg.c_str());
+      char* end = nullptr;
+      const double rate = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0' || !(rate >= 0.0) || rate > 1000.0) {
+        usageError(arg + ": expected a rate in [0, 1000] Hz, got '" + text + "'");
+      }
+      (arg == "--us-rate" ? options.us_rate : options.rgbd_rate) = rate;
     } else if (arg == "--realtime") {
       options.pacing = robdvt::Pacing::kRealtime;
     } else if (arg == "--fast") {
@@ -147,21 +166,32 @@ int main(int argc, char** argv) {
           *loop, config, options.lcm_url,
           options.pacing == robdvt::Pacing::kFast ? kFastPublishRate : 0.0);
     }
+    std::unique_ptr<robdvt::SensorThread> sensors;
+    if (options.use_lcm && options.sensors) {
+      robdvt::SensorThreadOptions sensor_options;
+      sensor_options.lcm_url = options.lcm_url;
+      sensor_options.us_rate = options.us_rate;
+      sensor_options.rgbd_rate = options.rgbd_rate;
+      sensors = std::make_unique<robdvt::SensorThread>(*loop, world.phantom(), sensor_options);
+    }
     std::unique_ptr<robdvt::TraceWriter> trace;
     if (!options.trace.empty()) trace = std::make_unique<robdvt::TraceWriter>(*loop, options.trace);
 
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);
     if (bridge) bridge->start();
+    if (sensors) sensors->start();
     if (trace) trace->start();
     std::fprintf(stderr, "robdvt_controller: phantom '%s', %s, %s\n", spec.name.c_str(),
                  options.pacing == robdvt::Pacing::kFast ? "fast" : "realtime",
                  options.use_lcm ? "LCM on" : "LCM off");
     loop->run(options.duration, options.pacing, g_stop);
     if (bridge) bridge->stop();
+    if (sensors) sensors->stop();
     if (trace) trace->stop();
 
-    const std::string summary = summaryJson(*loop, bridge.get());
+    std::string summary = summaryJson(*loop, bridge.get());
+    if (sensors) summary.insert(summary.size() - 1, ", \"sensors\": " + sensors->summaryJson());
     std::cout << summary << std::endl;
     if (!options.summary.empty()) {
       std::ofstream file(options.summary);

@@ -1,0 +1,102 @@
+// The simulated sensors in the controller process, on their own thread: ultrasound B-mode frames
+// on US_FRAME at `us_rate` and RGBD frames on CAMERA_RGBD at `rgbd_rate` and whenever a
+// camera_request_t arrives on CAMERA_REQUEST (answered with the next capture, carrying its id).
+//
+// Snapshot rule: the thread receives every tick's TickSample through its own output queue of the
+// ControlLoop (lock-free SPSC, attached in the constructor), keeps only the newest, and builds each
+// frame from that snapshot alone: the US frame from the sample's probe pose T_B_P and twist (contact
+// from its own TissueContact, the world's spring model), the RGBD frame from the sample's q in the
+// camera's own render model. It never touches the loop's world or its mjData, and never blocks
+// the tick. Frames are stamped with the sample's robot time and pose ("at acquisition").
+//
+// Schedule: frame times follow robot time (state.time), so --fast runs get the same frame spacing
+// in robot time; a frame that falls behind by more than one period is skipped (counted).
+// The thread lowers its own scheduling priority (nice +`nice`) before it creates the renderer,
+// so OSMesa's worker threads inherit it and the control tick wins the CPU.
+//
+// Units: SI; rates in Hz of robot time (0 disables the periodic stream). Not real-time code.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "robdvt/loop/control_loop.h"
+#include "robdvt/sim/phantom.h"
+#include "robdvt/sim/rgbd_camera.h"
+#include "robdvt/sim/ultrasound_simulator.h"
+
+namespace lcm {
+class LCM;
+class ReceiveBuffer;
+}  // namespace lcm
+
+namespace robdvt {
+
+inline constexpr const char* kUsFrameChannel = "US_FRAME";
+inline constexpr const char* kCameraRgbdChannel = "CAMERA_RGBD";
+inline constexpr const char* kCameraRequestChannel = "CAMERA_REQUEST";
+
+struct SensorThreadOptions {
+  std::string lcm_url;        // empty: LCM's default provider
+  double us_rate = 30.0;      // Hz; 0 = no ultrasound frames
+  double rgbd_rate = 1.0;     // Hz of periodic RGBD frames; 0 = on request only
+  bool rgbd = true;           // false: no camera at all (no renderer is created)
+  int nice = 10;              // added niceness of the sensor thread and its renderer's workers
+  UltrasoundGeometry us_geometry;
+  UltrasoundParams us_params;
+  RgbdCameraOptions camera;
+};
+
+struct SensorCounters {
+  std::int64_t us_frames = 0;
+  std::int64_t us_skipped = 0;       // periods skipped because the thread fell behind
+  std::int64_t rgbd_frames = 0;
+  std::int64_t rgbd_requests = 0;    // requests received (several before one capture: one answer)
+  std::int64_t rgbd_skipped = 0;
+  double us_compute_max_ms = 0.0;    // contact + B-mode + LCM publish
+  double us_compute_mean_ms = 0.0;
+  double rgbd_compute_max_ms = 0.0;  // capture + LCM publish
+  double rgbd_compute_mean_ms = 0.0;
+};
+
+class SensorThread {
+ public:
+  // Attaches an output queue to `loop` (so: before loop.run(), on the loop's thread) and opens
+  // LCM. `phantom` must outlive the thread. Throws std::runtime_error if LCM cannot be opened.
+  SensorThread(ControlLoop& loop, const Phantom& phantom, const SensorThreadOptions& options);
+  ~SensorThread();
+  SensorThread(const SensorThread&) = delete;
+  SensorThread& operator=(const SensorThread&) = delete;
+
+  // Starts the thread and waits until its simulators and camera exist; rethrows their
+  // construction error (e.g. no OSMesa) on the caller's thread.
+  void start();
+  // Stops and joins the thread (idempotent).
+  void stop();
+
+  // Consistent once stop() returned; approximate while running.
+  SensorCounters counters() const;
+  // The counters as a JSON object (for the controller's summary).
+  std::string summaryJson() const;
+
+ private:
+  struct State;
+
+  void run();
+  void onCameraRequest(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  void publishUltrasound(const TickSample& sample);
+  void publishRgbd(const TickSample& sample, std::int64_t request_id);
+
+  ControlLoop::SampleQueue& samples_;
+  const Phantom& phantom_;
+  SensorThreadOptions options_;
+  std::unique_ptr<lcm::LCM> lcm_;
+  std::unique_ptr<State> state_;
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+};
+
+}  // namespace robdvt

@@ -1,0 +1,130 @@
+"""Scenario (run in a private network namespace): the controller's simulated sensors over LCM.
+
+Starts the controller in --realtime with its sensor thread, MOVEs the probe from the air to
+2 mm into the skin over the vein, and records US_FRAME (rate, contact, pose at acquisition
+against ROBOT_STATE of the same utime) and CAMERA_RGBD (periodic and on CAMERA_REQUEST). Prints
+one JSON object.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import time
+
+import numpy as np
+from robdvt_lcm import camera_request_t, rgbd_frame_t, robot_state_t, us_frame_t
+from scipy.spatial.transform import Rotation
+
+from robdvt import _core
+from robdvt.exam.demo import hover_pose
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
+from robdvt.runtime.lcm_client import ControllerClient
+
+WINDOW_S = 4.0
+PRESS_DEPTH = 0.002  # m below the skin
+# LCM's default provider with a receive buffer that holds a whole RGBD frame (1.5 MB).
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+
+
+class SensorRecorder:
+    def __init__(self, client: ControllerClient) -> None:
+        self.us: list[tuple[float, us_frame_t]] = []
+        self.rgbd: list[rgbd_frame_t] = []
+        self.states: dict[int, np.ndarray] = {}
+        client.lcm.subscribe("US_FRAME", self._on_us)
+        client.lcm.subscribe("CAMERA_RGBD", self._on_rgbd)
+        client.lcm.subscribe("ROBOT_STATE", self._on_state)
+
+    def _on_us(self, channel: str, data: bytes) -> None:
+        self.us.append((time.monotonic(), us_frame_t.decode(data)))
+
+    def _on_rgbd(self, channel: str, data: bytes) -> None:
+        self.rgbd.append(rgbd_frame_t.decode(data))
+
+    def _on_state(self, channel: str, data: bytes) -> None:
+        state = robot_state_t.decode(data)
+        self.states[state.utime] = np.array([*state.position, *state.orientation, *state.q])
+
+
+def main() -> None:
+    with ControllerProcess(duration=60.0) as controller:
+        client = ControllerClient(LCM_URL)
+        recorder = SensorRecorder(client)
+        client.wait_for_controller(timeout=30.0)
+        client.handle(1.0)
+        air_frames = [frame for _, frame in recorder.us]
+        hover, orientation = hover_pose(DEFAULT_PHANTOM, np.asarray(client.state.orientation))
+        client.command_and_wait("MOVE", 30.0, position=hover, orientation=orientation)
+        axis = _core.Phantom.from_file(str(DEFAULT_PHANTOM)).oracle_path(101)[1][50]
+        pressed = hover + (0.03 + PRESS_DEPTH) * axis / np.linalg.norm(axis)
+        client.command_and_wait("MOVE", 30.0, position=pressed, orientation=orientation,
+                                max_speed=0.02)
+        client.handle(1.0)
+        recorder.us.clear()
+        recorder.rgbd.clear()
+        start = time.monotonic()
+        request = camera_request_t()
+        request.utime = int(time.time() * 1e6)
+        request.request_id = 4242
+        client.lcm.publish("CAMERA_REQUEST", request.encode())
+        state_count = client.state_count
+        client.handle(WINDOW_S)
+        wall = time.monotonic() - start
+        state_rate = (client.state_count - state_count) / wall
+        summary = controller.stop()
+
+    frames = [frame for _, frame in recorder.us]
+    robot_span = (frames[-1].utime - frames[0].utime) * 1e-6 if len(frames) > 1 else 0.0
+    index_span = frames[-1].index - frames[0].index + 1 if frames else 0
+    pose_errors = []
+    for frame in frames:
+        state = recorder.states.get(frame.utime)
+        if state is not None:
+            pose_errors.append(float(np.linalg.norm(np.array(frame.position) - state[:3])))
+    images = [np.frombuffer(bytes(frame.image), dtype=np.uint8) for frame in frames]
+    answered = [frame for frame in recorder.rgbd if frame.request_id == 4242]
+    periodic = [frame for frame in recorder.rgbd if frame.request_id == -1]
+    kdl = _core.KdlModel(str(REPO_ROOT / "models" / "panda" / "panda.urdf"))
+    T_F_C = kdl.flange_to_frame("camera_optical")
+    camera_offsets = []
+    depth_ranges = []
+    for frame in recorder.rgbd:
+        state = recorder.states.get(frame.utime)
+        depth = np.array(frame.depth, dtype=np.int16).reshape(frame.height, frame.width)
+        depth_ranges.append([int(depth[depth > 0].min()), int(depth.max())])
+        if state is None:
+            continue
+        position, quaternion = kdl.flange_pose(state[7:])
+        T_B_F = np.eye(4)
+        T_B_F[:3, :3] = Rotation.from_quat(quaternion, scalar_first=True).as_matrix()
+        T_B_F[:3, 3] = position
+        camera = (T_B_F @ T_F_C)[:3, 3]
+        camera_offsets.append(float(np.linalg.norm(np.array(frame.position) - camera)))
+    print(json.dumps({
+        "air_frames": len(air_frames),
+        "air_in_contact": sum(frame.in_contact for frame in air_frames),
+        "air_max_pixel": max((max(frame.image) if frame.image else 0) for frame in air_frames),
+        "frames": len(frames),
+        "us_rate_hz": len(frames) / wall,
+        "us_robot_rate_hz": (len(frames) - 1) / robot_span if robot_span > 0 else 0.0,
+        "us_received_fraction": len(frames) / index_span if index_span else 0.0,
+        "in_contact": sum(frame.in_contact for frame in frames),
+        "mean_force": float(np.mean([frame.force for frame in frames])) if frames else 0.0,
+        "mean_pixel": float(np.mean([image.mean() for image in images])) if images else 0.0,
+        "indices_increasing": all(b.index > a.index for a, b in itertools.pairwise(frames)),
+        "image_shape_ok": all(f.image_size == f.width * f.height == 256 * 256 for f in frames),
+        "geometry": [frames[0].footprint, frames[0].depth] if frames else None,
+        "pose_matches": len(pose_errors),
+        "max_pose_error_m": max(pose_errors) if pose_errors else None,
+        "rgbd_answered": len(answered),
+        "rgbd_periodic": len(periodic),
+        "rgbd_depth_ranges_mm": depth_ranges,
+        "camera_calibration_offsets_m": camera_offsets,
+        "state_rate_hz": state_rate,
+        "summary": summary,
+    }))
+
+
+if __name__ == "__main__":
+    main()
