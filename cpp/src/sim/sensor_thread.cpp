@@ -1,5 +1,7 @@
 #include "robdvt/sim/sensor_thread.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -90,6 +92,9 @@ void SensorThread::start() {
   std::future<void> started = ready.get_future();
   thread_ = std::thread([this, &ready] {
     try {
+      // A throughput thread: SCHED_BATCH (no wake-up preemption of others) at lower priority.
+      const sched_param batch{};
+      pthread_setschedparam(pthread_self(), SCHED_BATCH, &batch);
       if (options_.nice != 0) {
         setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice);
       }

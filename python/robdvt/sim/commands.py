@@ -7,6 +7,9 @@
         wrist camera from the survey pose: rgb.png, depth.png (colour-mapped), metrics.json
     robdvt sim us-dataset --phantom P --n N --out DIR [--randomize] [--seed K]
         segmentation training data (robdvt.sim.dataset)
+    robdvt sim pictures --phantom P --out DIR
+        the README pictures: arm RGB and depth, B-mode beside its mask at rest and compressed,
+        healthy and thrombosed
 """
 
 from __future__ import annotations
@@ -79,12 +82,16 @@ def run_probe(phantom_path: Path, s: float, force: float, out: Path, lateral: fl
     return metrics
 
 
-def run_snapshot(phantom_path: Path, out: Path, height: float = 0.42) -> dict:
-    """The wrist camera from the survey pose; writes rgb.png, depth.png, metrics.json."""
-    phantom = _phantom(phantom_path)
+def capture_survey(phantom: _core.Phantom, height: float = 0.42) -> tuple[np.ndarray, dict, float]:
+    """(q, RgbdCamera.capture dict, depth noise σ) of the wrist camera at the survey pose."""
     q = _core.camera_survey_configuration(phantom, str(URDF), height)
     camera = _core.RgbdCamera(phantom)
-    frame = camera.capture(q)
+    return q, camera.capture(q), camera.depth_noise
+
+
+def run_snapshot(phantom_path: Path, out: Path, height: float = 0.42) -> dict:
+    """The wrist camera from the survey pose; writes rgb.png, depth.png, metrics.json."""
+    q, frame, depth_noise = capture_survey(_phantom(phantom_path), height)
     out.mkdir(parents=True, exist_ok=True)
     write_rgb(out / "rgb.png", frame["rgb"])
     write_rgb(out / "depth.png", depth_colour(frame["depth"]))
@@ -97,12 +104,45 @@ def run_snapshot(phantom_path: Path, out: Path, height: float = 0.42) -> dict:
         "T_B_C_calibrated": frame["T_B_C"].tolist(),
         "T_B_C_true": frame["T_B_C_true"].tolist(),
         "depth_unit_m": frame["depth_unit"],
-        "depth_noise_m": camera.depth_noise,
+        "depth_noise_m": depth_noise,
         "depth_range_m": [float(depth[valid].min()), float(depth[valid].max())] if valid.any() else None,
         "valid_depth_fraction": float(valid.mean()),
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics
+
+
+# (file stem, s on the oracle path, force N): healthy at s = 0.3, inside the default phantom's
+# thrombus (t ∈ [0.55, 0.70]) at s = 0.7.
+PICTURES = [("us_healthy_rest", 0.3, 0.5), ("us_healthy_compressed", 0.3, 3.5),
+            ("us_thrombus_rest", 0.7, 0.5), ("us_thrombus_compressed", 0.7, 10.0)]
+
+
+def run_pictures(phantom_path: Path, out: Path) -> list[Path]:
+    """Arm RGB/depth from the survey pose and B-mode | mask pairs (PICTURES) as PNGs."""
+    from PIL import Image
+
+    out.mkdir(parents=True, exist_ok=True)
+    phantom = _phantom(phantom_path)
+    _, frame, _ = capture_survey(phantom)
+    write_rgb(out / "arm_rgb.png", frame["rgb"])
+    write_rgb(out / "arm_depth.png", depth_colour(frame["depth"]))
+    written = [out / "arm_rgb.png", out / "arm_depth.png"]
+    simulator = _core.UltrasoundSimulator(phantom)
+    for stem, s, force in PICTURES:
+        frame = simulator.simulate(*simulator.place_on_oracle_path(s, force))
+        separator = np.full((frame["image"].shape[0], 4), 128, dtype=np.uint8)
+        pair = np.hstack([frame["image"], separator, frame["mask"] * 255])
+        target = out / f"{stem}.png"
+        Image.fromarray(pair, mode="L").save(target)
+        written.append(target)
+    return written
+
+
+def _pictures(args: argparse.Namespace) -> int:
+    for path in run_pictures(args.phantom, args.out):
+        print(f"sim pictures: wrote {path}")
+    return 0
 
 
 def _probe(args: argparse.Namespace) -> int:
@@ -153,3 +193,8 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                               "from robdvt.sim.randomize's documented ranges")
     dataset.add_argument("--seed", type=int, default=0, help="seed of the sampling")
     dataset.set_defaults(run=_dataset)
+
+    pictures = sim.add_parser("pictures", help="the README pictures of the simulated sensors")
+    pictures.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    pictures.add_argument("--out", type=Path, default=Path("docs/images"))
+    pictures.set_defaults(run=_pictures)

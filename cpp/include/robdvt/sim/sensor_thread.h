@@ -11,8 +11,8 @@
 //
 // Schedule: frame times follow robot time (state.time), so --fast runs get the same frame spacing
 // in robot time; a frame that falls behind by more than one period is skipped (counted).
-// The thread lowers its own scheduling priority (nice +`nice`) before it creates the renderer,
-// so OSMesa's worker threads inherit it and the control tick wins the CPU.
+// The thread runs SCHED_BATCH at nice +`nice`, set before it creates the renderer so that
+// OSMesa's worker threads inherit both, and the control tick wins the CPU.
 //
 // Units: SI; rates in Hz of robot time (0 disables the periodic stream). Not real-time code.
 #pragma once
