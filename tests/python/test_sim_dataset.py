@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 from PIL import Image
 
 from robdvt import _core
 from robdvt.cli import main
-from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim import randomize
 
 
@@ -55,3 +56,18 @@ def test_anatomy_check_rejects_vessels_in_the_bone():
     assert randomize.check_anatomy(default, params) is None
     problem = randomize.check_anatomy(default, {**params, "bone_radius_ratio": 0.45})
     assert problem is not None and "bone" in problem
+
+
+def test_header_ranges_match_the_randomizer():
+    """ultrasound_simulator.h documents each randomised field's range in brackets."""
+    header = (REPO_ROOT / "cpp/include/robdvt/sim/ultrasound_simulator.h").read_text()
+    block = header[header.index("struct UltrasoundParams {"):]
+    block = block[:block.index("};")]
+    documented = {
+        name: (float(lo), float(hi))
+        for name, lo, hi in re.findall(
+            r"double (\w+) = [^;]+;.*?\[([-\d.e]+), ([-\d.e]+)\]", block)
+    }
+    assert documented == randomize.ULTRASOUND_RANGES
+    defaults = _core.ultrasound_default_params()
+    assert set(randomize.ULTRASOUND_RANGES) <= set(defaults)

@@ -43,7 +43,7 @@
 //
 // Units: SI (m, N, m²); `_db` in dB, `_db_per_m` in dB per metre of depth (two-way).
 // Threads and real time: an UltrasoundSimulator owns preallocated buffers; simulate() does not
-// allocate once its frame has the simulator's size, takes ~2–3 ms for 256×256 at -O2 on one core,
+// allocate once its frame has the simulator's size, takes ~3 ms for 256×256 at -O2 on one core,
 // and is not for the control tick (run it on a sensor thread). One simulate() at a time per
 // instance; instances are independent. The Phantom must outlive the simulator.
 #pragma once
@@ -84,7 +84,9 @@ struct UltrasoundGeometry {
 };
 
 // Appearance and tissue model. Defaults give a forearm-like image on the default phantom; the
-// ranges in brackets are what `robdvt sim us-dataset --randomize` draws from (python/robdvt/sim).
+// ranges in brackets are what `robdvt sim us-dataset --randomize` draws from
+// (python/robdvt/sim/randomize.py ULTRASOUND_RANGES; tests/python/test_sim_dataset.py keeps the two
+// in step).
 struct UltrasoundParams {
   // Layers (depths below the undeformed skin along the probe axis, m)
   double skin_thickness = 0.0012;        // [0.0008, 0.0018]
@@ -117,7 +119,7 @@ struct UltrasoundParams {
   double attenuation_bone = 40000.0;     // → ~1 % amplitude through the bone surface band
   double tgc_db_per_m = 850.0;           // time-gain compensation (two-way), [700, 950]
   // Display
-  double gain_db = 0.0;                  // overall brightness, [−6, 6]
+  double gain_db = 0.0;                  // overall brightness, [-6, 6]
   double dynamic_range_db = 60.0;        // [50, 70]
   // Speckle and PSF
   double speckle = 1.0;                  // fully developed speckle = 1; 0 = smooth, [0.7, 1.0]
