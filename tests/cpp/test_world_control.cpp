@@ -78,6 +78,7 @@ TEST_F(WorldTest, HoldKeepsTheProbeWithin1mmFor10sUnderGravity) {
     max_angle = std::max(max_angle, orientationErrorAngle(world_->probePose().orientation,
                                                           start.orientation));
   }
+  std::printf("HOLD 10 s: max drift %.4f mm, %.5f deg\n", max_drift * 1e3, max_angle * 180 / M_PI);
   EXPECT_EQ(loop->status().mode, ExamMode::kHold);
   EXPECT_LT(max_drift, 1e-3);
   EXPECT_LT(max_angle, 1e-3);  // rad
