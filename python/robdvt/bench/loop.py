@@ -16,12 +16,14 @@ def run_loop_benchmark(phantom: Path, seconds: float = SIM_SECONDS) -> dict:
     """Runs the controller headless in --fast mode (HOLD) and returns its timing summary.
 
     LCM publishing runs for real but into LCM's in-process memory provider (memq://), so the
-    benchmark sends nothing on any network.
+    benchmark sends nothing on any network. The simulated sensors are off: this is the loop's
+    own cost (bench/bench_sensors.py measures the controller with them).
     """
     with tempfile.TemporaryDirectory() as scratch:
         summary_path = Path(scratch) / "summary.json"
         with ControllerProcess(
-            phantom, fast=True, duration=seconds, lcm_url="memq://", summary=summary_path
+            phantom, fast=True, duration=seconds, lcm_url="memq://", summary=summary_path,
+            sensors=False,
         ) as controller:
             summary = controller.wait(timeout=60.0 + 20.0 * seconds)
     return {

@@ -46,7 +46,7 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
     out.mkdir(parents=True, exist_ok=True)
     trace_path = out / "trace.csv"
     say = (lambda *a: None) if quiet else print
-    with ControllerProcess(phantom, fast=True, trace=trace_path) as controller:
+    with ControllerProcess(phantom, fast=True, trace=trace_path, sensors=False) as controller:
         client = ControllerClient()
         client.wait_for_controller(timeout=30.0)
         client.publish_path(encode_lcm(model, int(time.time() * 1e6)), model.id)

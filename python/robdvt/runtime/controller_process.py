@@ -36,6 +36,7 @@ class ControllerProcess:
         use_lcm: bool = True,
         config: Path | None = None,
         summary: Path | None = None,
+        sensors: bool = True,
     ) -> None:
         if not Path(phantom).is_file():
             raise FileNotFoundError(f"{phantom}: phantom spec not found")
@@ -54,6 +55,8 @@ class ControllerProcess:
             self.argv += ["--config", str(config)]
         if summary is not None:
             self.argv += ["--summary", str(summary)]
+        if not sensors:
+            self.argv.append("--no-sensors")
         self.process: subprocess.Popen[str] | None = None
         self.summary: dict | None = None
         self.stderr = ""
