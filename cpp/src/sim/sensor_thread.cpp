@@ -101,7 +101,14 @@ void SensorThread::start() {
       state_->tissue = std::make_unique<TissueContact>(phantom_, probeContactParams(phantom_));
       state_->ultrasound = std::make_unique<UltrasoundSimulator>(
           phantom_, *state_->tissue, options_.us_geometry, options_.us_params);
-      if (options_.rgbd) state_->camera = std::make_unique<RgbdCamera>(phantom_, options_.camera);
+      if (options_.rgbd) {
+        try {
+          state_->camera = std::make_unique<RgbdCamera>(phantom_, options_.camera);
+        } catch (const std::exception& error) {  // e.g. no OSMesa: ultrasound still runs
+          std::fprintf(stderr, "robdvt_controller: sensors: no RGBD camera (%s); CAMERA_RGBD off\n",
+                       error.what());
+        }
+      }
       ready.set_value();
     } catch (...) {
       ready.set_exception(std::current_exception());
@@ -134,7 +141,8 @@ std::string SensorThread::summaryJson() const {
   json << "{\"us_frames\": " << c.us_frames << ", \"us_skipped\": " << c.us_skipped
        << ", \"us_compute_ms\": {\"mean\": " << c.us_compute_mean_ms << ", \"max\": " << c.us_compute_max_ms
        << "}, \"rgbd_frames\": " << c.rgbd_frames << ", \"rgbd_requests\": " << c.rgbd_requests
-       << ", \"rgbd_skipped\": " << c.rgbd_skipped << ", \"rgbd_compute_ms\": {\"mean\": "
+       << ", \"rgbd_skipped\": " << c.rgbd_skipped << ", \"rgbd_camera\": "
+       << (state_->camera ? "true" : "false") << ", \"rgbd_compute_ms\": {\"mean\": "
        << c.rgbd_compute_mean_ms << ", \"max\": " << c.rgbd_compute_max_ms << "}}";
   return json.str();
 }

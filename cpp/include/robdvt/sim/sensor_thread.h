@@ -71,8 +71,9 @@ class SensorThread {
   SensorThread(const SensorThread&) = delete;
   SensorThread& operator=(const SensorThread&) = delete;
 
-  // Starts the thread and waits until its simulators and camera exist; rethrows their
-  // construction error (e.g. no OSMesa) on the caller's thread.
+  // Starts the thread and waits until its simulators and camera exist; rethrows the ultrasound
+  // simulator's construction error on the caller's thread. A camera that cannot be made (e.g. no
+  // OSMesa) is reported on stderr and leaves CAMERA_RGBD off; ultrasound still runs.
   void start();
   // Stops and joins the thread (idempotent).
   void stop();
