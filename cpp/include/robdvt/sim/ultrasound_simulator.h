@@ -10,7 +10,8 @@
 //
 // Physics (all quasi-static, from one contact state):
 //  * Indentation: the probe face's per-point penetration from TissueContact (its middle row of
-//    face points, x_P = 0, interpolated along y_P) gives d(y) per column. Columns with d < 0 see a
+//    face points, x_P = 0, measured along the skin normal, divided by the normal's cosine to the
+//    probe axis and interpolated along y_P) gives d(y) along z_P per column. Columns with d < 0 see a
 //    gel-filled gap of thickness −d (anechoic) above the skin; beyond kMaxGelGap no coupling (black).
 //    "No contact" (TissueContactState::in_contact false) gives an all-black image and empty mask.
 //  * Tissue compression: along each column the tissue between the undeformed skin and the table
@@ -18,7 +19,8 @@
 //    to depth below the undeformed skin ζ = z·Z_t/(Z_t − d) for d > 0, ζ = z + d for d ≤ 0; the
 //    undeformed material point is X = F(y) + (ζ − d)·z_P (F = face point). Layers (skin, fat,
 //    fascia, muscle, bone, table), their echo and their speckle are evaluated at X, so speckle comes
-//    from scatterers fixed in tissue coordinates and follows the tissue as it moves.
+//    from scatterers fixed in tissue coordinates and follows the tissue as it moves. The bone is a
+//    cylinder along the arm axis under the ridge (UltrasoundParams bone_*), not part of the spec.
 //  * Vessels are incompressible inclusions placed at their displaced centres: each vessel is
 //    approximated by its tangent line where its centre line crosses the image plane (exact for a
 //    straight vessel; error ≈ r²/(2ρ) for curvature radius ρ); its cross-section (perpendicular to
@@ -30,9 +32,10 @@
 //    same depth (w = 1 directly under the probe, less off-centre). Inside a thrombus segment c is
 //    capped so the section keeps at least residual_open of its rest area, and an echogenic clot of
 //    residual_open × rest area lies against the deep wall.
-//  * Echo: per-tissue backscatter amplitude × complex speckle (hashed scatterers in tissue
-//    coordinates, linearly blended along the arm axis, i.e. the elevation direction of a transverse
-//    scan) + specular interfaces (skin line, fat septa, fascia, vessel walls, bone surface, table);
+//  * Echo: per-tissue backscatter amplitude × complex speckle (hashed scatterers on a lattice in
+//    tissue coordinates — arm axis, lateral, vertical; coarser along the arm axis, the elevation
+//    direction of a transverse scan — trilinearly interpolated) + specular interfaces (skin line,
+//    fat septa, fascia, vessel walls and bone surface brightest where they face the beam, table);
 //    two-way attenuation accumulated down each column (blood attenuates little → posterior
 //    enhancement; bone transmits ~1 % → acoustic shadow) with time-gain compensation; baseband
 //    PSF (Gaussian, axial and depth-dependent lateral width); envelope; log compression.
