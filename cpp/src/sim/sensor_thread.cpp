@@ -92,10 +92,12 @@ void SensorThread::start() {
   std::future<void> started = ready.get_future();
   thread_ = std::thread([this, &ready] {
     try {
-      // A throughput thread: SCHED_BATCH (no wake-up preemption of others) at lower priority.
-      const sched_param batch{};
-      pthread_setschedparam(pthread_self(), SCHED_BATCH, &batch);
-      if (options_.nice != 0) {
+      // Best effort, below the tick: SCHED_IDLE is preempted at once by any waking normal thread;
+      // SCHED_BATCH + nice only loses weight (a running batch thread may keep the CPU for a
+      // scheduler slice, ~1–3 ms, before the tick's thread gets it).
+      const sched_param param{};
+      pthread_setschedparam(pthread_self(), options_.idle_scheduling ? SCHED_IDLE : SCHED_BATCH, &param);
+      if (!options_.idle_scheduling && options_.nice != 0) {
         setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice);
       }
       state_->tissue = std::make_unique<TissueContact>(phantom_, probeContactParams(phantom_));

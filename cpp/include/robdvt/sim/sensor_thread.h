@@ -11,8 +11,10 @@
 //
 // Schedule: frame times follow robot time (state.time), so --fast runs get the same frame spacing
 // in robot time; a frame that falls behind by more than one period is skipped (counted).
-// The thread runs SCHED_BATCH at nice +`nice`, set before it creates the renderer so that
-// OSMesa's worker threads inherit both, and the control tick wins the CPU.
+// Scheduling: the thread runs SCHED_IDLE (default; it only gets CPU time nothing else wants and is
+// preempted at once when the tick's thread wakes) or SCHED_BATCH at nice +`nice`, set before it
+// creates the renderer so that OSMesa's worker threads inherit it. On a saturated machine the
+// sensors then skip frames (counted) rather than delay the tick.
 //
 // Units: SI; rates in Hz of robot time (0 disables the periodic stream). Not real-time code.
 #pragma once
@@ -44,7 +46,8 @@ struct SensorThreadOptions {
   double us_rate = 30.0;      // Hz; 0 = no ultrasound frames
   double rgbd_rate = 1.0;     // Hz of periodic RGBD frames; 0 = on request only
   bool rgbd = true;           // false: no camera at all (no renderer is created)
-  int nice = 10;              // added niceness of the sensor thread and its renderer's workers
+  bool idle_scheduling = true;  // SCHED_IDLE; false: SCHED_BATCH at nice +`nice`
+  int nice = 10;              // added niceness (SCHED_BATCH only)
   UltrasoundGeometry us_geometry;
   UltrasoundParams us_params;
   RgbdCameraOptions camera;
