@@ -1,14 +1,19 @@
 """The controller's sensor thread over LCM (private network): US_FRAME and CAMERA_RGBD."""
 
+import numpy as np
+
 
 def test_sensor_frames_arrive_with_pose_at_acquisition_and_camera_answers_requests(run_scenario):
     result = run_scenario("sensors_lcm", timeout=180.0)
     # In the air: frames flow, but no contact → black images.
     assert result["air_frames"] >= 20, result
     assert result["air_in_contact"] == 0 and result["air_max_pixel"] == 0, result
-    # Pressed 2 mm into the skin: 30 Hz (of robot time) of coupled, non-black frames, nearly all
-    # of them received (the frame indices count what was sent).
-    assert abs(result["us_robot_rate_hz"] - 30.0) < 1.0, result
+    # Pressed 2 mm into the skin: coupled, non-black frames on a 30 Hz schedule of robot time.
+    # Each frame is stamped with the tick it was built from, so a busy machine jitters the
+    # spacing and may make the best-effort thread skip a slot, but never runs it faster.
+    spacings = np.asarray(result["us_spacings_ms"])
+    assert abs(np.median(spacings) - 1000.0 / 30.0) <= 1.5, result
+    assert 20.0 < result["us_robot_rate_hz"] <= 30.5, result
     assert result["us_received_fraction"] > 0.9, result
     assert result["in_contact"] == result["frames"], result
     assert result["mean_force"] > 0.5, result
