@@ -4,7 +4,7 @@ SHELL := /bin/bash
 
 APT_PACKAGES := build-essential cmake pkg-config git iproute2 util-linux \
   libeigen3-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev libmujoco-dev \
-  libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java default-jdk-headless \
+  libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java libjchart2d-java default-jdk-headless \
   libosmesa6-dev libgl-dev libglib2.0-dev libqhull-dev libgtest-dev libbenchmark-dev python3-dev \
   python3-ament-package
 VENV := .venv
@@ -13,7 +13,7 @@ BUILD := build
 JOBS ?= 2
 OUT ?= out
 
-.PHONY: setup apt venv build demo test test-cpp test-python lint bench clean
+.PHONY: setup apt venv build demo test test-cpp test-python lint bench spy clean
 
 setup: apt venv build
 
@@ -60,6 +60,11 @@ bench: setup
 	$(PYTHON) bench/bench_loop.py --json $(OUT)/bench/loop.json
 	$(PYTHON) bench/bench_path.py --json $(OUT)/bench/path.json
 	$(PYTHON) bench/bench_render.py --json $(OUT)/bench/render.json
+
+# lcm-spy with the robdvt types (Debian's lcm-spy script neither takes extra jars nor runs on
+# Java 17, which dropped its -Xincgc). Needs a display; run it in the namespace of the controller.
+spy: build
+	java -Djava.net.preferIPv4Stack=true -cp /usr/share/java/lcm.jar:/usr/share/java/jchart2d.jar:$(BUILD)/robdvt_lcm.jar lcm.spy.Spy
 
 lint: venv
 	$(VENV)/bin/ruff check python tests/python bench
