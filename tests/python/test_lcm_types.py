@@ -13,14 +13,14 @@ TYPES = sorted(re.search(r"struct\s+(\w+)", p.read_text()).group(1)
 
 def test_every_type_has_a_utime_first():
     for path in (ROOT / "lcmtypes").glob("*.lcm"):
-        fields = re.findall(r"^\s*([\w\[\]]+)\s+(\w+)", path.read_text().split("{", 1)[1], re.M)
+        fields = re.findall(r"^\s*([\w\[\]]+)\s+(\w+)", path.read_text().split("{", 1)[1], re.MULTILINE)
         assert fields[0] == ("int64_t", "utime"), f"{path.name}: first field must be int64_t utime"
 
 
 def byte_fields(name: str) -> list[str]:
     text = next(p.read_text() for p in (ROOT / "lcmtypes").glob("*.lcm")
                 if re.search(rf"struct\s+{name}\b", p.read_text()))
-    return re.findall(r"^\s*byte\s+(\w+)", text, re.M)
+    return re.findall(r"^\s*byte\s+(\w+)", text, re.MULTILINE)
 
 
 @pytest.mark.parametrize("name", TYPES)
