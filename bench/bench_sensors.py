@@ -1,6 +1,7 @@
 """Benchmark: the simulated sensors — one B-mode frame, one RGBD capture, and the controller's
-late ticks in --realtime while its sensor thread publishes (probe pressed on the arm, so every
-US frame is a full simulation; one CAMERA_REQUEST per second on top of the periodic RGBD).
+late ticks in --realtime while its sensor thread publishes at its default rates (probe pressed
+on the arm, so every US frame is a full simulation; a CAMERA_REQUEST every REQUEST_PERIOD_S on
+top of the periodic RGBD).
 
 Runs in a private network namespace (LCM). Writes JSON to --json and prints one README table
 line per benchmark. The realtime figure is the controller's own count of ticks that missed
@@ -31,6 +32,7 @@ from robdvt.runtime.netns import reexec_in_private_network
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 PRESS_DEPTH = 0.003  # m into the skin for the realtime window
+REQUEST_PERIOD_S = 5.0  # a planner asking for a fresh RGBD frame now and then
 
 
 def stats_ms(times_s: list[float]) -> dict:
@@ -85,11 +87,11 @@ def realtime_run(seconds: float, sensors: bool) -> dict:
         client.handle(0.5)
         late0, tick0 = client.status.late_ticks, client.status.tick
         request = camera_request_t()
-        for k in range(int(seconds)):
+        for k in range(int(seconds / REQUEST_PERIOD_S)):
             request.utime = int(time.time() * 1e6)
             request.request_id = k
             client.lcm.publish("CAMERA_REQUEST", request.encode())
-            client.handle(1.0)
+            client.handle(REQUEST_PERIOD_S)
         late1, tick1 = client.status.late_ticks, client.status.tick
         summary = controller.stop()
     window_ticks = tick1 - tick0

@@ -46,7 +46,7 @@ constexpr const char* kUsage =
     "  --no-lcm           do not open LCM (benchmarks of the loop alone)\n"
     "  --no-sensors       no simulated ultrasound / RGBD camera (US_FRAME, CAMERA_RGBD)\n"
     "  --us-rate HZ       ultrasound frames per second of robot time (default 30, 0 = off)\n"
-    "  --rgbd-rate HZ     periodic RGBD frames per second (default 1, 0 = on CAMERA_REQUEST only)\n";
+    "  --rgbd-rate HZ     periodic RGBD frames per second (default 0.2; 0 = on CAMERA_REQUEST only)\n";
 
 struct Options {
   std::string phantom;
@@ -58,7 +58,7 @@ struct Options {
   bool use_lcm = true;
   bool sensors = true;
   double us_rate = 30.0;
-  double rgbd_rate = 1.0;
+  double rgbd_rate = 0.2;
   robdvt::Pacing pacing = robdvt::Pacing::kRealtime;
   double duration = 1e12;
 };

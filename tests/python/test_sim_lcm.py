@@ -23,7 +23,7 @@ def test_sensor_frames_arrive_with_pose_at_acquisition_and_camera_answers_reques
     # Each frame carries the probe pose of the tick it was built from.
     assert result["pose_matches"] >= 0.9 * result["frames"], result
     assert result["max_pose_error_m"] < 1e-9, result
-    # The request is answered once; periodic frames at ~1 Hz; depth of the scene in mm.
+    # The request is answered once; periodic frames at ~1 Hz (--rgbd-rate 1); depth in mm.
     assert result["rgbd_answered"] == 1, result
     assert 2 <= result["rgbd_periodic"] <= 6, result
     for near, far in result["rgbd_depth_ranges_mm"]:

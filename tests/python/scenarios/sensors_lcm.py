@@ -48,7 +48,9 @@ class SensorRecorder:
 
 
 def main() -> None:
-    with ControllerProcess(duration=60.0) as controller:
+    controller = ControllerProcess(duration=60.0)
+    controller.argv += ["--rgbd-rate", "1"]
+    with controller:
         client = ControllerClient(LCM_URL)
         recorder = SensorRecorder(client)
         client.wait_for_controller(timeout=30.0)

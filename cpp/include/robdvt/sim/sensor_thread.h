@@ -44,7 +44,9 @@ inline constexpr const char* kCameraRequestChannel = "CAMERA_REQUEST";
 struct SensorThreadOptions {
   std::string lcm_url;        // empty: LCM's default provider
   double us_rate = 30.0;      // Hz; 0 = no ultrasound frames
-  double rgbd_rate = 1.0;     // Hz of periodic RGBD frames; 0 = on request only
+  // Hz of periodic RGBD frames; 0 = on request only. Low by default: each 640×480 frame is a
+  // 1.5 MB multicast burst that every LCM subscriber's socket (and the kernel) must absorb.
+  double rgbd_rate = 0.2;
   bool rgbd = true;           // false: no camera at all (no renderer is created)
   bool idle_scheduling = true;  // SCHED_IDLE; false: SCHED_BATCH at nice +`nice`
   int nice = 10;              // added niceness (SCHED_BATCH only)
