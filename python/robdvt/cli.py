@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "robdvt.exam.sweep",
     "robdvt.bench.controllers",
     "robdvt.sim.commands",
+    "robdvt.segmentation.commands",
 ]
 
 

@@ -1,0 +1,137 @@
+"""`robdvt seg train|eval|serve` and `robdvt bench segmentation`.
+
+    robdvt seg train --out models/segmentation/unet.pt [--epochs E] [--train-n N] ...
+        trains the vein UNet on randomised simulator frames (robdvt.segmentation.train);
+        writes the checkpoint and OUT.json (command, seeds, data sizes, metrics)
+    robdvt seg eval --phantom P --n N --json OUT [--random-phantoms K] [--seed S]
+        segments N frames along the oracle path of P (or of K unseen random phantoms drawn
+        around P) at a spread of forces; dice, iou, centroid_err_mm, detection_rate,
+        false_positive_rate, infer_ms_p50/p99 (robdvt.segmentation.evaluate)
+    robdvt seg serve [--lcm-url URL] [--duration S]
+        US_FRAME → VESSEL_OBS on the newest frame, dropping stale ones (robdvt.segmentation.serve);
+        runs in a private network namespace (as every robdvt command that speaks LCM)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
+from robdvt.segmentation.train import DEFAULT_CACHE, TrainSettings
+
+SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
+EVAL_KEYS = ("dice", "iou", "centroid_err_mm", "detection_rate", "false_positive_rate",
+             "artery_as_vein", "infer_ms_p50", "infer_ms_p99")
+
+
+def _train(args: argparse.Namespace) -> int:
+    from robdvt.segmentation.train import train
+
+    defaults = TrainSettings()
+    settings = TrainSettings(**{key: getattr(args, key) for key in vars(defaults)})
+    metadata = train(settings, args.out, args.cache)
+    validation = metadata["validation"]
+    print(f"seg train: wrote {args.out} ({metadata['checkpoint_bytes'] / 1e6:.2f} MB, "
+          f"{metadata['model']['parameters']} parameters) and {args.out.with_suffix('.json')}; "
+          f"validation dice {validation['dice']:.4f}, detection {validation['detection_rate']:.3f}, "
+          f"false positives {validation['false_positive_rate']:.3f}; "
+          f"{metadata['wall_time_s']['total'] / 60:.1f} min")
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from robdvt.segmentation.evaluate import run_eval, write_report
+
+    report = run_eval(args.model, args.phantom, args.n, args.seed, args.random_phantoms,
+                      args.threads, picture=args.picture)
+    write_report(report, args.json)
+    print(json.dumps({key: report[key] for key in EVAL_KEYS}))
+    print(f"seg eval: wrote {args.json}" + (f" and {args.picture}" if args.picture else ""))
+    return 0
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from robdvt.runtime.netns import reexec_in_private_network
+    from robdvt.segmentation.serve import serve
+
+    if not args.model.is_file():
+        raise FileNotFoundError(f"{args.model}: segmentation checkpoint not found")
+    reexec_in_private_network()
+    serve(args.model, args.lcm_url, args.duration, args.max_frames, args.threads,
+          progress=not args.quiet)
+    return 0
+
+
+def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("seg", help="vein segmentation: train, evaluate, serve over LCM")
+    seg = parser.add_subparsers(dest="seg_command", required=True, metavar="SEG_COMMAND")
+    defaults = TrainSettings()
+
+    train = seg.add_parser("train", help="train the vein UNet on randomised simulator frames")
+    train.add_argument("--out", type=Path, required=True, help="checkpoint to write (.pt)")
+    train.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
+                       help="where the generated datasets are kept")
+    for key, value in vars(defaults).items():
+        kind = type(value)
+        train.add_argument(f"--{key.replace('_', '-')}", dest=key, type=kind, default=value,
+                           help=f"default {value}")
+    train.set_defaults(run=_train)
+
+    evaluate = seg.add_parser("eval", help="accuracy and speed on frames along the oracle path")
+    evaluate.add_argument("--model", type=Path, default=SHIPPED_MODEL)
+    evaluate.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    evaluate.add_argument("--n", type=int, required=True, help="frames (per phantom)")
+    evaluate.add_argument("--json", type=Path, required=True, help="report to write")
+    evaluate.add_argument("--random-phantoms", type=int, default=0,
+                          help="evaluate on this many random phantoms drawn around --phantom")
+    evaluate.add_argument("--seed", type=int, default=1000,
+                          help="seed of the forces (and random phantoms)")
+    evaluate.add_argument("--threads", type=int, default=1, help="torch threads")
+    evaluate.add_argument("--picture", type=Path,
+                          help="PNG of a few frames: image | ground truth | prediction")
+    evaluate.set_defaults(run=_eval)
+
+    serve = seg.add_parser("serve", help="segment US_FRAME traffic, publish VESSEL_OBS")
+    serve.add_argument("--model", type=Path, default=SHIPPED_MODEL)
+    serve.add_argument("--lcm-url", default=None, help="LCM provider URL (default: LCM's)")
+    serve.add_argument("--duration", type=float, help="stop after this many seconds")
+    serve.add_argument("--max-frames", type=int, help="stop after this many processed frames")
+    serve.add_argument("--threads", type=int, default=1, help="torch threads")
+    serve.add_argument("--quiet", action="store_true", help="no progress bar")
+    serve.set_defaults(run=_serve)
+
+    bench_parser = bench.add_parser("segmentation",
+                                    help="shipped UNet on unseen random phantoms and the default one")
+    bench_parser.add_argument("--json", type=Path, required=True, help="JSON to write")
+    bench_parser.add_argument("--model", type=Path, default=SHIPPED_MODEL)
+    bench_parser.add_argument("--phantoms", type=int, default=20, help="unseen random phantoms")
+    bench_parser.add_argument("--n", type=int, default=60, help="frames per phantom")
+    bench_parser.add_argument("--seed", type=int, default=1000)
+    bench_parser.set_defaults(run=_bench)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from robdvt.segmentation.evaluate import run_eval, write_report
+
+    unseen = run_eval(args.model, DEFAULT_PHANTOM, args.n, args.seed, args.phantoms)
+    default = run_eval(args.model, DEFAULT_PHANTOM, args.n * 4, args.seed)
+    result = {"unseen_random_phantoms": unseen, "default_phantom": default}
+    write_report(result, args.json)
+    print(json.dumps({"unseen": {key: unseen[key] for key in EVAL_KEYS},
+                      "default": {key: default[key] for key in EVAL_KEYS}}, indent=2))
+    print(readme_line(unseen, default))
+    return 0
+
+
+def readme_line(unseen: dict, default: dict) -> str:
+    return (
+        f"| vein UNet on {unseen['random_phantoms']} unseen random phantoms × "
+        f"{unseen['n_per_phantom']} frames (`robdvt bench segmentation`) | Dice "
+        f"{unseen['dice']:.3f}, centroid {unseen['centroid_err_mm']:.2f} mm, detection "
+        f"{unseen['detection_rate']:.3f}, false positives {unseen['false_positive_rate']:.3f}, "
+        f"artery as vein {unseen['artery_as_vein']}; default phantom Dice {default['dice']:.3f}; "
+        f"infer p50/p99 {unseen['infer_ms_p50']:.1f}/{unseen['infer_ms_p99']:.1f} ms | Dice ≥ 0.90, "
+        f"≤ 0.5 mm, ≥ 0.98, p50 ≤ 15 ms |"
+    )

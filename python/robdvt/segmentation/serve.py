@@ -1,0 +1,190 @@
+"""`robdvt seg serve`: US_FRAME in, VESSEL_OBS out, always on the newest frame.
+
+Each cycle drains every US_FRAME message already waiting on the socket, keeping only the
+newest (older ones are counted as dropped and never segmented), then segments that one
+frame and publishes its vessel_obs_t. Frames therefore never queue behind the segmenter: a
+frame is at most one segmentation old when its turn comes. Gaps in the publisher's frame index
+between received frames are counted separately as missed (lost in transport).
+
+Frames without contact (in_contact false: a black image) are answered with found = false
+without running the network. Frames whose geometry (width, height, footprint, depth) differs
+from the model's are rejected with a message naming the field, and counted.
+"""
+
+from __future__ import annotations
+
+import json
+import select
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import lcm
+import numpy as np
+from robdvt_lcm import us_frame_t, vessel_obs_t
+from tqdm import tqdm
+
+from robdvt.segmentation.segmenter import Segmenter, check_geometry, pixel_area_mm2, pixel_to_base
+
+US_FRAME = "US_FRAME"
+VESSEL_OBS = "VESSEL_OBS"
+
+
+@dataclass
+class ServeStats:
+    received: int = 0
+    processed: int = 0
+    dropped: int = 0      # received, superseded by a newer frame before segmentation
+    missed: int = 0       # publisher indices that never arrived
+    rejected: int = 0     # undecodable or of another geometry
+    found: int = 0
+    infer_ms: list[float] = field(default_factory=list)
+    latency_ms: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        def percentile(values: list[float], q: float) -> float | None:
+            return float(np.percentile(values, q)) if values else None
+
+        return {
+            "received": self.received, "processed": self.processed, "dropped": self.dropped,
+            "missed": self.missed, "rejected": self.rejected, "found": self.found,
+            "infer_ms_p50": percentile(self.infer_ms, 50), "infer_ms_p99": percentile(self.infer_ms, 99),
+            "latency_ms_p50": percentile(self.latency_ms, 50),
+            "latency_ms_p99": percentile(self.latency_ms, 99),
+        }
+
+
+class VesselService:
+    """Subscribes to `in_channel` on `lc` and publishes vessel_obs_t on `out_channel`."""
+
+    def __init__(self, segmenter: Segmenter, lc: lcm.LCM, in_channel: str = US_FRAME,
+                 out_channel: str = VESSEL_OBS) -> None:
+        self.segmenter = segmenter
+        self.lc = lc
+        self.in_channel = in_channel
+        self.out_channel = out_channel
+        self.stats = ServeStats()
+        self._pending: tuple[us_frame_t, float] | None = None
+        self._last_index: int | None = None
+        self._warned: set[str] = set()
+        lc.subscribe(in_channel, self._on_frame)
+
+    def _on_frame(self, channel: str, data: bytes) -> None:
+        try:
+            frame = us_frame_t.decode(data)
+        except ValueError as error:
+            self.stats.rejected += 1
+            self._warn(f"{channel}: dropped a message that is not a us_frame_t ({error})")
+            return
+        self.stats.received += 1
+        if self._last_index is not None and frame.index > self._last_index + 1:
+            self.stats.missed += frame.index - self._last_index - 1
+        self._last_index = frame.index
+        if self._pending is not None:
+            self.stats.dropped += 1
+        self._pending = (frame, time.monotonic())
+
+    def drain(self, timeout: float) -> None:
+        """Waits up to `timeout` s for traffic, then dispatches everything already waiting."""
+        ready, _, _ = select.select([self.lc.fileno()], [], [], timeout)
+        while ready:
+            self.lc.handle()
+            ready, _, _ = select.select([self.lc.fileno()], [], [], 0.0)
+
+    def _warn(self, text: str) -> None:
+        if text not in self._warned:
+            self._warned.add(text)
+            print(f"seg serve: {text}", file=sys.stderr)
+
+    def process_pending(self) -> vessel_obs_t | None:
+        """Segments the newest pending frame and publishes its observation (None if no frame
+        was pending or it was rejected)."""
+        if self._pending is None:
+            return None
+        frame, received_at = self._pending
+        self._pending = None
+        geometry = {"width": frame.width, "height": frame.height, "footprint": frame.footprint,
+                    "depth": frame.depth}
+        try:
+            check_geometry(geometry, self.segmenter.geometry, f"{self.in_channel} frame {frame.index}")
+            if frame.image_size != frame.width * frame.height or len(frame.image) != frame.image_size:
+                raise ValueError(f"{self.in_channel} frame {frame.index}: field 'image_size' is "
+                                 f"{frame.image_size} for {frame.width}×{frame.height} and "
+                                 f"{len(frame.image)} bytes")
+        except ValueError as error:
+            self.stats.rejected += 1
+            self._warn(str(error))
+            return None
+        message = vessel_obs_t()
+        message.utime = frame.utime
+        message.frame_index = frame.index
+        message.position = list(frame.position)
+        message.orientation = list(frame.orientation)
+        message.force = frame.force
+        message.found = False
+        message.centroid_px = [0.0, 0.0]
+        message.centroid_b = [0.0, 0.0, 0.0]
+        message.lumen_area_mm2 = 0.0
+        message.confidence = 0.0
+        if frame.in_contact:
+            image = np.frombuffer(bytes(frame.image), dtype=np.uint8).reshape(frame.height, frame.width)
+            result = self.segmenter.segment(image)
+            self.stats.infer_ms.append(result.infer_ms)
+            message.confidence = result.confidence
+            if result.found:
+                row, col = (float(v) for v in result.centroid_px)
+                message.found = True
+                message.centroid_px = [row, col]
+                message.centroid_b = pixel_to_base(row, col, geometry, np.array(frame.position),
+                                                   np.array(frame.orientation)).tolist()
+                message.lumen_area_mm2 = result.area_px * pixel_area_mm2(geometry)
+                self.stats.found += 1
+        message.dropped = self.stats.dropped
+        message.latency_ms = (time.monotonic() - received_at) * 1e3
+        self.stats.latency_ms.append(message.latency_ms)
+        self.lc.publish(self.out_channel, message.encode())
+        self.stats.processed += 1
+        return message
+
+    def run(self, duration: float | None = None, max_frames: int | None = None,
+            progress: bool = True) -> dict:
+        """Serves until SIGINT/SIGTERM, `duration` s of wall clock or `max_frames` processed
+        frames; returns the statistics summary."""
+        stop = False
+
+        def request_stop(signum: int, frame: object) -> None:
+            nonlocal stop
+            stop = True
+
+        previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        deadline = None if duration is None else time.monotonic() + duration
+        bar = tqdm(desc="seg serve", unit="frame", disable=not progress)
+        try:
+            while not stop:
+                if deadline is not None and time.monotonic() >= deadline:
+                    break
+                if max_frames is not None and self.stats.processed >= max_frames:
+                    break
+                self.drain(0.05)
+                if self.process_pending() is not None:
+                    bar.update()
+                    bar.set_postfix(dropped=self.stats.dropped, found=self.stats.found)
+        finally:
+            bar.close()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        return self.stats.summary()
+
+
+def serve(checkpoint: Path, lcm_url: str | None = None, duration: float | None = None,
+          max_frames: int | None = None, threads: int = 1, in_channel: str = US_FRAME,
+          out_channel: str = VESSEL_OBS, progress: bool = True) -> dict:
+    segmenter = Segmenter(checkpoint, threads)
+    lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
+    service = VesselService(segmenter, lc, in_channel, out_channel)
+    print(f"seg serve: {checkpoint} on {in_channel} → {out_channel}", file=sys.stderr, flush=True)
+    summary = service.run(duration, max_frames, progress)
+    print(json.dumps({"seg_serve": summary}), flush=True)
+    return summary
