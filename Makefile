@@ -60,6 +60,8 @@ bench: setup
 	$(PYTHON) bench/bench_loop.py --json $(OUT)/bench/loop.json
 	$(PYTHON) bench/bench_path.py --json $(OUT)/bench/path.json
 	$(PYTHON) bench/bench_render.py --json $(OUT)/bench/render.json
+	$(PYTHON) bench/bench_sensors.py --json $(OUT)/bench/sensors.json
+	$(PYTHON) bench/bench_segmentation.py --json $(OUT)/bench/segmentation.json
 
 # lcm-spy with the robdvt types (Debian's lcm-spy script neither takes extra jars nor runs on
 # Java 17, which dropped its -Xincgc). Needs a display; run it in the namespace of the controller.

@@ -71,10 +71,12 @@ def bench_rgbd(phantom: _core.Phantom, frames: int) -> dict:
             "OSMesa, noise, quantisation, numpy copies), 640x480, survey pose", **stats_ms(times)}
 
 
-def realtime_run(seconds: float, sensors: bool) -> dict:
+def realtime_run(seconds: float, sensors: bool, rgbd_rate: float | None = None) -> dict:
     controller = ControllerProcess(DEFAULT_PHANTOM, duration=seconds + 40.0)
     if not sensors:
         controller.argv.append("--no-sensors")
+    elif rgbd_rate is not None:
+        controller.argv += ["--rgbd-rate", f"{rgbd_rate:g}"]
     with controller:
         client = ControllerClient(LCM_URL)
         client.wait_for_controller(timeout=30.0)
@@ -97,6 +99,7 @@ def realtime_run(seconds: float, sensors: bool) -> dict:
     window_ticks = tick1 - tick0
     return {
         "sensors": sensors,
+        "rgbd_rate_hz": rgbd_rate if sensors else None,
         "window_s": seconds,
         "window_ticks": window_ticks,
         "window_late_ticks": late1 - late0,
@@ -116,6 +119,9 @@ def main() -> None:
     parser.add_argument("--rgbd-frames", type=int, default=30)
     parser.add_argument("--realtime-seconds", type=float, default=25.0,
                         help="pressed window of the --realtime run (≥ 20 s)")
+    parser.add_argument("--rgbd-rate", type=float,
+                        help="periodic CAMERA_RGBD rate of the realtime run, Hz (default: the "
+                        "controller's)")
     parser.add_argument("--baseline", action=argparse.BooleanOptionalAction, default=True,
                         help="also run the controller with --no-sensors for comparison")
     args = parser.parse_args()
@@ -125,7 +131,7 @@ def main() -> None:
         "benchmark": "sensors",
         "ultrasound": bench_ultrasound(phantom, args.us_frames),
         "rgbd": bench_rgbd(phantom, args.rgbd_frames),
-        "realtime": realtime_run(args.realtime_seconds, sensors=True),
+        "realtime": realtime_run(args.realtime_seconds, sensors=True, rgbd_rate=args.rgbd_rate),
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(),
                     "load_average": os.getloadavg()},
     }
