@@ -84,7 +84,9 @@ class Segmenter:
     def probabilities(self, images: np.ndarray) -> np.ndarray:
         """N×H×W uint8 frames → N×H×W float32 vein probabilities."""
         with torch.inference_mode():
-            x = torch.from_numpy(np.ascontiguousarray(images, dtype=np.uint8)).float().div_(255.0)
+            # torch wants a writable array (an LCM frame's buffer is not): copied only then.
+            pixels = np.require(images, dtype=np.uint8, requirements=["C_CONTIGUOUS", "WRITEABLE"])
+            x = torch.from_numpy(pixels).float().div_(255.0)
             logits = self.model.frame_logits(x[:, None].contiguous(memory_format=torch.channels_last))
             return torch.sigmoid(logits)[:, 0].contiguous().numpy()
 
