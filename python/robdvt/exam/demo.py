@@ -1,17 +1,22 @@
 """`robdvt demo`: the exam so far, end to end through the real processes.
 
 Starts the controller on the phantom, commands it over LCM to MOVE the probe to a pose above
-the arm (over the middle of the vein's oracle path, probe axis into the skin), HOLDs there, and
-writes plots of the trajectory and joint torques, pictures of the scene and metrics.json.
+the arm (over the middle of the vein's oracle path, probe axis into the skin) and HOLDs there;
+then lowers the probe PRESS_DEPTH into the skin, runs the vein segmentation service (the shipped
+UNet) on the controller's live US_FRAME stream and lifts the probe again. Writes plots of the
+trajectory and joint torques (MOVE and HOLD), pictures of the scene, the segmented B-mode frame
+and metrics.json.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 
 import numpy as np
+from robdvt_lcm import us_frame_t, vessel_obs_t
 from scipy.spatial.transform import Rotation
 
 from robdvt import _core
@@ -22,6 +27,9 @@ from robdvt.runtime.trace import load_trace, stack
 
 HOVER_HEIGHT = 0.03  # m above the skin
 HOLD_SECONDS = 3.0
+PRESS_DEPTH = 0.002  # m below the skin for the ultrasound frames
+PRESS_SPEED = 0.02   # m/s, MOVE speed limit into and out of contact
+ULTRASOUND_SECONDS = 1.5
 
 
 def hover_pose(phantom_path: Path, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -61,16 +69,112 @@ def run_demo(phantom: Path, out: Path) -> dict:
         print(f"demo: arrived; HOLD for {HOLD_SECONDS:g} s")
         client.command_and_wait("HOLD", 5.0)
         client.handle(HOLD_SECONDS)
+        hold_end_s = client.state.utime * 1e-6
+        ultrasound = press_and_segment(client, phantom, position, orientation, out)
         summary = controller.stop()
-    trace = load_trace(trace_path)
+    full_trace = load_trace(trace_path)
+    trace = {key: column[full_trace["t"] <= hold_end_s] for key, column in full_trace.items()}
     metrics = trajectory_metrics(trace, position, orientation, summary)
+    metrics["ultrasound"] = ultrasound
     plot_trajectory(trace, position, out / "trajectory.png")
     plot_torques(trace, out / "torques.png")
     render_pictures(phantom, stack(trace, *[f"q{j}" for j in range(1, 8)])[-1], out)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     print(json.dumps(metrics, indent=2))
-    print(f"demo: wrote {out}/trajectory.png, torques.png, scene.png, wrist_camera.png, metrics.json")
+    print(f"demo: wrote {out}/trajectory.png, torques.png, scene.png, wrist_camera.png, "
+          "ultrasound.png, metrics.json")
     return metrics
+
+
+def press_and_segment(client: ControllerClient, phantom: Path, hover: np.ndarray,
+                      orientation: np.ndarray, out: Path) -> dict:
+    """Presses the probe PRESS_DEPTH into the skin below `hover`, serves VESSEL_OBS from the
+    live US_FRAME stream for ULTRASOUND_SECONDS, writes ultrasound.png of the last observed
+    frame, lifts the probe back to `hover`; returns the ultrasound metrics (the centroid error
+    against the simulator's ground truth for each frame's own pose)."""
+    from robdvt.segmentation.commands import SHIPPED_MODEL
+    from robdvt.segmentation.segmenter import Segmenter, quaternion_matrix
+    from robdvt.segmentation.serve import US_FRAME, VesselService
+
+    segmenter = Segmenter(SHIPPED_MODEL)
+    frames: dict[int, us_frame_t] = {}
+
+    def keep(channel: str, data: bytes) -> None:
+        frame = us_frame_t.decode(data)
+        frames[frame.index] = frame
+
+    subscription = client.lcm.subscribe(US_FRAME, keep)
+    z_axis = quaternion_matrix(orientation)[:, 2]
+    pressed = hover + (HOVER_HEIGHT + PRESS_DEPTH) * z_axis
+    print(f"demo: press the probe {PRESS_DEPTH * 1e3:g} mm into the skin; segment US_FRAME for "
+          f"{ULTRASOUND_SECONDS:g} s")
+    client.command_and_wait("MOVE", 30.0, position=pressed, orientation=orientation,
+                            max_speed=PRESS_SPEED)
+    service = VesselService(segmenter, client.lcm)
+    observations = []
+    deadline = time.monotonic() + ULTRASOUND_SECONDS
+    while time.monotonic() < deadline:
+        client.handle(0.02)
+        observation = service.process_pending()
+        if observation is not None:
+            observations.append(observation)
+    service.close()
+    client.lcm.unsubscribe(subscription)
+    client.command_and_wait("MOVE", 30.0, position=hover, orientation=orientation,
+                            max_speed=PRESS_SPEED)
+    if not observations:
+        raise RuntimeError(f"demo: no {US_FRAME} frame segmented in {ULTRASOUND_SECONDS:g} s "
+                           "(controller started without its sensor thread?)")
+    simulator = _core.UltrasoundSimulator(_core.Phantom.from_file(str(phantom)))
+    errors = []
+    for observation in observations:
+        frame = frames[observation.frame_index]
+        truth = simulator.simulate(np.array(frame.position), np.array(frame.orientation))
+        if observation.found and truth["mask_pixels"]:
+            errors.append(np.linalg.norm(np.array(observation.centroid_b) - truth["mask_centroid_b"]))
+    last = observations[-1]
+    frame = frames[last.frame_index]
+    image = np.frombuffer(bytes(frame.image), dtype=np.uint8).reshape(frame.height, frame.width)
+    truth = simulator.simulate(np.array(frame.position), np.array(frame.orientation))
+    plot_ultrasound(image, segmenter.segment(image).mask, truth["mask"] > 0, last,
+                    out / "ultrasound.png")
+    return {
+        "frames_segmented": len(observations),
+        "frames_skipped": service.stats.dropped,
+        "found_fraction": sum(o.found for o in observations) / len(observations),
+        "contact_force_n": last.force,
+        "lumen_area_mm2": last.lumen_area_mm2,
+        "centroid_b": list(last.centroid_b),
+        "centroid_error_max_mm": float(max(errors) * 1e3) if errors else None,
+        "infer_ms_p50": service.stats.summary()["infer_ms_p50"],
+    }
+
+
+def plot_ultrasound(image: np.ndarray, unet: np.ndarray, truth: np.ndarray,
+                    observation: vessel_obs_t, path: Path) -> None:
+    """The B-mode frame with the UNet's vein outline (red) beside the ground-truth mask."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(1, 2, figsize=(9, 4.6))
+    for axis, mask, title in ((axes[0], unet, "B-mode, UNet vein outline"),
+                              (axes[1], truth, "ground-truth vein mask")):
+        axis.imshow(image if axis is axes[0] else mask, cmap="gray", vmin=0,
+                    vmax=255 if axis is axes[0] else 1)
+        if axis is axes[0] and mask.any():
+            axis.contour(mask, levels=[0.5], colors="red", linewidths=1.2)
+            axis.plot(observation.centroid_px[1], observation.centroid_px[0], "y+", ms=10)
+        axis.set_title(title, fontsize=9)
+        axis.set_xticks([])
+        axis.set_yticks([])
+    figure.suptitle(f"US_FRAME {observation.frame_index}: {observation.force:.1f} N, "
+                    f"lumen {observation.lumen_area_mm2:.1f} mm², centroid in B "
+                    f"{np.round(np.asarray(observation.centroid_b) * 1e3, 1)} mm", fontsize=9)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
 
 
 def trajectory_metrics(trace: dict, position: np.ndarray, orientation: np.ndarray,

@@ -69,7 +69,11 @@ class VesselService:
         self._pending: tuple[us_frame_t, float] | None = None
         self._last_index: int | None = None
         self._warned: set[str] = set()
-        lc.subscribe(in_channel, self._on_frame)
+        self._subscription = lc.subscribe(in_channel, self._on_frame)
+
+    def close(self) -> None:
+        """Stops listening to `in_channel` (the LCM instance stays usable)."""
+        self.lc.unsubscribe(self._subscription)
 
     def _on_frame(self, channel: str, data: bytes) -> None:
         try:
