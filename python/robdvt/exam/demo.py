@@ -20,6 +20,7 @@ from robdvt_lcm import us_frame_t, vessel_obs_t
 from scipy.spatial.transform import Rotation
 
 from robdvt import _core
+from robdvt.path.fit import quaternion_to_matrix
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import reexec_in_private_network
@@ -93,7 +94,7 @@ def press_and_segment(client: ControllerClient, phantom: Path, hover: np.ndarray
     frame, lifts the probe back to `hover`; returns the ultrasound metrics (the centroid error
     against the simulator's ground truth for each frame's own pose)."""
     from robdvt.segmentation.commands import SHIPPED_MODEL
-    from robdvt.segmentation.segmenter import Segmenter, quaternion_matrix
+    from robdvt.segmentation.segmenter import Segmenter
     from robdvt.segmentation.serve import US_FRAME, VesselService
 
     segmenter = Segmenter(SHIPPED_MODEL)
@@ -104,7 +105,7 @@ def press_and_segment(client: ControllerClient, phantom: Path, hover: np.ndarray
         frames[frame.index] = frame
 
     subscription = client.lcm.subscribe(US_FRAME, keep)
-    z_axis = quaternion_matrix(orientation)[:, 2]
+    z_axis = quaternion_to_matrix(orientation)[:, 2]
     pressed = hover + (HOVER_HEIGHT + PRESS_DEPTH) * z_axis
     print(f"demo: press the probe {PRESS_DEPTH * 1e3:g} mm into the skin; segment US_FRAME for "
           f"{ULTRASOUND_SECONDS:g} s")

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from scipy import ndimage
 
+from robdvt.path.fit import quaternion_to_matrix
 from robdvt.segmentation.model import Checkpoint, inference_copy, load_checkpoint
 
 GEOMETRY_FIELDS = ("width", "height", "footprint", "depth")
@@ -36,15 +37,6 @@ class Segmentation:
     infer_ms: float                 # wall time of segment(), ms
 
 
-def quaternion_matrix(wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def pixel_to_probe(row: float, col: float, geometry: dict) -> np.ndarray:
     """^P_I T: the point of pixel (row, col) in P, m."""
     return np.array([0.0, geometry["footprint"] / geometry["width"] * col - 0.5 * geometry["footprint"],
@@ -54,7 +46,9 @@ def pixel_to_probe(row: float, col: float, geometry: dict) -> np.ndarray:
 def pixel_to_base(row: float, col: float, geometry: dict, position: np.ndarray,
                   quaternion: np.ndarray) -> np.ndarray:
     """^B_I T: the point of pixel (row, col) in B for probe pose T_B_P (position, w x y z)."""
-    return quaternion_matrix(quaternion) @ pixel_to_probe(row, col, geometry) + np.asarray(position)
+    quaternion = np.asarray(quaternion, dtype=float)
+    rotation = quaternion_to_matrix(quaternion / np.linalg.norm(quaternion))
+    return rotation @ pixel_to_probe(row, col, geometry) + np.asarray(position)
 
 
 def pixel_area_mm2(geometry: dict) -> float:

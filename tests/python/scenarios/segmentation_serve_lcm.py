@@ -20,9 +20,9 @@ from robdvt_lcm import us_frame_t, vessel_obs_t
 
 from robdvt import _core
 from robdvt.exam.demo import HOVER_HEIGHT, hover_pose
+from robdvt.path.fit import quaternion_to_matrix
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient
-from robdvt.segmentation.segmenter import quaternion_matrix
 
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 HOLDS = ((0.0, 0.001), (0.004, 0.002), (-0.004, 0.0015), (0.0, 0.0035))  # (lateral m, depth m)
@@ -42,7 +42,7 @@ def main() -> None:
         try:
             client.wait_for_controller(timeout=30.0)
             hover, orientation = hover_pose(DEFAULT_PHANTOM, np.asarray(client.state.orientation))
-            rotation = quaternion_matrix(orientation)
+            rotation = quaternion_to_matrix(orientation)
             y_axis, z_axis = rotation[:, 1], rotation[:, 2]
             client.command_and_wait("MOVE", 30.0, position=hover, orientation=orientation)
             holds = []
