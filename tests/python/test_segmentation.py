@@ -4,6 +4,7 @@ the newest-frame service logic (LCM's in-process memq:// provider: no network)."
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 
 import lcm
 import numpy as np
@@ -111,6 +112,7 @@ def test_shipped_model_is_small_documented_and_segments_fresh_random_frames(tmp_
     assert SHIPPED_MODEL.stat().st_size <= 10e6
     record = json.loads(SHIPPED_MODEL.with_suffix(".json").read_text())
     assert record["command"].startswith("robdvt seg train --out models/segmentation/unet.pt")
+    assert record["settings"] == asdict(TrainSettings())  # `robdvt seg train` defaults rebuild it
     # A fresh `robdvt sim us-dataset --randomize` set: seeds training never used.
     write_dataset(DEFAULT_PHANTOM, 48, tmp_path, randomized=True, seed=90210, progress=False)
     frames = load_frame_set(tmp_path, progress=False)

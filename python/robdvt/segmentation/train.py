@@ -4,14 +4,14 @@ Training set: `train_n` frames of `robdvt sim us-dataset --randomize --seed data
 validation set: `val_n` frames of the same with `val_seed` (other phantoms: the report counts
 phantom seeds the two share). Both are generated into `cache` at first use (robdvt.segmentation.data).
 
-Loss: binary cross-entropy plus batch soft Dice, both on the logits resampled to the frame's
-own 256×256 pixels (the evaluated output). AdamW, linear warm-up then cosine decay of the
+Loss (loss_function): binary cross-entropy plus a per-frame soft Dice over every frame, both on
+the logits resampled to the frame's own 256×256 pixels (the evaluated output). AdamW, linear warm-up then cosine decay of the
 learning rate, `epochs` passes over the training set in a seeded order with seeded augmentation.
 After each epoch the model is scored on the validation set; the checkpoint keeps the epoch with
 the best validation score (dice + detection_rate − false_positive_rate) and the detection
 settings (minimum component area and confidence) that maximise the same score on the
-validation set. Everything is seeded (`seed`): the same command reproduces the same checkpoint
-on the same torch build and thread count.
+validation set. Data, initialisation, batch order and augmentation are all seeded. The defaults
+are the settings of the shipped models/segmentation/unet.pt.
 
 Writes OUT (checkpoint) and OUT with suffix .json (metadata: exact command, seeds, data sizes,
 per-epoch history, validation metrics, wall time).
@@ -58,14 +58,14 @@ class TrainSettings:
     data_seed: int = 1
     val_seed: int = 2
     seed: int = 0
-    epochs: int = 8
+    epochs: int = 12
     batch_size: int = 16
     learning_rate: float = 3e-3
     weight_decay: float = 1e-4
     base_channels: int = 8
     levels: int = 4
     input_size: int = 128
-    stem_channels: int = 0
+    stem_channels: int = 8
     input_rows: int = 0
     threads: int = 2
     phantom: str = str(DEFAULT_PHANTOM.relative_to(REPO_ROOT))  # relative: to the repository
