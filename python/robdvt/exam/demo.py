@@ -159,15 +159,15 @@ def plot_ultrasound(image: np.ndarray, unet: np.ndarray, truth: np.ndarray,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(1, 2, figsize=(9, 4.6))
-    for axis, mask, title in ((axes[0], unet, "B-mode, UNet vein outline"),
-                              (axes[1], truth, "ground-truth vein mask")):
-        axis.imshow(image if axis is axes[0] else mask, cmap="gray", vmin=0,
-                    vmax=255 if axis is axes[0] else 1)
-        if axis is axes[0] and mask.any():
-            axis.contour(mask, levels=[0.5], colors="red", linewidths=1.2)
-            axis.plot(observation.centroid_px[1], observation.centroid_px[0], "y+", ms=10)
-        axis.set_title(title, fontsize=9)
+    figure, (bmode, reference) = plt.subplots(1, 2, figsize=(9, 4.6))
+    bmode.imshow(image, cmap="gray", vmin=0, vmax=255)
+    if unet.any():
+        bmode.contour(unet, levels=[0.5], colors="red", linewidths=1.2)
+        bmode.plot(observation.centroid_px[1], observation.centroid_px[0], "y+", ms=10)
+    bmode.set_title("B-mode, UNet vein outline", fontsize=9)
+    reference.imshow(truth, cmap="gray", vmin=0, vmax=1)
+    reference.set_title("ground-truth vein mask", fontsize=9)
+    for axis in (bmode, reference):
         axis.set_xticks([])
         axis.set_yticks([])
     figure.suptitle(f"US_FRAME {observation.frame_index}: {observation.force:.1f} N, "
