@@ -21,7 +21,7 @@ import torch
 from scipy import ndimage
 
 from robdvt.path.fit import quaternion_to_matrix
-from robdvt.segmentation.model import Checkpoint, inference_copy, load_checkpoint
+from robdvt.segmentation.model import Checkpoint, Detection, inference_copy, load_checkpoint
 
 GEOMETRY_FIELDS = ("width", "height", "footprint", "depth")
 
@@ -86,18 +86,7 @@ class Segmenter:
 
     def detect(self, probability: np.ndarray) -> tuple[bool, np.ndarray, float]:
         """(found, mask of the candidate, confidence) from one probability map."""
-        binary = probability > self.detection.threshold
-        labels, count = ndimage.label(binary)
-        if count == 0:
-            return False, np.zeros_like(binary), 0.0
-        index = np.arange(1, count + 1)
-        mass = ndimage.sum_labels(probability, labels, index)
-        best = int(index[np.argmax(mass)])
-        mask = labels == best
-        area = int(mask.sum())
-        confidence = float(probability[mask].mean())
-        found = area >= self.detection.min_area_px and confidence >= self.detection.min_confidence
-        return found, (mask if found else np.zeros_like(mask)), confidence
+        return detect_vein(probability, self.detection)
 
     def segment(self, image: np.ndarray) -> Segmentation:
         """One H×W uint8 frame (the model's geometry) → Segmentation."""
@@ -105,7 +94,29 @@ class Segmenter:
         if image.ndim != 2:
             raise ValueError(f"segment: expected an H×W image, got shape {image.shape}")
         probability = self.probabilities(image[None])[0]
-        found, mask, confidence = self.detect(probability)
-        centroid = np.argwhere(mask).mean(axis=0) if found else None
-        return Segmentation(found, mask, probability, centroid, int(mask.sum()), confidence,
-                            (time.perf_counter() - start) * 1e3)
+        result = segmentation_of(probability, self.detection)
+        result.infer_ms = (time.perf_counter() - start) * 1e3
+        return result
+
+
+def detect_vein(probability: np.ndarray, detection: Detection) -> tuple[bool, np.ndarray, float]:
+    """(found, mask of the candidate, confidence) from one probability map (module docstring)."""
+    binary = probability > detection.threshold
+    labels, count = ndimage.label(binary)
+    if count == 0:
+        return False, np.zeros_like(binary), 0.0
+    index = np.arange(1, count + 1)
+    mass = ndimage.sum_labels(probability, labels, index)
+    best = int(index[np.argmax(mass)])
+    mask = labels == best
+    area = int(mask.sum())
+    confidence = float(probability[mask].mean())
+    found = area >= detection.min_area_px and confidence >= detection.min_confidence
+    return found, (mask if found else np.zeros_like(mask)), confidence
+
+
+def segmentation_of(probability: np.ndarray, detection: Detection) -> Segmentation:
+    """The Segmentation of one probability map (infer_ms 0: the caller times the network)."""
+    found, mask, confidence = detect_vein(probability, detection)
+    centroid = np.argwhere(mask).mean(axis=0) if found else None
+    return Segmentation(found, mask, probability, centroid, int(mask.sum()), confidence, 0.0)

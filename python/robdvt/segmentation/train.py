@@ -4,14 +4,14 @@ Training set: `train_n` frames of `robdvt sim us-dataset --randomize --seed data
 validation set: `val_n` frames of the same with `val_seed` (other phantoms: the report counts
 phantom seeds the two share). Both are generated into `cache` at first use (robdvt.segmentation.data).
 
-Loss (loss_function): binary cross-entropy plus a per-frame soft Dice over every frame, both on
-the logits resampled to the frame's own 256×256 pixels (the evaluated output). AdamW, linear warm-up then cosine decay of the
-learning rate, `epochs` passes over the training set in a seeded order with seeded augmentation.
-After each epoch the model is scored on the validation set; the checkpoint keeps the epoch with
-the best validation score (dice + detection_rate − false_positive_rate) and the detection
-settings (minimum component area and confidence) that maximise the same score on the
-validation set. Data, initialisation, batch order and augmentation are all seeded. The defaults
-are the settings of the shipped models/segmentation/unet.pt.
+Loss (loss_function): binary cross-entropy plus a per-frame soft Dice over every frame, both on the
+logits resampled to the frame's own 256×256 pixels (the evaluated output). AdamW, linear warm-up
+then cosine decay of the learning rate, `epochs` passes over the training set in a seeded order with
+seeded augmentation. After each epoch the model is scored on the validation set; the checkpoint
+keeps the epoch with the best validation score (dice + detection_rate − false_positive_rate) and the
+detection settings (minimum component area and confidence) that maximise the same score on the
+validation set. Data, initialisation, batch order and augmentation are all seeded. The defaults are
+the settings of the shipped models/segmentation/unet.pt.
 
 Writes OUT (checkpoint) and OUT with suffix .json (metadata: exact command, seeds, data sizes,
 per-epoch history, validation metrics, wall time).
@@ -24,7 +24,7 @@ import json
 import math
 import platform
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +43,7 @@ from robdvt.segmentation.model import (
     parameter_count,
     save_checkpoint,
 )
-from robdvt.segmentation.segmenter import Segmentation, Segmenter
+from robdvt.segmentation.segmenter import segmentation_of
 
 DEFAULT_CACHE = REPO_ROOT / "out" / "seg" / "data"
 WARMUP_STEPS = 100  # at most; a tenth of all steps on short runs
@@ -114,15 +114,10 @@ def validation_probabilities(model: UNet, frames: FrameSet, batch: int = 32) -> 
     return out
 
 
-def score_probabilities(segmenter: Segmenter, probabilities: np.ndarray, truths: list[Truth],
+def score_probabilities(detection: Detection, probabilities: np.ndarray, truths: list[Truth],
                         geometry: dict) -> list[FrameScore]:
-    scores = []
-    for probability, truth in zip(probabilities, truths):
-        found, mask, confidence = segmenter.detect(probability)
-        centroid = np.argwhere(mask).mean(axis=0) if found else None
-        result = Segmentation(found, mask, probability, centroid, int(mask.sum()), confidence, 0.0)
-        scores.append(score_frame(result, truth, geometry))
-    return scores
+    return [score_frame(segmentation_of(probability, detection), truth, geometry)
+            for probability, truth in zip(probabilities, truths)]
 
 
 def validation_score(summary: dict) -> float:
@@ -136,13 +131,12 @@ def tune_detection(checkpoint: Checkpoint, probabilities: np.ndarray, truths: li
     best: tuple[float, Detection, dict] | None = None
     for min_area in MIN_AREA_CHOICES:
         for min_confidence in MIN_CONFIDENCE_CHOICES:
-            checkpoint.detection = Detection(min_area_px=min_area, min_confidence=min_confidence)
-            segmenter = Segmenter(checkpoint, threads=torch.get_num_threads())
-            summary = summarise(score_probabilities(segmenter, probabilities, truths,
+            detection = Detection(min_area_px=min_area, min_confidence=min_confidence)
+            summary = summarise(score_probabilities(detection, probabilities, truths,
                                                     checkpoint.geometry))
             value = validation_score(summary)
             if best is None or value > best[0] + 1e-9:
-                best = (value, checkpoint.detection, summary)
+                best = (value, detection, summary)
     assert best is not None
     checkpoint.detection = best[1]
     return best[1], best[2]
@@ -166,8 +160,8 @@ def train(settings: TrainSettings, out: Path, cache: Path = DEFAULT_CACHE,
                 for key in ("width", "height", "footprint", "depth")}
     val_truths = _truths(val_set)
 
-    model = UNet(UNetConfig(settings.base_channels, settings.levels, settings.input_size,
-                            settings.stem_channels, settings.input_rows))
+    architecture = {key.name: getattr(settings, key.name) for key in fields(UNetConfig)}
+    model = UNet(UNetConfig(**architecture))
     optimiser = torch.optim.AdamW(model.parameters(), lr=settings.learning_rate,
                                   weight_decay=settings.weight_decay)
     steps_per_epoch = math.ceil(len(train_set) / settings.batch_size)
@@ -204,9 +198,7 @@ def train(settings: TrainSettings, out: Path, cache: Path = DEFAULT_CACHE,
             bar.update()
             bar.set_postfix(epoch=epoch + 1, loss=f"{np.mean(losses[-50:]):.4f}")
         probabilities = validation_probabilities(model, val_set)
-        checkpoint = Checkpoint(model, geometry, Detection())
-        summary = summarise(score_probabilities(Segmenter(checkpoint, settings.threads),
-                                                probabilities, val_truths, geometry))
+        summary = summarise(score_probabilities(Detection(), probabilities, val_truths, geometry))
         value = validation_score(summary)
         history.append({"epoch": epoch + 1, "train_loss": float(np.mean(losses)),
                         "val_dice": summary["dice"], "val_detection_rate": summary["detection_rate"],
