@@ -133,10 +133,8 @@ def press_and_segment(client: ControllerClient, phantom: Path, hover: np.ndarray
         truth = simulator.simulate(np.array(frame.position), np.array(frame.orientation))
         if observation.found and truth["mask_pixels"]:
             errors.append(np.linalg.norm(np.array(observation.centroid_b) - truth["mask_centroid_b"]))
-    last = observations[-1]
-    frame = frames[last.frame_index]
+    last = observations[-1]  # `frame` and `truth` are its own
     image = np.frombuffer(bytes(frame.image), dtype=np.uint8).reshape(frame.height, frame.width)
-    truth = simulator.simulate(np.array(frame.position), np.array(frame.orientation))
     plot_ultrasound(image, segmenter.segment(image).mask, truth["mask"] > 0, last,
                     out / "ultrasound.png")
     return {
