@@ -5,6 +5,7 @@ controller's own virtual fixture laws (_core.VirtualFixture) with a probe that f
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -143,6 +144,36 @@ def test_on_the_fixtures_own_laws_the_clinician_reaches_every_site_and_force(pat
         assert peaks.max() == pytest.approx(site.peak, abs=2 * scenario.hand.force_tolerance)
         assert f_d[end - 1] == pytest.approx(site.rest, abs=2 * scenario.hand.force_tolerance)
     assert t[-1] < 200.0
+
+
+class LaggingProbe(IdealProbe):
+    """An IdealProbe whose fixture feels the hand `lag` s late (on the real robot: the estimate's
+    filter and the arm's response), so f_d keeps moving after the clinician lets go."""
+
+    def __init__(self, path: _core.PathModel, s: float, f_d: float, lag: float) -> None:
+        super().__init__(path, s, f_d)
+        self.felt = deque([np.zeros(3)] * round(lag / DT))
+
+    def step(self, force: np.ndarray, pedal: bool) -> None:
+        self.felt.append(force)
+        super().step(self.felt.popleft(), pedal)
+
+
+def test_the_clinician_corrects_a_force_that_coasted_past_its_target(path):
+    # Felt 0.2 s late, a press coasts to 6.6 N and a lift to 2.4 N, past the clinician's 0.3 N
+    # tolerance of the 6 N peak and the 3 N rest: it must lift (or press) back within it.
+    document = {"name": "lagging", "seed": 2, "start": {"s": 0.3, "force": 3.0},
+                "steps": [{"compress": {"at": 0.3, "peak": 6.0, "rest": 3.0, "cycles": 1}}]}
+    scenario = parse_scenario(document, "lagging.yaml")
+    probe = LaggingProbe(path, scenario.start_s, scenario.start_force, lag=0.2)
+    record = drive(Clinician(scenario, path, run_seed=0), probe)
+    f_d = np.array([r[3] for r in record])
+    phase = np.array([r[1].phase for r in record])
+    tolerance = scenario.hand.force_tolerance
+    # f_d where the press ends (the first release tick) and at the end of the scenario.
+    held_peak = f_d[np.flatnonzero(phase == "release")[0]]
+    assert held_peak == pytest.approx(6.0, abs=tolerance)
+    assert f_d[-1] == pytest.approx(3.0, abs=tolerance)
 
 
 def test_pushes_are_smooth_with_the_stated_lateral_share_and_tremor(path):

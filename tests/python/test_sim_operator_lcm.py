@@ -9,13 +9,12 @@ def test_the_operator_process_moves_the_probe_and_runs_its_compression_cycle(run
     assert "short done" in result["stderr"]
     assert result["fault"] is None
     assert result["s_max"] == pytest.approx(0.30, abs=0.02)  # pushed along the path to its site
-    # The cycle's 6 N peak: reached, and the press coasts past it as the release does below
-    # (7.33 N measured once; the hand stops pressing within 0.3 N of the target, f_d lags).
-    assert 6.0 - 0.6 <= result["f_d_max_pressing"] <= 6.0 + 1.5
-    # And released: the hand stops lifting within its 0.3 N tolerance of the 3 N rest, but the
-    # lift coasts on and the hand does not press back up (a known gap): 3.04, 2.38 and 2.0 N
-    # (the fixture's floor) measured. Down from the peak to rest, never below the floor.
-    assert 2.0 <= result["final_f_d"] <= 3.0 + 0.3
+    # The cycle: pressed to its 6 N peak and lifted back to the 3 N rest, each held within the
+    # clinician's 0.3 N tolerance plus 0.3 N for f_d's lag behind what the clinician sees. A
+    # press that coasts past the peak is lifted back: the coast itself stays under 1.5 N.
+    assert result["f_d_held_peak"] == pytest.approx(6.0, abs=0.6)
+    assert result["f_d_max_pressing"] <= 6.0 + 1.5
+    assert result["final_f_d"] == pytest.approx(3.0, abs=0.6)
     assert result["pedal_ticks"] > 1000  # the pedal, over LCM, held for seconds
     assert result["summary"]["operator_wrenches"] > 500
     assert result["summary"]["dropped_operator_wrenches"] == 0

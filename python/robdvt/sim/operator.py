@@ -15,7 +15,8 @@ The hand (all forces on the handle, in B; frames from the path model at the s th
     covers in the delay and `anticipation` of the ramp down) reaches the target site, and
     repeated, `correction_scale` softer, if it stopped further than `site_tolerance` from it; a
     press is let go once f_d (as seen, plus its rise in the delay and the ramp down) reaches the
-    target force within `force_tolerance`, and repeated likewise.
+    target force within `force_tolerance`, and repeated likewise, the other way (a lift) if f_d
+    coasted past the target.
 At a compression site: move there, hold the pedal, press along the probe axis to raise f_d to
 `peak`, let go and dwell, lift to lower f_d to `rest`, dwell, `cycles` times, release the pedal.
 
@@ -421,15 +422,18 @@ class Clinician:
 
     def _press(self, t: float, target: float, seen: Observation, raise_force: bool) -> tuple[float, str]:
         """Press magnitude (signed along the probe axis) towards desired force `target`."""
-        sign = 1.0 if raise_force else -1.0
-        remaining = sign * (target - seen.f_d)                  # N still to go, as seen
+        # As for a move, the direction of each push is set when it starts: a coast past the
+        # target is corrected by a softer push the other way.
         if self._ramp is None:
-            if remaining <= self.hand.force_tolerance:
+            if abs(target - seen.f_d) <= self.hand.force_tolerance:
                 self._finish_action(t)
                 return 0.0, "still"
-            self._new_push(t, self.hand.press_force if raise_force else self.hand.lift_force)
+            self._direction_sign = math.copysign(1.0, target - seen.f_d)
+            pressing = self._direction_sign > 0.0
+            self._new_push(t, self.hand.press_force if pressing else self.hand.lift_force)
             self._settle_since = None
         ramp = self._ramp
+        remaining = self._direction_sign * (target - seen.f_d)  # N still to go, as seen
         ahead = abs(self._rate("f_d")) * self._coast_time
         if remaining - ahead <= self.hand.force_tolerance:
             ramp.release(t)
@@ -439,7 +443,7 @@ class Clinician:
             if t - self._settle_since >= self.hand.reaction_delay:
                 self._ramp = None
             return 0.0, phase
-        return sign * ramp.value(t), phase
+        return self._direction_sign * ramp.value(t), phase
 
     def step(self, observation: Observation) -> Hand:
         """The hand and pedal at observation.t (robot time, s)."""

@@ -66,11 +66,17 @@ def main(kind: str) -> None:
     trace = load_trace(trace_path)
     interact = trace["mode"] == "INTERACT"
     pressing = interact & (trace["phase"] == "pressing")
+    log_doc = json.loads(log.read_text()) if log.is_file() else None
+    held_peak = None
+    if log_doc is not None and "release" in log_doc["phase"]:
+        lift_starts = log_doc["t"][log_doc["phase"].index("release")]
+        held_peak = float(trace["f_d"][np.searchsorted(trace["t"], lift_starts)])
     print(json.dumps({
         "returncode": operator.returncode, "stderr": stderr, "fault": fault, "wall_s": wall,
-        "log": json.loads(log.read_text()) if log.is_file() else None,
+        "log": log_doc,
         "s_max": float(trace["s"][interact].max()),
         "f_d_max_pressing": float(trace["f_d"][pressing].max()) if pressing.any() else None,
+        "f_d_held_peak": held_peak,  # f_d when the clinician begins to lift
         "pedal_ticks": int(trace["pedal"].sum()),
         "final_f_d": float(trace["f_d"][interact][-1]),
         "abs_force_error_max": float(np.abs(trace["e_f"][interact]).max()),
