@@ -12,6 +12,7 @@ commander took over.
 
 from __future__ import annotations
 
+import os
 import random
 import select
 import time
@@ -30,6 +31,10 @@ EXAM_COMMAND = _core.channels.EXAM_COMMAND
 PATH_MODEL = _core.channels.PATH_MODEL
 HEARTBEAT_PERIOD = 0.05        # s of wall clock
 HEARTBEAT_ROBOT_PERIOD = 0.05  # s of robot time (--fast runs tens of times faster than the wall)
+# LCM's own default URL (loopback-only, ttl 0) with a 4 MiB socket receive buffer (the kernel
+# caps it at net.core.rmem_max): 1 kHz ROBOT_STATE + CONTROLLER_STATUS and 30 Hz US frames fill
+# the 208 KiB default in ~0.1 s, so a subscriber starved that long on a busy machine lost messages.
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 RECORDED_COLUMNS = ("t", "tick", "mode", "phase", "x", "y", "z", "qw", "qx", "qy", "qz", "s",
                     "f_d", "f", "e_f", "probe_flipped", "fault_flags")
 
@@ -62,6 +67,11 @@ class ControllerTimeout(WorkflowFailure):
     """What was waited for did not happen in time (the controller alive but not answering)."""
 
 
+def open_lcm(url: str | None = None) -> lcm.LCM:
+    """An LCM instance on `url`, else $LCM_DEFAULT_URL, else DEFAULT_LCM_URL."""
+    return lcm.LCM(url or os.environ.get("LCM_DEFAULT_URL") or DEFAULT_LCM_URL)
+
+
 def new_owner_id() -> int:
     return random.SystemRandom().randrange(1, 2**62)
 
@@ -70,7 +80,7 @@ class ControllerClient:
     """Keeps the newest state and status; commands the controller as owner `owner_id`."""
 
     def __init__(self, url: str | None = None, owner_id: int | None = None) -> None:
-        self.lcm = lcm.LCM(url) if url else lcm.LCM()
+        self.lcm = open_lcm(url)
         self.owner_id = owner_id if owner_id is not None else new_owner_id()
         # The newest messages, decoded when first read (they arrive at 1 kHz each).
         self._state_data: bytes | None = None

@@ -33,6 +33,7 @@ from robdvt_lcm import us_frame_t, vessel_obs_t
 from tqdm import tqdm
 
 from robdvt import _core
+from robdvt.runtime.lcm_client import open_lcm
 from robdvt.runtime.processes import set_niceness
 from robdvt.runtime.sensors import UsFrame
 from robdvt.segmentation.segmenter import Segmenter, check_geometry
@@ -244,7 +245,7 @@ def serve(checkpoint: Path, lcm_url: str | None = None, duration: float | None =
     threads at `niceness` (below the controller's threads: it must never starve the tick)."""
     set_niceness(niceness)
     segmenter = Segmenter(checkpoint, threads, backend)
-    lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
+    lc = open_lcm(lcm_url)
     service = VesselService(segmenter, lc, in_channel, out_channel, rate)
     print(f"seg serve: {checkpoint} ({backend}) on {in_channel} → {out_channel}, every "
           f"{'' if rate == 1 else f'{rate}-th '}frame", file=sys.stderr, flush=True)

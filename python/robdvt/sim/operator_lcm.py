@@ -29,6 +29,7 @@ import numpy as np
 from robdvt_lcm import controller_status_t, pedal_t, robot_state_t, wrench_t
 
 from robdvt import _core
+from robdvt.runtime.lcm_client import open_lcm
 from robdvt.sim.operator import Clinician, Hand, Observation, load_scenario
 
 ROBOT_STATE = _core.channels.ROBOT_STATE
@@ -148,7 +149,7 @@ def run_operator(scenario_path: Path, path: _core.PathModel, seed: int, lcm_url:
                  timeout: float, log: Path | None) -> int:
     """`robdvt sim operator`: returns the exit code (0 done, 3 the controller left INTERACT)."""
     scenario = load_scenario(scenario_path)
-    lc = lcm.LCM(lcm_url) if lcm_url else lcm.LCM()
+    lc = open_lcm(lcm_url)
     node = OperatorNode(lc, Clinician(scenario, path, seed), period=LOCKSTEP_PERIOD,
                         hold=REALTIME_HOLD)
     deadline = time.monotonic() + timeout
