@@ -5,6 +5,7 @@ controller's own virtual fixture laws (_core.VirtualFixture) with a probe that f
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import deque
 from pathlib import Path
 
@@ -174,6 +175,36 @@ def test_the_clinician_corrects_a_force_that_coasted_past_its_target(path):
     held_peak = f_d[np.flatnonzero(phase == "release")[0]]
     assert held_peak == pytest.approx(6.0, abs=tolerance)
     assert f_d[-1] == pytest.approx(3.0, abs=tolerance)
+
+
+class StickyProbe(IdealProbe):
+    """An IdealProbe whose fixture feels a push along the path `loss` N weaker (an estimate bias
+    against it): a correction push softer than the dead zone plus the loss moves nothing."""
+
+    def __init__(self, path: _core.PathModel, s: float, f_d: float, loss: float) -> None:
+        super().__init__(path, s, f_d)
+        self.loss = loss
+
+    def step(self, force: np.ndarray, pedal: bool) -> None:
+        tangent = np.asarray(self.path.position_ds(self.fixture.s))
+        tangent /= np.linalg.norm(tangent)
+        along = float(force @ tangent)
+        felt = math.copysign(max(abs(along) - self.loss, 0.0), along)
+        super().step(force + (felt - along) * tangent, pedal)
+
+
+def test_a_push_that_moves_nothing_is_let_go_and_repeated_at_full_force(path):
+    # With 0.7 N lost, the 1.2 N correction pushes (0.6 of the 2 N push) are felt as 0.5 N,
+    # inside the 1 N dead zone: without the stall rule the clinician held one for ever.
+    scenario = load_scenario(PAPER_SCENARIO)
+    probe = StickyProbe(path, scenario.start_s, scenario.start_force, loss=0.7)
+    clinician = Clinician(scenario, path, run_seed=1)
+    record = drive(clinician, probe, limit=200.0)
+    s = np.array([r[2] for r in record])
+    tolerance = scenario.hand.site_tolerance / path.path_length
+    for step in scenario.steps:
+        site = step.to if isinstance(step, Move) else step.at
+        assert np.min(np.abs(s - site)) < 2 * tolerance, f"site {site:g} never reached"
 
 
 def test_pushes_are_smooth_with_the_stated_lateral_share_and_tremor(path):

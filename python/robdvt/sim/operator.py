@@ -16,7 +16,10 @@ The hand (all forces on the handle, in B; frames from the path model at the s th
     repeated, `correction_scale` softer, if it stopped further than `site_tolerance` from it; a
     press is let go once f_d (as seen, plus its rise in the delay and the ramp down) reaches the
     target force within `force_tolerance`, and repeated likewise, the other way (a lift) if f_d
-    coasted past the target.
+    coasted past the target;
+  * a push that moves nothing (the probe, or f_d, still for `stall_time` s after the push
+    peaked: a soft correction inside the fixture's dead zone) is let go and repeated at full
+    force; after MAX_ATTEMPTS pushes towards one target the clinician gives up (ClinicianStuck).
 At a compression site: move there, hold the pedal, press along the probe axis to raise f_d to
 `peak`, let go and dwell, lift to lower f_d to `rest`, dwell, `cycles` times, release the pedal.
 
@@ -47,6 +50,8 @@ import yaml
 from robdvt import _core
 
 PHASES = ("moving", "compression", "release", "still")
+STILL_SPEED = 1e-4       # m/s along the path (as seen): the probe is not moving
+STILL_FORCE_RATE = 0.05  # N/s of f_d (as seen): f_d is not moving
 
 
 class ScenarioError(ValueError):
@@ -79,6 +84,7 @@ class HandModel:
     site_tolerance: float = 0.002     # m along the path: close enough to a site
     force_tolerance: float = 0.3      # N: close enough to a target f_d
     dwell: float = 1.0                # s of stillness after reaching a site or a force
+    stall_time: float = 0.5           # s a push may peak with nothing moving before it is let go
     pedal_delay: float = 0.3          # s between the foot and the hand
     tremor: Tremor = field(default_factory=Tremor)
 
@@ -177,6 +183,7 @@ def _hand(fields_: _Fields) -> HandModel:
         site_tolerance=fields_.number("site_tolerance", d.site_tolerance, 0.0002, 0.05),
         force_tolerance=fields_.number("force_tolerance", d.force_tolerance, 0.01, 5.0),
         dwell=fields_.number("dwell", d.dwell, 0.0, 30.0),
+        stall_time=fields_.number("stall_time", d.stall_time, 0.05, 10.0),
         pedal_delay=fields_.number("pedal_delay", d.pedal_delay, 0.0, 5.0),
         tremor=Tremor(amplitude, (float(band[0]), float(band[1]))),
     )
@@ -319,7 +326,9 @@ class Clinician:
         self._direction_sign = 1.0
         self._lateral_sign = 1.0
         self._attempts = 0
+        self._stalled = False            # the last push moved nothing: the next is at full force
         self._settle_since: float | None = None
+        self._still_since: float | None = None  # robot time the pushed quantity stopped moving
 
     def _plan(self) -> list[tuple[str, float, int]]:
         """The scenario as primitive actions: (kind, argument, index of its scenario step)."""
@@ -374,8 +383,10 @@ class Clinician:
 
     def _new_push(self, t: float, peak: float) -> None:
         spread = self.hand.push_spread
-        if self._attempts:
+        if self._attempts and not self._stalled:
             peak *= self.hand.correction_scale
+        self._stalled = False
+        self._still_since = None
         self._ramp = _Ramp(peak * (1.0 + self.rng.uniform(-spread, spread)), t, self.hand.rise_time)
         self._lateral_sign = float(self.rng.choice([-1.0, 1.0]))
         self._attempts += 1
@@ -387,6 +398,16 @@ class Clinician:
     def _coast_time(self) -> float:
         """How long what the clinician sees keeps going once they begin to let go, s."""
         return self.hand.reaction_delay + self.hand.anticipation * self.hand.rise_time
+
+    def _let_go_if_stalled(self, t: float, ramp: _Ramp, moving: bool) -> None:
+        """Lets go of a push that has peaked while what it pushes (as seen) does not move."""
+        if ramp.release_at is not None or t < ramp.start + ramp.duration or moving:
+            self._still_since = None
+            return
+        self._still_since = self._still_since if self._still_since is not None else t
+        if t - self._still_since >= self.hand.stall_time:
+            ramp.release(t)
+            self._stalled = True
 
     def _finish_action(self, t: float) -> None:
         self.actions.popleft()
@@ -412,8 +433,9 @@ class Clinician:
         ahead = abs(speed) * self._coast_time
         if self._direction_sign * remaining - ahead <= self.hand.site_tolerance:
             ramp.release(t)
+        self._let_go_if_stalled(t, ramp, abs(speed) >= STILL_SPEED)
         if ramp.finished(t):
-            if abs(speed) < 1e-4:
+            if abs(speed) < STILL_SPEED:
                 self._settle_since = self._settle_since if self._settle_since is not None else t
                 if t - self._settle_since >= self.hand.reaction_delay:
                     self._ramp = None  # stopped: at the site, or push again
@@ -434,9 +456,11 @@ class Clinician:
             self._settle_since = None
         ramp = self._ramp
         remaining = self._direction_sign * (target - seen.f_d)  # N still to go, as seen
-        ahead = abs(self._rate("f_d")) * self._coast_time
+        rate = self._rate("f_d")
+        ahead = abs(rate) * self._coast_time
         if remaining - ahead <= self.hand.force_tolerance:
             ramp.release(t)
+        self._let_go_if_stalled(t, ramp, abs(rate) >= STILL_FORCE_RATE)
         phase = "compression" if raise_force else "release"
         if ramp.finished(t):
             self._settle_since = self._settle_since if self._settle_since is not None else t
