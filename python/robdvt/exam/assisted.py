@@ -14,9 +14,13 @@ from robdvt import _core
 from robdvt.exam.compression import CompressionSettings, LiveExam, verdict_of
 from robdvt.exam.recording import ExamEvent
 from robdvt.exam.verdict import SiteVerdict
+from robdvt.sim.operator import HandModel
 
 # The clinician's event → the exam's phase event.
 PHASE_OF_EVENT = {"pedal_down": "rest", "compress": "compress", "release": "release"}
+# The exam's clinician stops pressing within 0.15 N of the maximum force: with the tissue force
+# tracking f_d within ~0.2 N, that keeps it inside the verdict's FORCE_REACHED_TOLERANCE (0.5 N).
+EXAM_HAND = HandModel(force_tolerance=0.15)
 
 
 def assisted_test(live: LiveExam, site: int, s: float, settings: CompressionSettings,
@@ -35,7 +39,7 @@ def assisted_test(live: LiveExam, site: int, s: float, settings: CompressionSett
             live.publish(phase, site, s, force_of_phase[phase], t=t)
 
     assist_site(live.client, model, s, settings.max_force, rest=settings.rest_force,
-                on_event=on_event)
+                hand=EXAM_HAND, on_event=on_event)
     end_t = live.client.robot_time
     live.answered_after(end_t)
     verdict = verdict_of(live.observations,
