@@ -17,8 +17,12 @@ from robdvt.planning.fine import (
     Observations,
     chain_centroids,
     check_gaps,
+    first_centre,
     project_to_surface,
+    recentred_centres,
+    supported,
     tilt_scaled,
+    trace_centroids,
 )
 from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
@@ -82,14 +86,97 @@ def test_the_first_centre_is_the_detection_nearest_the_image_centre_or_the_given
     # The first 10 frames see a false detection nearer the image centre than the vein (which is
     # 2 mm off it at the start): the automatic pick starts on it, and the chain it starts never
     # reaches the vein 2.5 mm away in time; the manual pick starts on the vein.
+    # (The bound does not grow here: max_reacquire = max_jump.)
     obs, _, _ = observations(path, false_at=range(10), false_offset=0.0025)
+    rigid = FineSettings(max_jump=0.001, max_reacquire=0.001)
     with pytest.raises(PlanningError, match="the vein is lost over .* from 3.0 to"):
-        chain_centroids(obs, WIDTH, path.path_length, FineSettings(max_jump=0.001))
+        chain_centroids(obs, WIDTH, path.path_length, rigid)
     vein_col = WIDTH / 2 + vein_across(np.array([-0.12]))[0] / (0.0375 / WIDTH)
-    manual = chain_centroids(obs, WIDTH, path.path_length, FineSettings(max_jump=0.001),
+    manual = chain_centroids(obs, WIDTH, path.path_length, rigid,
                              first_centroid_px=(80.0, vein_col))
     assert manual.first >= 10
     assert set(manual.observations.frame_index.tolist()).isdisjoint(range(10))
+    # With the bound growing by 0.1 mm per mm, the chain started on the false detection reaches
+    # the vein (which turns towards it: 1.6 mm away at frame 35, 8.7 mm on, 1 + 0.87 mm
+    # allowed) and follows it to the end; the false start, supported by 10 frames, stays in the
+    # chain (the manual pick is for that).
+    grown = chain_centroids(obs, WIDTH, path.path_length,
+                            FineSettings(max_jump=0.001, drift=0.1, max_reacquire=0.003))
+    assert grown.first < 10 and not grown.lost
+    assert np.flatnonzero(grown.chained[10:])[0] + 10 == 35 and grown.chained[35:].all()
+
+
+def test_a_one_frame_detection_is_unsupported_and_never_the_first_centre():
+    path = straight_path()
+    obs, _, _ = observations(path)
+    # a false detection in the image centre, 8 mm above the vein, 5 frames before it is seen
+    lone = Observations.on_path([-5], [[40.0, WIDTH / 2]], [[0.5, -0.1217, 0.046]], path)
+    both = Observations(*(np.concatenate([getattr(lone, f), getattr(obs, f)])
+                          for f in ("frame_index", "centroid_px", "centroid_b", "along", "across")))
+    support = supported(both, FineSettings())
+    assert not support[0] and support[1:].all()
+    assert first_centre(both, WIDTH, FineSettings()) != 0
+    line = chain_centroids(both, WIDTH, path.path_length)
+    assert not line.chained[0] and line.chained[1:].all()
+
+
+def vein_with_a_step(path, step: float, lost=range(300, 420), blob_at=None):
+    """A straight vein under the path, lost over 40 mm (frames `lost`) and seen again `step` m
+    farther across (the vein the probe left, met again; or at 5 mm, the artery beside it);
+    optionally a one-frame blob 3 mm off at frame `blob_at`."""
+    y = np.linspace(-0.12, 0.12, FRAMES)
+    across = np.where(np.arange(FRAMES) > max(lost), step, 0.0)
+    if blob_at is not None:
+        across[blob_at] += 0.003
+    keep = np.setdiff1d(np.arange(FRAMES), np.asarray(lost))
+    centroid_b = np.column_stack([0.5 - across, y, np.full(FRAMES, 0.038)])[keep]
+    centroid_px = np.column_stack([np.full(len(keep), 80.0),
+                                   WIDTH / 2 + across[keep] / (0.0375 / WIDTH)])
+    return Observations.on_path(keep, centroid_px, centroid_b, path)
+
+
+def test_the_vein_is_reacquired_after_a_lost_stretch_within_the_grown_bound_when_supported():
+    path = straight_path()
+    # 3 mm after 40 mm: beyond max_jump (2 mm), within 2 + 0.15 · 40 → 4 mm (max_reacquire)
+    line = trace_centroids(vein_with_a_step(path, 0.003), WIDTH, path.path_length)
+    assert line.chained.all()
+    (lo, hi), = line.lost
+    assert (lo, hi) == pytest.approx((299 * LENGTH / 719, 420 * LENGTH / 719), abs=1e-6)
+    with pytest.raises(PlanningError, match=r"lost over 40\.4 mm of the sweep, from 99\.8 to "
+                                            r"140\.2 mm along the coarse path"):
+        chain_centroids(vein_with_a_step(path, 0.003), WIDTH, path.path_length)
+    # 5 mm (the artery's distance) is never joined: the chain ends at the lost stretch
+    far = trace_centroids(vein_with_a_step(path, 0.005), WIDTH, path.path_length)
+    assert far.lost[-1] == pytest.approx((299 * LENGTH / 719, LENGTH), abs=1e-6)
+    # a one-frame blob 3 mm off the vein 10 frames after the stretch joins by neither bound
+    blob = vein_with_a_step(path, 0.0, blob_at=430)
+    assert not supported(blob, FineSettings())[np.searchsorted(blob.frame_index, 430)]
+    k = int(np.searchsorted(blob.frame_index, 430))
+    assert not trace_centroids(blob, WIDTH, path.path_length).chained[k]
+
+
+def test_recentred_centres_interpolate_a_lost_stretch_and_hold_the_ends():
+    path = straight_path()
+    y = np.linspace(-0.08, 0.08, 300)
+    y = y[(y < -0.02) | (y > 0.03)]  # seen from 40 to 100 and 150 to 200 mm along the path
+    across = np.where(y < 0.0, 0.004, -0.006)     # 4 mm left of the path, then 6 mm right
+    height = np.where(y < 0.0, 0.036, 0.040)
+    obs = Observations.on_path(np.arange(len(y)), np.zeros((len(y), 2)),
+                               np.column_stack([0.5 - across, y, height]), path)
+    line = trace_centroids(obs, WIDTH, path.path_length, FineSettings(max_jump=0.02,
+                                                                      max_reacquire=0.02))
+    centres = recentred_centres(line, path, 0.002)
+    spacing = np.diff(centres[:, 1])
+    assert spacing.max() <= 0.002 and spacing.min() > 0.0019  # every ≤ 2 mm of the 240 mm path
+    at = np.array([0.0, 0.09, 0.125, 0.16, 0.24])  # m along: before, seen, lost, seen, after
+    k = np.array([np.argmin(np.abs(centres[:, 1] + 0.12 - a)) for a in at])
+    lo, hi = y[y < 0.0][-1] + 0.12, y[y > 0.03][0] + 0.12
+    f = (0.125 - lo) / (hi - lo)
+    expected_across = [0.004, 0.004, 0.004 + f * (-0.010), -0.006, -0.006]
+    expected_height = [0.036, 0.036, 0.036 + f * 0.004, 0.040, 0.040]
+    np.testing.assert_allclose(0.5 - centres[k, 0], expected_across, atol=2e-4)
+    np.testing.assert_allclose(centres[k, 1], at - 0.12, atol=1e-3)
+    np.testing.assert_allclose(centres[k, 2], expected_height, atol=2e-4)
 
 
 def test_short_gaps_are_bridged_and_a_long_one_is_an_error_naming_its_span():

@@ -74,16 +74,22 @@ def plot_coarse(frame: RgbdFrame, plan: CoarsePlan, model: _core.PathModel, path
 
 def plot_fine(cloud: np.ndarray, coarse: _core.PathModel, fine: _core.PathModel,
               observations: Observations, centreline: Centreline, phantom: _core.Phantom,
-              path: Path) -> None:
-    """Top view of the arm with both paths and the vein centres, and the centres across the
-    coarse path (the oracle path of the phantom, ground truth, dashed)."""
+              path: Path, swept: _core.PathModel | None = None) -> None:
+    """Top view of the arm with the paths and the vein centres, and the centres across the path
+    `swept` (default: the coarse path), on which the observations lie (the oracle path of the
+    phantom, ground truth, dashed)."""
+    swept = coarse if swept is None else swept
+    name = "coarse path" if swept is coarse else "re-centred path"
     plt = _pyplot()
     figure, (top, across) = plt.subplots(2, 1, figsize=(11, 9), gridspec_kw={"height_ratios": [3, 2]})
     points = _subsample(cloud)
     top.scatter(points[:, 0], points[:, 1], s=0.4, c=points[:, 2], cmap="copper", alpha=0.4)
     s = np.linspace(0.0, 1.0, 500)
     oracle, _, _ = phantom.oracle_path(500)
-    for model, label, colour in ((coarse, "coarse path", "C0"), (fine, "fine path", "C1")):
+    models = [(coarse, "coarse path", "C0"), (fine, "fine path", "C1")]
+    if swept is not coarse:
+        models.append((swept, "re-centred path (swept last)", "C4"))
+    for model, label, colour in models:
         curve = np.asarray(model.position(s))
         top.plot(curve[:, 0], curve[:, 1], color=colour, lw=1.5, label=label)
     top.plot(oracle[:, 0], oracle[:, 1], "k--", lw=1, label="oracle (ground truth)")
@@ -96,18 +102,18 @@ def plot_fine(cloud: np.ndarray, coarse: _core.PathModel, fine: _core.PathModel,
     top.set(xlabel="x (m, B)", ylabel="y (m, B)", title="top view over the arm point cloud")
     top.axis("equal")
     top.legend(fontsize=8, loc="best")
-    along_oracle = coarse.closest_s(oracle) * coarse.path_length
+    along_oracle = swept.closest_s(oracle) * swept.path_length
     across.plot(observations.along * 1e3, observations.across * 1e3, ".", ms=2, color="0.6",
                 label="all detections")
     across.plot(kept.along * 1e3, kept.across * 1e3, ".", ms=2, color="C2", label="chained centres")
     fine_curve = np.asarray(fine.position(s))
-    fine_obs = Observations.on_path(np.arange(len(s)), np.zeros((len(s), 2)), fine_curve, coarse)
+    fine_obs = Observations.on_path(np.arange(len(s)), np.zeros((len(s), 2)), fine_curve, swept)
     across.plot(fine_obs.along * 1e3, fine_obs.across * 1e3, color="C1", lw=1.5, label="fine path")
     oracle_obs = Observations.on_path(np.arange(len(oracle)), np.zeros((len(oracle), 2)), oracle,
-                                      coarse)
+                                      swept)
     across.plot(along_oracle * 1e3, oracle_obs.across * 1e3, "k--", lw=1, label="oracle")
-    across.axhline(0.0, color="C0", lw=1.5, label="coarse path")
-    across.set(xlabel="along the coarse path (mm)", ylabel="across it, horizontal (mm)")
+    across.axhline(0.0, color="C0" if swept is coarse else "C4", lw=1.5, label=name)
+    across.set(xlabel=f"along the {name} (mm)", ylabel="across it, horizontal (mm)")
     across.legend(fontsize=8, ncol=3)
     for axis in (top, across):
         axis.grid(True, alpha=0.3)

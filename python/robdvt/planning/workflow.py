@@ -5,12 +5,16 @@ and `robdvt seg serve` beside it:
                       the answering CAMERA_RGBD frame
     recorded_sweep    publish a path, LAND at s = 0, SWEEP to s = 1, recording every US_FRAME
                       pose and every VESSEL_OBS acquired during the SWEEP
+    planned_fine      sweep the coarse path; where the chain lost the vein (fine.py, step 5),
+                      sweep a path re-centred over the vein the chain gives, up to
+                      FineSettings.max_sweeps sweeps in all; the fine path from the last sweep
     run_planning      `robdvt plan [coarse|fine]`: the stages asked for in one controller run,
                       then RETRACT; writes the paths, pictures and DIR/metrics.json
 
 metrics.json's "outcome" is "completed", "bad_input" (a PlanningError: no arm, a sticker
 missing, the vein lost; the path is never swept), "refused" (the controller refused a path) or
 "faulted" (the controller faulted or retracted for safety); the command exits 0, 2, 3 and 3.
+Its "planning_sweeps" lists each planning sweep (sweep_summary), also when one lost the vein.
 """
 
 from __future__ import annotations
@@ -36,8 +40,10 @@ from robdvt.planning.fine import (
     Centreline,
     FineSettings,
     Observations,
-    chain_centroids,
+    lost_message,
     project_to_surface,
+    recentred_centres,
+    trace_centroids,
 )
 from robdvt.runtime.controller_process import REPO_ROOT, ControllerProcess
 from robdvt.runtime.failures import EXIT_BAD_INPUT, EXIT_WORKFLOW_FAILED, ProcessEnded
@@ -58,6 +64,7 @@ CAMERA_RETRY = 3.0            # s before a request is re-sent (a 1.5 MB datagram
 SEG_READY_TIMEOUT = 120.0     # s for seg serve to load its model and answer a frame
 OBSERVATION_LAG = 0.5         # s of wall clock to wait after a sweep for its last VESSEL_OBS
 COARSE_MODEL_ID, FINE_MODEL_ID = 101, 102
+RECENTRED_MODEL_ID = 110  # + 10 · (sweep − 1) + tilt attempt: the re-centred paths
 EVALUATION_MODEL_ID = {"coarse": 201, "fine": 202}
 TILT_SCALES = (1.0, 0.85, 0.7, 0.55)  # of the skin normal's tilt, tried in turn (publish_fine_path)
 EXIT_CODES = {"completed": 0, "bad_input": EXIT_BAD_INPUT, "refused": EXIT_WORKFLOW_FAILED,
@@ -72,7 +79,8 @@ COMMANDER_SILENT = next(f.flag for f in _core.FAULTS if f.name == "commander_sil
 
 @dataclass(frozen=True)
 class SweepSettings:
-    force: float = 2.0   # N (see the README: 3 N closes the vein of 2 in 10 random phantoms)
+    force: float = 2.0   # N, the controller's least (contact_filter.f_high): the veins of the
+                         # random phantoms that lost them stayed 77–94 % open (README)
     speed: float = 0.010  # m/s
 
 
@@ -285,35 +293,41 @@ def sweep_observations(record: SweepRecord, path: _core.PathModel) -> Observatio
                                 [o.centroid_b for o in found], path)
 
 
-def fine_centreline(record: SweepRecord, coarse: _core.PathModel, image_width: int,
+def fine_centreline(record: SweepRecord, swept: _core.PathModel, image_width: int,
                     settings: FineSettings, first_centroid_px: tuple[float, float] | None = None,
                     ) -> tuple[Centreline, Observations]:
-    """(centre line, all observations) of a sweep of the coarse path."""
-    observations = sweep_observations(record, coarse)
-    centreline = chain_centroids(observations, image_width, coarse.path_length, settings,
+    """(centre line with its lost stretches, all observations) of a sweep of `swept`."""
+    observations = sweep_observations(record, swept)
+    centreline = trace_centroids(observations, image_width, swept.path_length, settings,
                                  first_centroid_px)
     return centreline, observations
 
 
-def fine_model(centreline: Centreline, surface: ArmSurface, tilt_scale: float,
-               model_id: int) -> _core.PathModel:
-    """The fine path: the centres projected onto the arm surface (Eq. 10), fitted."""
+def centre_points(centreline: Centreline) -> np.ndarray:
+    """The chained vein centres (K×3, B) in order along the swept path."""
     order = np.argsort(centreline.observations.along, kind="stable")
-    points, axes = project_to_surface(centreline.observations.centroid_b[order], surface,
-                                      tilt_scale)
-    return fit_path(points, axes, source="fine", model_id=model_id)
+    return centreline.observations.centroid_b[order]
 
 
-def publish_fine_path(client: ControllerClient, centreline: Centreline, surface: ArmSurface,
-                      say=print) -> tuple[_core.PathModel, float, list[str]]:
-    """Publishes the fine path, perpendicular to the skin if the controller can follow it so,
-    else with the probe tilt from vertical scaled down by TILT_SCALES in turn (the vein stays on
-    the image's centre line: the skin point moves along with the axis). Returns (model, tilt
-    scale, the refusals on the way); PathRefused if even the last is refused."""
+def projected_model(centres: np.ndarray, surface: ArmSurface, tilt_scale: float, source: str,
+                    model_id: int) -> _core.PathModel:
+    """A path over vein centres (K×3, in order): projected onto the arm surface (Eq. 10), fitted."""
+    points, axes = project_to_surface(centres, surface, tilt_scale)
+    return fit_path(points, axes, source=source, model_id=model_id)
+
+
+def publish_projected(client: ControllerClient, centres: np.ndarray, surface: ArmSurface,
+                      source: str, first_id: int, say=print,
+                      ) -> tuple[_core.PathModel, float, list[str]]:
+    """Publishes the path over `centres` (projected_model), perpendicular to the skin if the
+    controller can follow it so, else with the probe tilt from vertical scaled down by
+    TILT_SCALES in turn (the vein stays on the image's centre line: the skin point moves along
+    with the axis), as ids first_id, first_id + 1, ... Returns (model, tilt scale, the refusals
+    on the way); PathRefused if even the last is refused."""
     refusals = []
     lift_off(client)
     for attempt, scale in enumerate(TILT_SCALES):
-        model = fine_model(centreline, surface, scale, FINE_MODEL_ID + attempt)
+        model = projected_model(centres, surface, scale, source, first_id + attempt)
         try:
             phases.path(client, model)
             return model, scale, refusals
@@ -321,9 +335,66 @@ def publish_fine_path(client: ControllerClient, centreline: Centreline, surface:
             if "unreachable" not in str(refused) or attempt == len(TILT_SCALES) - 1:
                 raise
             refusals.append(str(refused))
-            say(f"plan: fine path with tilt × {scale:g} refused as unreachable; "
+            say(f"plan: {source} path with tilt × {scale:g} refused as unreachable; "
                 f"tilt × {TILT_SCALES[attempt + 1]:g}")
     raise AssertionError("unreachable")
+
+
+@dataclass
+class FinePlan:
+    model: _core.PathModel
+    tilt_scale: float
+    refusals: list[str]
+    swept: _core.PathModel       # the path of the last sweep, on which the centre line lies
+    record: SweepRecord          # the last sweep
+    observations: Observations
+    centreline: Centreline
+
+
+def sweep_summary(path: _core.PathModel, observations: Observations,
+                  centreline: Centreline) -> dict:
+    """One sweep's entry of metrics.json's planning_sweeps."""
+    return {"path_id": int(path.id), "path_length_mm": path.path_length * 1e3,
+            "vein_found": len(observations), "centres": len(centreline.observations),
+            "bridged_gaps": len(centreline.gaps),
+            "longest_bridged_mm": max(((hi - lo) * 1e3 for lo, hi in centreline.gaps),
+                                      default=0.0),
+            "lost_mm": [[lo * 1e3, hi * 1e3] for lo, hi in centreline.lost]}
+
+
+def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _core.PathModel,
+                 surface: ArmSurface, request: PlanRequest, records: dict, sweeps: list[dict],
+                 say=print) -> FinePlan:
+    """Sweeps the coarse path and chains the vein centres; while the chain has lost the vein
+    (and fewer than max_sweeps sweeps were made), sweeps the path re-centred over the vein the
+    chain gives (fine.recentred_centres) and chains that sweep's centres. The fine path comes
+    from the last sweep; PlanningError naming the stretch if it still lost the vein. Each
+    sweep's record goes into `records`, its sweep_summary onto `sweeps` (also when one fails)."""
+    settings = request.fine_settings
+    swept, first_centroid_px = coarse, request.first_centroid_px
+    for number in range(1, settings.max_sweeps + 1):
+        say(f"plan: sweep {number}: path {swept.id} at {request.sweep.force:g} N, "
+            f"{request.sweep.speed * 1e3:g} mm/s with seg serve")
+        record = recorded_sweep(client, recorder, swept, request.sweep)
+        records["planning_sweep" if number == 1 else f"planning_sweep_{number}"] = record
+        centreline, observations = fine_centreline(record, swept, recorder.geometry.width,
+                                                   settings, first_centroid_px)
+        sweeps.append(sweep_summary(swept, observations, centreline))
+        if not centreline.lost or number == settings.max_sweeps:
+            break
+        lost = ", ".join(f"{lo * 1e3:.0f}–{hi * 1e3:.0f}" for lo, hi in centreline.lost)
+        say(f"plan: sweep {number} lost the vein over {lost} mm; sweeping a re-centred path")
+        swept, _, _ = publish_projected(
+            client, recentred_centres(centreline, swept, settings.recentre_spacing), surface,
+            "recentred", RECENTRED_MODEL_ID + 10 * number, say)
+        first_centroid_px = None  # the manual pick was a pixel of the first sweep's frames
+    if centreline.lost:
+        path_name = "coarse path" if swept is coarse else f"re-centred path (sweep {len(sweeps)})"
+        raise PlanningError(lost_message(*centreline.lost[0], swept.path_length,
+                                         settings.max_gap, path_name))
+    fine, tilt_scale, refusals = publish_projected(client, centre_points(centreline), surface,
+                                                   "fine", FINE_MODEL_ID, say)
+    return FinePlan(fine, tilt_scale, refusals, swept, record, observations, centreline)
 
 
 def save_cloud(path: Path, plan: CoarsePlan, frame: RgbdFrame) -> None:
@@ -409,23 +480,22 @@ def run_planning(request: PlanRequest, say=print) -> dict:
             if request.fine:
                 stage = time.monotonic()
                 wait_for_segmentation(client, recorder)
-                say(f"plan: sweep the coarse path at {request.sweep.force:g} N, "
-                    f"{request.sweep.speed * 1e3:g} mm/s with seg serve")
-                record = recorded_sweep(client, recorder, coarse, request.sweep)
-                records["planning_sweep"] = record
-                centreline, observations = fine_centreline(
-                    record, coarse, recorder.geometry.width, request.fine_settings,
-                    request.first_centroid_px)
                 surface = ArmSurface(cloud, normals, request.fine_settings)
-                fine, tilt_scale, refusals = publish_fine_path(client, centreline, surface, say)
+                metrics["planning_sweeps"] = sweeps = []
+                planned = planned_fine(client, recorder, coarse, surface, request, records,
+                                       sweeps, say)
+                fine = planned.model
                 save_model(fine, out / "fine.json")
-                metrics["fine"] = evaluation.fine_metrics(record, observations, centreline, fine)
-                metrics["fine"].update(tilt_scale=tilt_scale, refusals=refusals)
-                plots.plot_fine(cloud, coarse, fine, observations, centreline, phantom,
-                                out / "fine.png")
+                if planned.swept is not coarse:
+                    save_model(planned.swept, out / "recentred.json")
+                metrics["fine"] = evaluation.fine_metrics(planned.record, planned.observations,
+                                                          planned.centreline, fine)
+                metrics["fine"].update(tilt_scale=planned.tilt_scale, refusals=planned.refusals)
+                plots.plot_fine(cloud, coarse, fine, planned.observations, planned.centreline,
+                                phantom, out / "fine.png", swept=planned.swept)
                 timing["fine_s"] = time.monotonic() - stage
-                say(f"plan: fine path from {len(centreline.observations)} vein centres → "
-                    f"{out}/fine.json")
+                say(f"plan: fine path from {len(planned.centreline.observations)} vein centres "
+                    f"of {len(sweeps)} sweep(s) → {out}/fine.json")
             if request.evaluate:
                 stage = time.monotonic()
                 for name, model in (("coarse", coarse), ("fine", fine)):

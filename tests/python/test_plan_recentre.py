@@ -1,0 +1,92 @@
+"""planning.workflow.planned_fine without a robot: the sweeps it makes and the paths it
+publishes when the chain loses the vein (a sweep that lost it is followed by one along the
+re-centred path, at most FineSettings.max_sweeps in all; the fine path comes from the last
+sweep; a vein still lost is a PlanningError naming the stretch and the path)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from robdvt.planning import workflow
+from robdvt.planning.coarse import PlanningError
+from robdvt.planning.fine import FineSettings
+from test_plan_fine import FRAMES, LENGTH, WIDTH, observations, straight_path
+
+
+class Robot:
+    """recorded_sweep, sweep_observations and publish_projected of a fake robot: sweep k shows
+    the vein as `sweeps[k]` says (frames dropped), every published path is the straight one."""
+
+    def __init__(self, monkeypatch, *drops) -> None:
+        self.drops, self.swept, self.published = list(drops), [], []
+        monkeypatch.setattr(workflow, "recorded_sweep", self.sweep)
+        monkeypatch.setattr(workflow, "sweep_observations", self.observations)
+        monkeypatch.setattr(workflow, "publish_projected", self.publish)
+
+    def sweep(self, client, recorder, model, settings):
+        self.swept.append(int(model.id))
+        return SimpleNamespace(number=len(self.swept))
+
+    def observations(self, record, path):
+        drop = self.drops[min(record.number, len(self.drops)) - 1]
+        return observations(path, drop=drop)[0]
+
+    def publish(self, client, centres, surface, source, first_id, say):
+        self.published.append((source, first_id, centres))
+        model = straight_path()
+        data = model.data()
+        data.id = first_id
+        return type(model)(data), 1.0, []
+
+
+def plan(robot: Robot, settings: FineSettings | None = None):
+    request = workflow.PlanRequest(phantom=Path("unused.yaml"), out=Path("unused"),
+                                   fine_settings=settings or FineSettings())
+    recorder = SimpleNamespace(geometry=SimpleNamespace(width=WIDTH))
+    coarse = straight_path()
+    records, sweeps = {}, []
+    planned = workflow.planned_fine(None, recorder, coarse, None, request, records, sweeps,
+                                    say=lambda *a: None)
+    return planned, coarse, records, sweeps
+
+
+LOST = list(range(300, 420))  # 40 mm without the vein
+
+
+def test_a_sweep_that_keeps_the_vein_gives_the_fine_path_at_once(monkeypatch):
+    robot = Robot(monkeypatch, [])
+    planned, coarse, records, sweeps = plan(robot)
+    assert robot.swept == [coarse.id] and [p[0] for p in robot.published] == ["fine"]
+    assert planned.swept is coarse and list(records) == ["planning_sweep"]
+    assert len(sweeps) == 1 and sweeps[0]["lost_mm"] == []
+    assert len(robot.published[0][2]) == FRAMES
+
+
+def test_a_lost_vein_is_swept_again_along_the_recentred_path_and_planned_from_that(monkeypatch):
+    robot = Robot(monkeypatch, LOST, [])
+    planned, coarse, records, sweeps = plan(robot)
+    assert [p[:2] for p in robot.published] == [("recentred", 120), ("fine", 102)]
+    assert robot.swept == [coarse.id, 120] and planned.swept.id == 120
+    assert list(records) == ["planning_sweep", "planning_sweep_2"]
+    assert sweeps[0]["lost_mm"] == [pytest.approx([299 * LENGTH / 719 * 1e3,
+                                                   420 * LENGTH / 719 * 1e3], abs=1e-3)]
+    assert sweeps[1]["lost_mm"] == [] and len(planned.centreline.observations) == FRAMES
+    recentred = robot.published[0][2]   # every 2 mm of the path, the vein between the lost ends
+    assert 120 <= len(recentred) <= 122 and np.isfinite(recentred).all()
+
+
+def test_a_vein_lost_in_every_sweep_is_an_error_naming_the_last_path(monkeypatch):
+    robot = Robot(monkeypatch, LOST)
+    with pytest.raises(PlanningError, match=r"lost over 40\.4 mm of the sweep, from 99\.8 to "
+                                            r"140\.2 mm along the re-centred path \(sweep 3\)"):
+        plan(robot)
+    assert robot.swept == [0, 120, 130]  # the coarse path here has id 0
+    assert [p[:2] for p in robot.published] == [("recentred", 120), ("recentred", 130)]
+    robot = Robot(monkeypatch, LOST)
+    with pytest.raises(PlanningError, match="along the coarse path"):
+        plan(robot, FineSettings(max_sweeps=1))
+    assert robot.swept == [0] and robot.published == []
