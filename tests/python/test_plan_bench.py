@@ -18,6 +18,7 @@ def metrics(fine_max: float = 1.2, to_vein: float = 0.6, outcome: str = "complet
                                   "axis": {"max_mm": 0.3}}},
         "timing": {"total_s": 240.0},
         "controller": {"late_ticks": 2, "ticks": 240000},
+        "planning_sweeps": [{"lost_mm": [[90.0, 150.0]]}, {"lost_mm": []}],
     }
 
 
@@ -28,7 +29,7 @@ def test_a_row_has_the_figures_and_meets_the_targets():
     assert row["path_to_vein_fine_axis_max_mm"] == 0.3
     assert row["path_to_vein_fine_vertical_max_mm"] == 4.0
     assert row["path_to_vein_coarse_axis_max_mm"] is None
-    assert row["late_ticks"] == 2 and row["wall_s"] == 240.0
+    assert row["late_ticks"] == 2 and row["wall_s"] == 240.0 and row["planning_sweeps"] == 2
     assert row["meets_targets"] and row["missed_targets"] == []
 
 
@@ -38,6 +39,7 @@ def test_a_row_over_a_bound_or_without_a_figure_misses_the_targets():
     failed = {"outcome": "bad_input", "fault": {"message": "no red (start) sticker"}}
     row = bench.phantom_row("random_01", failed)
     assert row["fault"] == "no red (start) sticker" and row["deviation_fine_mean_mm"] is None
+    assert row["planning_sweeps"] == 0
     assert len(row["missed_targets"]) == len(bench.TARGETS) and not row["meets_targets"]
 
 

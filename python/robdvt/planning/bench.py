@@ -10,7 +10,8 @@ Per phantom: the deviation of the true vein centroid from the image centre line 
 evaluation sweep of the coarse and of the fine path (deviation.*, mm), each path's distance to
 the skin line above the vein (path_to_vein.*.max_mm), to the vein centre line (.vertical) and
 of the vein from its probe axis (.axis; planning/evaluation.py), the wall time of the run and
-the controller's late ticks (it runs in real time beside seg serve).
+the controller's late ticks (it runs in real time beside seg serve), and the planning sweeps
+made (more than one: the coarse path's sweep lost the vein and re-centred ones followed).
 """
 
 from __future__ import annotations
@@ -63,6 +64,7 @@ def phantom_row(name: str, metrics: dict) -> dict:
         for kind in ("vertical", "axis"):
             row[f"path_to_vein_{stage}_{kind}_max_mm"] = _value(
                 metrics, ("path_to_vein", stage, kind, "max_mm"))
+    row["planning_sweeps"] = len(metrics.get("planning_sweeps", []))
     row["wall_s"] = _value(metrics, ("timing", "total_s"))
     row["late_ticks"] = _value(metrics, ("controller", "late_ticks"))
     row["ticks"] = _value(metrics, ("controller", "ticks"))
@@ -98,7 +100,8 @@ def run_bench(n: int, json_path: Path, keep: Path | None = None, default: bool =
             say(f"bench plan: {name}: {row['outcome']}, deviation coarse "
                 f"{row['deviation_coarse_mean_mm']} / fine {row['deviation_fine_mean_mm']} mm "
                 f"mean, fine max {row['deviation_fine_max_mm']} mm, path to vein "
-                f"{row['path_to_vein_fine_max_mm']} mm, {row['wall_s']:.0f} s, "
+                f"{row['path_to_vein_fine_max_mm']} mm, {row['planning_sweeps']} planning "
+                f"sweep(s), {row['wall_s']:.0f} s, "
                 f"{row['late_ticks']} late ticks"
                 + ("" if row["meets_targets"] else f"; MISSED {row['missed_targets']}"))
             _write(json_path, n, default, rows)
