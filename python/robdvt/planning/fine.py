@@ -29,11 +29,13 @@ functions of the vein observations and the arm point cloud:
    that normal meets the skin, so that the probe, whose axis is −normal, holds the vein on its
    image's centre line also where the skin slopes (vertical projection puts a vein 15 mm deep under
    15° of slope 4 mm off the centre line).
-5. recentred_centres: where the vein was lost because the sweep did not hold it near the image's
-   centre line (on the randomised phantoms the coarse path runs up to 13 mm beside the vein; the
-   UNet, trained on frames centred near the vein, then misses a vein that is 90 % open 9–14 mm
-   off the image centre, half of the 37.5 mm footprint being 18.75 mm), the vein's centre under
-   the whole path is estimated from the chain: its offset across the path and its height
+5. recentred_centres: where the vein was lost, or seen more than `recentre_offset` off the
+   image's centre line (largest_offset), because the sweep did not hold it near that line (on
+   the randomised phantoms the coarse path runs up to 14 mm beside the vein), the UNet, trained
+   on frames centred near the vein, is not to be trusted: it misses a vein that is 90 % open
+   9–14 mm off the image centre (half of the 37.5 mm footprint being 18.75 mm), and 7–8 mm off
+   it its centroid was 1–2 mm off the true one (random_09 of `robdvt bench plan`). The vein's
+   centre under the whole path is then estimated from the chain: its offset across the path and its height
    relative to it are interpolated linearly over the lost stretches and held at the nearest
    chained value beyond the chain's ends (the vein followed from its last centroid). Those
    centres, projected as in step 4, give the path of the next sweep, which sees the vein near
@@ -69,6 +71,7 @@ class FineSettings:
     max_gap: float = 0.015          # m along the path: longer stretches without the vein fail
     max_sweeps: int = 3             # the coarse path's, then re-centred ones while the vein is lost
     recentre_spacing: float = 0.002  # m along the path between re-centred vein centres
+    recentre_offset: float = 0.005  # m off the image's centre line: farther, sweep re-centred
     height_radius: float = 0.003    # m, xy radius of the cloud points giving the skin height
     normal_radius: float = 0.0075   # m, 3D radius of the cloud normals averaged at a skin point
     normal_line: bool = True        # move the skin point onto the vein's normal line (see above)
@@ -233,6 +236,13 @@ def check_gaps(along: np.ndarray, sweep_length: float, max_gap: float) -> list[t
     if lost:
         raise PlanningError(lost_message(*lost[0], sweep_length, max_gap))
     return bridged
+
+
+def largest_offset(centreline: Centreline, geometry: _core.UltrasoundGeometry) -> float:
+    """m: the largest |y_P| of the chained centres in their own images (the lateral distance from
+    the image's vertical centre line)."""
+    px = centreline.observations.centroid_px
+    return float(np.abs(geometry.pixel_to_probe(px[:, 0], px[:, 1])[:, 1]).max())
 
 
 def recentred_centres(centreline: Centreline, path: _core.PathModel,

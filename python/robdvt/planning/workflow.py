@@ -5,8 +5,9 @@ and `robdvt seg serve` beside it:
                       the answering CAMERA_RGBD frame
     recorded_sweep    publish a path, LAND at s = 0, SWEEP to s = 1, recording every US_FRAME
                       pose and every VESSEL_OBS acquired during the SWEEP
-    planned_fine      sweep the coarse path; where the chain lost the vein (fine.py, step 5),
-                      sweep a path re-centred over the vein the chain gives, up to
+    planned_fine      sweep the coarse path; where the chain lost the vein or saw it far off the
+                      image centre (fine.py, step 5), sweep a path re-centred over the vein
+                      the chain gives, up to
                       FineSettings.max_sweeps sweeps in all; the fine path from the last sweep
     run_planning      `robdvt plan [coarse|fine]`: the stages asked for in one controller run,
                       then RETRACT; writes the paths, pictures and DIR/metrics.json
@@ -40,6 +41,7 @@ from robdvt.planning.fine import (
     Centreline,
     FineSettings,
     Observations,
+    largest_offset,
     lost_message,
     project_to_surface,
     recentred_centres,
@@ -365,9 +367,10 @@ def sweep_summary(path: _core.PathModel, observations: Observations,
 def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _core.PathModel,
                  surface: ArmSurface, request: PlanRequest, records: dict, sweeps: list[dict],
                  say=print) -> FinePlan:
-    """Sweeps the coarse path and chains the vein centres; while the chain has lost the vein
-    (and fewer than max_sweeps sweeps were made), sweeps the path re-centred over the vein the
-    chain gives (fine.recentred_centres) and chains that sweep's centres. The fine path comes
+    """Sweeps the coarse path and chains the vein centres; while the chain has lost the vein or
+    has a centre more than recentre_offset off the image's centre line (and fewer than
+    max_sweeps sweeps were made), sweeps the path re-centred over the vein the chain gives
+    (fine.recentred_centres) and chains that sweep's centres. The fine path comes
     from the last sweep; PlanningError naming the stretch if it still lost the vein. Each
     sweep's record goes into `records`, its sweep_summary onto `sweeps` (also when one fails)."""
     settings = request.fine_settings
@@ -379,11 +382,16 @@ def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _cor
         records["planning_sweep" if number == 1 else f"planning_sweep_{number}"] = record
         centreline, observations = fine_centreline(record, swept, recorder.geometry.width,
                                                    settings, first_centroid_px)
-        sweeps.append(sweep_summary(swept, observations, centreline))
-        if not centreline.lost or number == settings.max_sweeps:
+        offset = largest_offset(centreline, recorder.geometry)
+        sweeps.append(sweep_summary(swept, observations, centreline) | {
+            "largest_offset_mm": offset * 1e3})
+        if number == settings.max_sweeps or not (centreline.lost
+                                                  or offset > settings.recentre_offset):
             break
         lost = ", ".join(f"{lo * 1e3:.0f}–{hi * 1e3:.0f}" for lo, hi in centreline.lost)
-        say(f"plan: sweep {number} lost the vein over {lost} mm; sweeping a re-centred path")
+        say(f"plan: sweep {number} " + (f"lost the vein over {lost} mm" if lost else
+                                        f"saw the vein {offset * 1e3:.1f} mm off the image "
+                                        "centre") + "; sweeping a re-centred path")
         swept, _, _ = publish_projected(
             client, recentred_centres(centreline, swept, settings.recentre_spacing), surface,
             "recentred", RECENTRED_MODEL_ID + 10 * number, say)
