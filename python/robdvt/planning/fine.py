@@ -33,8 +33,9 @@ functions of the vein observations and the arm point cloud:
    image's centre line (largest_offset), because the sweep did not hold it near that line (on
    the randomised phantoms the coarse path runs up to 14 mm beside the vein), the UNet, trained
    on frames centred near the vein, is not to be trusted: it misses a vein that is 90 % open
-   9–14 mm off the image centre (half of the 37.5 mm footprint being 18.75 mm), and 7–8 mm off
-   it its centroid was 1–2 mm off the true one (random_09 of `robdvt bench plan`). The vein's
+   9–13 mm off the image centre (half of the 37.5 mm footprint being 18.75 mm), and 6.5–8 mm off
+   it its centroid was off the true one by 1.24 mm p95, against 0.19 mm with the vein centred
+   (random_09 of `robdvt bench plan`). The vein's
    centre under the whole path is then estimated from the chain: its offset across the path and its height
    relative to it are interpolated linearly over the lost stretches and held at the nearest
    chained value beyond the chain's ends (the vein followed from its last centroid). Those
