@@ -29,6 +29,9 @@ contact:                 # LAND / SWEEP: hybrid force/motion control (paper Eq. 
                                                   # posture at s (the paper: 1e-3 towards the start posture,
                                                   # which let the redundancy drift into the wrist limits)
   approach_speed: 0.015                           # v_0 of Eq. 5, m/s
+  landing_law: spring_lead                        # paper: Eq. 4–5 alone; spring_lead: Eq. 4–5 with the
+                                                  # reference kept where the spring holds the measured force
+                                                  # while landing short of f_d (control/force_law.h)
   settle_error: 0.3                               # LAND done when |e_f| < 0.3 N ...
   settle_time: 0.5                                # ... for 0.5 s
 

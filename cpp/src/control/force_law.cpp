@@ -59,6 +59,20 @@ double ForceLaw::velocity(double e_f) const {
   return 0.0;
 }
 
+const char* landingLawName(LandingLaw law) {
+  switch (law) {
+    case LandingLaw::kPaper: return "paper";
+    case LandingLaw::kSpringLead: return "spring_lead";
+  }
+  return "unknown";
+}
+
+double springLeadDepth(double z_f, double probe_depth, double probe_speed, double v_f, double f,
+                       double f_d, double f_low, double k_z) {
+  if (f < f_low || f >= f_d || probe_speed >= v_f) return z_f;
+  return std::max(z_f, probe_depth + f / k_z);
+}
+
 double ContactEstablishmentFilter::clampForce(double f, double f_low, double f_high) {
   if (f < f_low) return 0.0;
   return std::min(f, f_high);

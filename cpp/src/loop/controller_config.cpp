@@ -1,5 +1,7 @@
 #include "robdvt/loop/controller_config.h"
 
+#include <algorithm>
+
 #include "robdvt/core/yaml_fields.h"
 
 namespace robdvt {
@@ -58,6 +60,12 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   config.contact.nullspace_damping = criticalDamping(
       Vector7d(config.contact.nullspace_stiffness), kDampingRatio);
   config.approach_speed = contact.number("approach_speed", 0.015, 0.001, 0.05);
+  const std::string landing_law = contact.text("landing_law", landingLawName(config.landing_law));
+  const auto law = std::find_if(kLandingLaws.begin(), kLandingLaws.end(), [&](LandingLaw l) {
+    return landing_law == landingLawName(l);
+  });
+  if (law == kLandingLaws.end()) contact.fail("landing_law", "must be paper or spring_lead");
+  config.landing_law = *law;
   config.settle_error = contact.number("settle_error", 0.3, 0.01, 5.0);
   config.settle_time = contact.number("settle_time", 0.5, 0.0, 10.0);
   contact.rejectUnknown();

@@ -26,6 +26,17 @@ std::string loadError(const std::string& yaml) {
   return "";
 }
 
+TEST(ControllerConfig, TheLandingLawIsSelectedByNameAndTheShippedOneIsTheDefault) {
+  EXPECT_EQ(loadControllerConfig("config/controller.yaml").landing_law,
+            defaultControllerConfig().landing_law);
+  EXPECT_EQ(defaultControllerConfig().landing_law, LandingLaw::kSpringLead);
+  EXPECT_EQ(loadError("contact: {landing_law: paper}"), "");
+  EXPECT_EQ(loadError("contact: {landing_law: spring_lead}"), "");
+  const std::string bad = loadError("contact: {landing_law: eq5}");
+  EXPECT_NE(bad.find("contact.landing_law"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("paper or spring_lead"), std::string::npos) << bad;
+}
+
 TEST(ControllerConfig, TheShippedVirtualFixtureIsTheDefaultsAndTheAuthorsValues) {
   const InteractParams shipped = loadControllerConfig("config/controller.yaml").interact;
   const InteractParams defaults = defaultControllerConfig().interact;

@@ -114,5 +114,35 @@ TEST(ForceLaw, BlendsTheApproachVelocityWithAlphaAsEq5) {
   EXPECT_DOUBLE_EQ(blendedForceVelocity(0.25, -0.01, 0.015), 0.25 * -0.01 + 0.75 * 0.015);
 }
 
+TEST(LandingLaw, SpringLeadPutsAStalledReferenceWhereTheSpringHoldsTheMeasuredForce) {
+  // K_z = 1200 N/m holds 5.2 N with the reference 5.2 / 1200 = 4.333 mm deeper than the probe.
+  const double k_z = 1200.0;
+  const double f_d = 6.0, f_low = 1.0;
+  const double probe = 0.0100;  // m along n_z below the path point
+  const double z_f = 0.0130;    // the reference only 3 mm ahead: the spring holds 3.6 N
+  // Stalled (0.5 mm/s while the law asks 12 mm/s), 5.2 N: the reference jumps to 14.333 mm.
+  EXPECT_NEAR(springLeadDepth(z_f, probe, 0.0005, 0.012, 5.2, f_d, f_low, k_z), 0.0100 + 5.2 / 1200.0,
+              1e-15);
+  EXPECT_NEAR(springLeadDepth(z_f, probe, 0.0005, 0.012, 5.2, f_d, f_low, k_z) - probe, 0.0043333,
+              1e-7);
+  // Already further ahead than that: unchanged (it never moves the reference out).
+  EXPECT_EQ(springLeadDepth(0.0150, probe, 0.0005, 0.012, 5.2, f_d, f_low, k_z), 0.0150);
+  // Coasting in faster than the law asks (the law brakes it): unchanged.
+  EXPECT_EQ(springLeadDepth(z_f, probe, 0.015, 0.012, 5.2, f_d, f_low, k_z), z_f);
+  EXPECT_EQ(springLeadDepth(z_f, probe, 0.012, 0.012, 5.2, f_d, f_low, k_z), z_f);
+  // At or above f_d, or not in contact (below f_low): the paper's z_f.
+  EXPECT_EQ(springLeadDepth(z_f, probe, 0.0, 0.012, 6.0, f_d, f_low, k_z), z_f);
+  EXPECT_EQ(springLeadDepth(z_f, probe, 0.0, 0.012, 6.5, f_d, f_low, k_z), z_f);
+  EXPECT_EQ(springLeadDepth(z_f, probe, 0.0, 0.012, 0.99, f_d, f_low, k_z), z_f);
+  // Just in contact: f_low counts.
+  EXPECT_NEAR(springLeadDepth(probe, probe, 0.0, 0.012, 1.0, f_d, f_low, k_z), probe + 1.0 / 1200.0,
+              1e-15);
+}
+
+TEST(LandingLaw, NamesAreTheConfigValues) {
+  EXPECT_STREQ(landingLawName(LandingLaw::kPaper), "paper");
+  EXPECT_STREQ(landingLawName(LandingLaw::kSpringLead), "spring_lead");
+}
+
 }  // namespace
 }  // namespace robdvt

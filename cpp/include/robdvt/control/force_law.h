@@ -106,4 +106,31 @@ inline double blendedForceVelocity(double alpha, double v_prime, double v_approa
   return alpha * v_prime + (1.0 - alpha) * v_approach;
 }
 
+// How a velocity-type force law lands (config contact.landing_law).
+//   kPaper       Eq. 4–5 alone: the reference depth z_f moves at v_f.
+//   kSpringLead  Eq. 4–5 and, while landing, the spring-lead correction (springLeadDepth). On the
+//                non-ideal plant with the paper's law alone, the arm's momentum and the damping,
+//                not the Cartesian spring, carry the force up to 5.2 of 6 N; when the probe
+//                stops the spring is ~1.5 N short of the force, and the unmodelled joint
+//                friction holds the arm until v_f (12 mm/s there) has wound it up: a 0.1 s
+//                stall, and another at e_f ≈ −0.2 N where v_f is 2 mm/s.
+enum class LandingLaw { kPaper, kSpringLead };
+
+inline constexpr std::array<LandingLaw, 2> kLandingLaws{LandingLaw::kPaper, LandingLaw::kSpringLead};
+
+const char* landingLawName(LandingLaw law);
+
+// The spring-lead correction of the reference depth z_f (m along n_z, deeper = larger). The
+// Cartesian spring of stiffness k_z (N/m) along n_z alone holds the measured force f (N) with
+// the reference f / k_z deeper than the probe (depth probe_depth, m, same axis and origin).
+// While the probe is in contact and short of the target (f_low ≤ f < f_d, N) and moves in
+// slower than the law asks (probe_speed < v_f, m/s along n_z), returns
+// max(z_f, probe_depth + f / k_z): a stalled probe gets at once the spring that holds the force
+// it already presses with, instead of waiting for v_f to wind it up. Otherwise returns z_f: a
+// probe moving in faster than v_f (coasting on its momentum) is braked by the law as in the
+// paper, and once f ≥ f_d the paper's law acts alone. It never moves the reference out and never
+// asks the spring for more than the measured force. Pure, real-time safe.
+double springLeadDepth(double z_f, double probe_depth, double probe_speed, double v_f, double f,
+                       double f_d, double f_low, double k_z);
+
 }  // namespace robdvt

@@ -80,6 +80,7 @@ struct ControllerConfig {
   ForceLawParams force_law;                // Eq. 2–3 and the baselines' parameters
   ContactFilterParams contact_filter;      // Eq. 4
   double approach_speed = 0.015;           // v_0 of Eq. 5, m/s
+  LandingLaw landing_law = LandingLaw::kSpringLead;  // how LAND lands (force_law.h)
   double impedance_axis_stiffness = 100.0; // impedance baseline: N/m along z_P
   double impedance_offset = 0.006;         // impedance baseline: path pushed into the skin, m
   double settle_error = 0.3;               // LAND is done once |e_f| < settle_error (N) ...

@@ -36,6 +36,7 @@ void ContactApproach::start(const PathPlan& plan, double s, double f_d, const Mo
   if (contact_.engaged() && std::abs(contact_.s() - s) * plan.path.pathLength() <= a.engage_lateral) {
     s_ = contact_.s();  // a LAND re-issued in contact: carry on where the law is
     contact_.setTargetForce(f_d);
+    contact_.setLanding(true);
     phase_ = in.contact.touching ? ModePhase::kInContact : ModePhase::kLanding;
     return;
   }
@@ -91,6 +92,7 @@ bool ContactApproach::inContactPhase() const {
 
 void ContactApproach::engage(const PathPlan& plan, const ModeInputs& in) {
   contact_.engage(plan, s_, f_d_, in);
+  contact_.setLanding(true);
   phase_ = in.contact.touching ? ModePhase::kInContact : ModePhase::kLanding;
 }
 
@@ -104,6 +106,7 @@ void ContactApproach::updateSettled(const ModeInputs& in) {
     settled_since_ = in.context.t;
   } else if (in.context.t - settled_since_ >= config_.settle_time) {
     settled_ = true;
+    contact_.setLanding(false);
   }
 }
 

@@ -48,6 +48,7 @@ void ContactController::engage(const PathPlan& plan, double s, double f_d, const
   f_d_target_ = f_d;
   f_d_ = in.contact.touching ? in.contact.f : f_d;
   engaged_ = true;
+  landing_ = false;
 }
 
 Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate,
@@ -90,6 +91,13 @@ Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate
     v_f_ = blendedForceVelocity(alpha, force_law_.velocity(e_f_), config_.approach_speed);
   }
   z_f_ += v_f_ * dt;
+  if (landing_ && config_.landing_law == LandingLaw::kSpringLead &&
+      !isImpedanceController(force_law_.type())) {
+    const double probe_depth = n_z.dot(in.kinematics.pose.position - sample.position);
+    const double probe_speed = n_z.dot(in.kinematics.twist.head<3>());
+    z_f_ = springLeadDepth(z_f_, probe_depth, probe_speed, v_f_, in.contact.f, f_d_,
+                           config_.contact_filter.f_low, gains.stiffness[2]);
+  }
 
   // Continuity offsets from engage(), removed at bounded speeds.
   const double elapsed = in.context.t - t_engaged_;

@@ -6,7 +6,7 @@
 // origin) so that the probe's rotation along the path does not swing it: 0.5 m from the origin,
 // 1° of n_z would move an absolute n_z·x by 9 mm. The damping acts on ẋ − ẋ_d (ẋ_d = F_p'(s)·ṡ +
 // n_z v_f, the motion of x_d), not on ẋ as in Eq. 1, so that sweeping does not lag the path by
-// D·v_s/K (0.7 mm at 15 mm/s). Measured on the default phantom (land at 6 N): with the n_z
+// D·v_s/K (0.7 mm at 15 mm/s). Measured on the default phantom (land at 6 N, paper landing law): with the n_z
 // term, no overshoot and 0.42 s settling; damping ẋ along n_z as in Eq. 1 gave 0.25 N overshoot
 // and 0.47 s.
 //
@@ -15,6 +15,8 @@
 // probe's own and decay to zero at offset_speed / offset_angular_speed, α starts at the filter's
 // steady state for the current force and f_d ramps to its target at max_force_rate when the probe
 // is already pressing. A fresh landing from the hover pose is therefore exactly the paper's law.
+// While landing (setLanding), config contact.landing_law decides whether the spring-lead correction
+// (force_law.h, springLeadDepth) applies to z_f on top of Eq. 5.
 // The null space follows the plan's posture at s with the contact null-space stiffness, plus the
 // joint-limit avoidance. Real-time safe.
 #pragma once
@@ -36,6 +38,8 @@ class ContactController {
   bool engaged() const { return engaged_; }
 
   void setTargetForce(double f_d) { f_d_target_ = f_d; }
+  // LAND lands (until settled): config landing_law applies. engage() clears it.
+  void setLanding(bool landing) { landing_ = landing; }
   // f_d has reached its target (no ramp in progress).
   bool forceRampDone() const { return f_d_ == f_d_target_; }
 
@@ -58,6 +62,7 @@ class ContactController {
   ForceLaw force_law_;
   ContactEstablishmentFilter contact_filter_;
   bool engaged_ = false;
+  bool landing_ = false;
   double s_ = 0.0;
   double z_f_ = 0.0;           // m, desired depth along n_z below the path point F_p(s)
   double z_f_engaged_ = 0.0;
