@@ -60,9 +60,9 @@ bool ControlLoop::pedalPressed(double t) const {
 }
 
 bool ControlLoop::aheadOfCommander() const {
-  return machine_.watchesCommander() && commander_present_.load(std::memory_order_acquire) &&
-         robot_.state().time - commander_heard_time_.load(std::memory_order_relaxed) >
-             0.5 * commander_timeout_;
+  if (!commander_present_.load(std::memory_order_acquire)) return false;
+  const double heard = commander_heard_time_.load(std::memory_order_relaxed);
+  return heard != abandoned_heartbeat_ && robot_.state().time - heard > 0.5 * commander_timeout_;
 }
 
 void ControlLoop::tick() {
@@ -156,8 +156,11 @@ void ControlLoop::run(double duration, Pacing pacing, const std::atomic<bool>& s
         std::this_thread::sleep_for(std::chrono::microseconds(200));
       }
       const Clock::time_point wait_start = Clock::now();
-      while (aheadOfCommander() && !stop.load(std::memory_order_relaxed) &&
-             std::chrono::duration<double>(Clock::now() - wait_start).count() < kFastCommanderGrace) {
+      while (aheadOfCommander() && !stop.load(std::memory_order_relaxed)) {
+        if (std::chrono::duration<double>(Clock::now() - wait_start).count() >= kFastCommanderGrace) {
+          abandoned_heartbeat_ = commander_heard_time_.load(std::memory_order_relaxed);
+          break;
+        }
         std::this_thread::sleep_for(std::chrono::microseconds(100));
       }
       while (pacing_gate_ != nullptr && pacing_gate_->holds(robot_.state().time) &&

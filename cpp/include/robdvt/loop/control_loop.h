@@ -7,10 +7,13 @@
 // counted late (with the worst lateness) and the schedule re-anchors to now, so an overrun never
 // causes a burst of catch-up ticks; kFast runs the
 // simulation in lockstep as fast as it can, pausing between ticks (never inside one) while an
-// attached output queue is more than half full, so recordings are never lost, and while a mode
-// that watches the commander is more than half a commander_timeout of robot time ahead of the
-// owner's last heartbeat (up to kFastCommanderGrace of wall clock), so that the robot-time
-// watchdog measures a silent commander, not a fast simulation, and while an attached
+// attached output queue is more than half full, so recordings are never lost, and while it is
+// more than half a commander_timeout of robot time ahead of the commander's last heartbeat, in
+// every mode (the owner's hold on the controller lapses after commander_timeout of robot time in
+// any mode, the watchdog's in the contact modes), so that both measure a silent commander, not a
+// fast simulation; that wait lasts at most kFastCommanderGrace of wall clock per silence, after
+// which the loop runs on until the commander is heard again (a dead commander is detected), and
+// while an attached
 // FastPacingGate holds (a simulated input, such as the simulated clinician's hand, that answers
 // the robot's state in lockstep).
 #pragma once
@@ -18,6 +21,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 
 #include "robdvt/control/safety_filter.h"
@@ -136,6 +140,9 @@ class ControlLoop {
   double pedal_timeout_ = 0.3;  // s of robot time
   std::atomic<bool> pedal_pressed_{false};
   std::atomic<double> pedal_heard_time_{0.0};
+  // The commander heartbeat kFast waited kFastCommanderGrace for in vain (robot time, s; NaN:
+  // none): the loop does not wait for that silence again.
+  double abandoned_heartbeat_ = std::numeric_limits<double>::quiet_NaN();
   const FastPacingGate* pacing_gate_ = nullptr;
   std::array<std::unique_ptr<SampleQueue>, kMaxOutputs> outputs_;
   int output_count_ = 0;

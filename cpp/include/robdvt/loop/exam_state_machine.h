@@ -65,8 +65,6 @@ class ExamStateMachine {
   const ControllerStatus& status() const { return status_; }
   // True in the modes that keep a path plan in use (a new one waits until they end).
   bool usesPath() const { return active_->usesPath(); }
-  // True while the commander's heartbeat is watched.
-  bool watchesCommander() const { return active_->watchesCommander(); }
 
  private:
   ContactReading readContact(const RobotState& state, const TickKinematics& kinematics) const;
