@@ -41,14 +41,15 @@ def test_holm_rejects_in_order_and_stops_at_the_first_failure():
 
 
 def record(label, force, speed, phantom, seed, error, *, outcome="completed", overshoot=0.1,
-           settling=0.3):
+           settling=0.3, law=controllers.DEFAULT_LANDING_LAW):
     return {"run": {"label": label, "force": force, "speed": speed, "phantom": phantom,
-                    "seed": seed},
+                    "seed": seed, "landing_law": law},
             "outcome": outcome, "fault": None if outcome == "completed" else {"message": "x"},
             "sweep": None if outcome != "completed" else
             {"true_force_error_mean_n": error, "force_error_mean_n": error,
              "force_error_max_n": 5 * error, "true_force_error_max_n": 5 * error},
-            "landing": {"overshoot_n": overshoot, "settling_time_s": settling}}
+            "landing": {"overshoot_n": overshoot, "settling_time_s": settling,
+                        "true_overshoot_n": overshoot}}
 
 
 def test_paired_differences_find_a_constant_offset_and_ignore_noise():
@@ -108,7 +109,14 @@ def test_target_cell_verdict_uses_every_seed():
 def test_sensor_seeds_are_phantom_variants_that_differ_in_noise_seed_only(tmp_path):
     phantoms = [("default", controllers.DEFAULT_PHANTOM)]
     runs = controllers.grid_runs(phantoms, seeds=2, directory=tmp_path)
-    assert len(runs) == len(CONTROLLERS) * len(FORCES) * len(SPEEDS) * 2 + controllers.TARGET_SEEDS - 2
+    # The grid, the target cell's other seeds and the paper's landing: every force at
+    # LANDING_SPEED with 2 seeds, the target force with all TARGET_SEEDS.
+    paper = [r for r in runs if r.landing_law == "paper"]
+    assert len(runs) == (len(CONTROLLERS) * len(FORCES) * len(SPEEDS) * 2 + controllers.TARGET_SEEDS - 2
+                         + len(paper))
+    assert len(paper) == 2 * (len(FORCES) - 1) + controllers.TARGET_SEEDS
+    assert all(r.label == "proposed" and r.speed == controllers.LANDING_SPEED for r in paper)
+    assert len({r.key() for r in runs}) == len(runs)
     base = _core.load_phantom_spec(str(controllers.DEFAULT_PHANTOM))
     files = {}
     for run in runs:
@@ -119,6 +127,36 @@ def test_sensor_seeds_are_phantom_variants_that_differ_in_noise_seed_only(tmp_pa
         files.setdefault(run.seed, set()).add(run.phantom_path)
     assert sorted(files) == list(range(controllers.TARGET_SEEDS))
     assert all(len(paths) == 1 for paths in files.values())  # one file per seed, shared by cells
+
+
+def test_landing_laws_are_compared_over_the_runs_both_completed_or_faulted():
+    records = []
+    for seed in range(3):
+        records.append(record("proposed", 6.0, 0.015, "default", seed, 0.1, settling=0.15 + 0.01 * seed))
+        records.append(record("proposed", 6.0, 0.015, "default", seed, 0.1, settling=0.40 + 0.01 * seed,
+                              law="paper", outcome="faulted" if seed == 2 else "completed"))
+    records.append(record("proposed", 6.0, 0.015, "default", 3, 0.1, settling=9.0))  # no paper pair
+    comparison = controllers.landing_law_comparison(records, seeds=4)["6"]
+    assert comparison["runs_per_law"] == 3
+    mine, paper = comparison["laws"]["spring_lead"]["all"], comparison["laws"]["paper"]["all"]
+    assert mine["settling_time_s"] == {"median": pytest.approx(0.16), "min": pytest.approx(0.15),
+                                       "max": pytest.approx(0.17), "n": 3}
+    assert paper["settling_time_s"]["n"] == 2 and paper["settling_time_s"]["max"] == pytest.approx(0.41)
+    assert len(paper["faults"]) == 1 and paper["faults"][0].startswith("default seed 2")
+    verdicts = {law: target_distribution(records, law) for law in controllers.LANDING_LAWS}
+    assert len(verdicts["spring_lead"]["per_seed"]) == 4 and len(verdicts["paper"]["per_seed"]) == 3
+
+
+def test_the_paper_landing_config_differs_from_the_shipped_one_in_that_field_only(tmp_path):
+    import yaml
+
+    assert controllers.landing_config(controllers.DEFAULT_LANDING_LAW, tmp_path) is None
+    shipped = yaml.safe_load(controllers.CONFIG.read_text())
+    assert shipped["contact"]["landing_law"] == controllers.DEFAULT_LANDING_LAW
+    written = yaml.safe_load(controllers.landing_config("paper", tmp_path).read_text())
+    assert written["contact"].pop("landing_law") == "paper"
+    shipped["contact"].pop("landing_law")
+    assert written == shipped
 
 
 LAPSE = {"kind": "CommandRejected", "message": "controller rejected MOVE (command 1): heartbeat "

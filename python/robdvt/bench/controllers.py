@@ -10,7 +10,10 @@ skipped (and listed) — each run with every one of `--seeds` sensor seeds: a va
 phantom file that differs only in sensors.noise_seed (the simulated robot's noise and F/T drift
 stream; the patient is the same), written beside it, so a run's phantom file describes it
 fully; plus TARGET_SEEDS seeds of the target cell (proposed, 6 N, 15 mm/s,
-default phantom). Each run is the real controller process doing `robdvt sweep` (hover, tare,
+default phantom). Every run lands with the shipped config's landing law (contact.landing_law,
+spring_lead); the proposed law also lands with the paper's (Eq. 4–5 alone) at every force at
+LANDING_SPEED on every phantom and seed, and in the target cell's TARGET_SEEDS seeds, with a
+copy of config/controller.yaml that differs only in that field. Each run is the real controller process doing `robdvt sweep` (hover, tare,
 land, sweep, retract; run_sweep) in the private network namespace; `--jobs` runs at a time, each
 on its own LCM port. Every finished run's metrics are kept in WORK/runs/, so an interrupted
 benchmark started again with the same WORK resumes where it stopped.
@@ -21,9 +24,11 @@ against the true tissue force (what the patient felt); for every baseline, the p
 to the proposed law (same phantom, seed and cell) with its 95 % CI and whether it is significant
 after Holm's correction over all the comparisons of that metric; landing overshoot and settling
 time per controller; the target cell's distribution over seeds; violins of the true error.
+The landing laws are compared on the proposed law's runs they share (median and range of
+settling, overshoot and max |e_f| per force), and the target cell's verdict is given for each.
 A faulted run counts as a fault (listed), not as a number. A run whose commander fell silent
-(the controller dropped this process's ownership or its watchdog fired: a starved Python process
-on a busy machine, as --fast pauses the simulation for the commander only in contact) is run
+(the controller dropped this process's ownership or its watchdog fired: a Python process starved
+for longer than the --fast loop's kFastCommanderGrace of 2 s wall clock) is run
 again, up to RUN_ATTEMPTS times in all; every record keeps its attempts and the summary counts
 the runs that needed more than one.
 """
@@ -65,6 +70,10 @@ NOISE_SEED_BASE = 70_000             # + sensor seed k: the variant's sensors.no
 TARGET = (PROPOSED, 6.0, 0.015)      # the paper's real-robot figures: max |e_f| ≤ 0.6 N,
 TARGET_SEEDS = 10                    # overshoot ≤ 0.5 N, settling ≤ 0.35 s
 TARGET_LIMITS = {"force_error_max_n": 0.6, "overshoot_n": 0.5, "settling_time_s": 0.35}
+CONFIG = REPO_ROOT / "config" / "controller.yaml"
+LANDING_LAWS = ("spring_lead", "paper")   # the shipped config's first
+DEFAULT_LANDING_LAW = LANDING_LAWS[0]
+LANDING_SPEED = 0.015                # m/s: the cells in which the proposed law lands both ways
 UNET_RECORD = REPO_ROOT / "models" / "segmentation" / "unet.json"
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 LCM_BASE_PORT = 7700                 # run k of the pool talks on udpm port LCM_BASE_PORT + k
@@ -87,10 +96,16 @@ class Run:
     force: float
     speed: float
     seed: int             # sensor seed k: sensors.noise_seed = NOISE_SEED_BASE + k
+    landing_law: str = DEFAULT_LANDING_LAW   # config contact.landing_law
 
     def key(self) -> str:
+        law = "" if self.landing_law == DEFAULT_LANDING_LAW else f"_{self.landing_law}-landing"
         return (f"{self.phantom}/{self.label.replace(' ', '_').replace('=', '')}_"
-                f"{self.force:g}N_{self.speed * 1e3:g}mms_seed{self.seed}")
+                f"{self.force:g}N_{self.speed * 1e3:g}mms_seed{self.seed}{law}")
+
+
+def landing_law_of(record: dict) -> str:
+    return record["run"].get("landing_law", DEFAULT_LANDING_LAW)
 
 
 # ------------------------------------------------------------------ phantoms
@@ -147,7 +162,8 @@ def noise_variant(phantom_path: Path, name: str, seed: int, directory: Path) -> 
 
 
 def grid_runs(phantoms: list[tuple[str, Path]], seeds: int, directory: Path) -> list[Run]:
-    """Every run of the grid and of the target cell, its phantom variants written to DIRECTORY."""
+    """Every run of the grid, of the target cell and of the landing-law comparison, its phantom
+    variants written to DIRECTORY."""
     directory.mkdir(parents=True, exist_ok=True)
     label, force, speed = TARGET
     target_seeds = max(seeds, TARGET_SEEDS)
@@ -162,6 +178,12 @@ def grid_runs(phantoms: list[tuple[str, Path]], seeds: int, directory: Path) -> 
     _, controller, gain = next(c for c in CONTROLLERS if c[0] == label)
     runs += [Run("default", variants["default", seed], label, controller, gain, force, speed, seed)
              for seed in range(seeds, target_seeds)]
+    for law in LANDING_LAWS[1:]:
+        runs += [Run(name, variants[name, seed], label, controller, gain, landing_force,
+                     LANDING_SPEED, seed, law)
+                 for name, _ in phantoms for landing_force in FORCES
+                 for seed in range(target_seeds if name == "default" and landing_force == force
+                                   else seeds)]
     return runs
 
 
@@ -200,12 +222,26 @@ def run_one(run: Run, results: Path) -> dict:
     return record
 
 
+def landing_config(law: str, directory: Path) -> Path | None:
+    """config/controller.yaml with contact.landing_law = law, written to DIRECTORY (None: the
+    shipped file, whose law is DEFAULT_LANDING_LAW)."""
+    if law == DEFAULT_LANDING_LAW:
+        return None
+    config = yaml.safe_load(CONFIG.read_text())
+    config["contact"]["landing_law"] = law
+    path = directory / f"controller_{law}_landing.yaml"
+    path.write_text(yaml.safe_dump(config, sort_keys=False))
+    return path
+
+
 def attempt_run(run: Run) -> dict:
     scratch = Path(tempfile.mkdtemp(prefix="robdvt-bench-"))
     try:
         metrics = run_sweep(Path(run.phantom_path), oracle_path_model(Path(run.phantom_path)),
                             SweepSettings(run.force, run.speed, run.controller, run.gain),
-                            scratch, quiet=True, lcm_url=_worker_url, plot=False)
+                            scratch / "run", quiet=True,
+                            config=landing_config(run.landing_law, scratch),
+                            lcm_url=_worker_url, plot=False)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     errors = np.asarray(metrics.pop("abs_true_force_errors_n"))
@@ -263,10 +299,11 @@ def completed(records: list[dict]) -> list[dict]:
 
 
 def cell_records(records: list[dict], label: str, force: float, speed: float,
-                 phantom: str | None = None, seeds: int | None = None) -> list[dict]:
+                 phantom: str | None = None, seeds: int | None = None,
+                 law: str = DEFAULT_LANDING_LAW) -> list[dict]:
     return [r for r in records
             if r["run"]["label"] == label and r["run"]["force"] == force
-            and r["run"]["speed"] == speed
+            and r["run"]["speed"] == speed and landing_law_of(r) == law
             and (phantom is None or r["run"]["phantom"] == phantom)
             and (seeds is None or r["run"]["seed"] < seeds)]
 
@@ -317,7 +354,8 @@ def summarise(records: list[dict], seeds: int, phantoms: list[str]) -> dict:
                 })
     landing = {}
     for label, _, _ in CONTROLLERS:
-        done = completed([r for r in records if r["run"]["label"] == label and r["run"]["seed"] < seeds])
+        done = completed([r for r in records if r["run"]["label"] == label and r["run"]["seed"] < seeds
+                          and landing_law_of(r) == DEFAULT_LANDING_LAW])
         landing[label] = {
             m: mean_ci([r["landing"][m] for r in done if r["landing"][m] is not None])
             for m in ("overshoot_n", "true_overshoot_n", "settling_time_s", "true_settling_time_s")}
@@ -330,6 +368,8 @@ def summarise(records: list[dict], seeds: int, phantoms: list[str]) -> dict:
         "paired_vs_proposed": {m: paired_differences(records, m, seeds)
                                for m in ("true_force_error_mean_n", "force_error_mean_n")},
         "target": target_distribution(records),
+        "target_by_landing_law": {law: target_distribution(records, law) for law in LANDING_LAWS},
+        "landing_laws": landing_law_comparison(records, seeds),
         "tick_compute_us": {
             "p99_max": max(r["controller_summary"]["tick_compute_us"]["p99"] for r in records),
             "p99_median": float(np.median([r["controller_summary"]["tick_compute_us"]["p99"]
@@ -339,11 +379,54 @@ def summarise(records: list[dict], seeds: int, phantoms: list[str]) -> dict:
     }
 
 
-def target_distribution(records: list[dict]) -> dict:
-    """The target cell on the default phantom over all its seeds: each figure per seed and
-    whether every seed meets TARGET_LIMITS."""
+def spread(values: list[float]) -> dict:
+    """Median, min and max (None without values) and how many."""
+    if not values:
+        return {"median": None, "min": None, "max": None, "n": 0}
+    return {"median": float(np.median(values)), "min": float(min(values)),
+            "max": float(max(values)), "n": len(values)}
+
+
+LANDING_FIGURES = (("settling_time_s", "landing"), ("overshoot_n", "landing"),
+                   ("true_overshoot_n", "landing"), ("force_error_max_n", "sweep"))
+
+
+def _landing_figures(runs: dict[tuple[str, int], dict], keys: list[tuple[str, int]]) -> dict:
+    done = completed([runs[k] for k in keys])
+    result = {name: spread([r[part][name] for r in done if r[part][name] is not None])
+              for name, part in LANDING_FIGURES}
+    result["faults"] = [f"{k[0]} seed {k[1]}: {runs[k]['fault']['message']}"
+                        for k in keys if runs[k]["outcome"] != "completed"]
+    result["never_settled"] = sum(r["landing"]["settling_time_s"] is None for r in done)
+    return result
+
+
+def landing_law_comparison(records: list[dict], seeds: int) -> dict:
+    """The proposed law's landings per landing law and force at LANDING_SPEED, over the
+    (phantom, seed) pairs that every law ran (seed < seeds, so that the target cell's extra
+    seeds do not weigh the default phantom): spread of each figure over the completed runs,
+    faults and landings that never settled; and the same on each phantom alone."""
+    comparison = {}
+    for force in FORCES:
+        by_law = {law: {(r["run"]["phantom"], r["run"]["seed"]): r
+                        for r in cell_records(records, PROPOSED, force, LANDING_SPEED, seeds=seeds,
+                                              law=law)}
+                  for law in LANDING_LAWS}
+        shared = sorted(set.intersection(*(set(runs) for runs in by_law.values())))
+        phantom_names = sorted({phantom for phantom, _ in shared})
+        entry = {law: {"all": _landing_figures(runs, shared),
+                       "phantoms": {p: _landing_figures(runs, [k for k in shared if k[0] == p])
+                                    for p in phantom_names}}
+                 for law, runs in by_law.items()}
+        comparison[f"{force:g}"] = {"runs_per_law": len(shared), "laws": entry}
+    return comparison
+
+
+def target_distribution(records: list[dict], law: str = DEFAULT_LANDING_LAW) -> dict:
+    """The target cell on the default phantom over all its seeds, landing with `law`: each
+    figure per seed and whether every seed meets TARGET_LIMITS."""
     label, force, speed = TARGET
-    runs = sorted(cell_records(records, label, force, speed, phantom="default"),
+    runs = sorted(cell_records(records, label, force, speed, phantom="default", law=law),
                   key=lambda r: r["run"]["seed"])
     per_seed = [{
         "seed": r["run"]["seed"], "outcome": r["outcome"],
@@ -359,7 +442,8 @@ def target_distribution(records: list[dict]) -> dict:
                     "min": min((v for v in values if v is not None), default=None),
                     "median": float(np.median([v for v in values if v is not None])) if values else None,
                     "max": max((v for v in values if v is not None), default=None)}
-    return {"cell": {"controller": label, "f_d": force, "v": speed, "phantom": "default"},
+    return {"cell": {"controller": label, "f_d": force, "v": speed, "phantom": "default",
+                     "landing_law": law},
             "per_seed": per_seed, "limits": met}
 
 
@@ -431,6 +515,58 @@ def significance_text(summary: dict, metric: str) -> str:
     return "\n".join(lines)
 
 
+def _spread(value: dict, digits: int) -> str:
+    if value["median"] is None:
+        return "–"
+    return f"{value['median']:.{digits}f} ({value['min']:.{digits}f}–{value['max']:.{digits}f})"
+
+
+def landing_law_table(summary: dict) -> str:
+    """Markdown: the proposed law's landings per landing law and force, median (range)."""
+    lines = [("| f_d | landing law | runs | settling (s), F/T | overshoot (N), F/T | "
+              "overshoot (N), true | max \\|e_f\\| sweep, F/T (N) | never settled | faults |"),
+             "|---|---|---|---|---|---|---|---|---|"]
+    for force, entry in summary["landing_laws"].items():
+        for law in LANDING_LAWS:
+            figures = entry["laws"][law]["all"]
+            lines.append(f"| {force} N | {law} | {entry['runs_per_law']} | "
+                         f"{_spread(figures['settling_time_s'], 3)} | "
+                         f"{_spread(figures['overshoot_n'], 2)} | "
+                         f"{_spread(figures['true_overshoot_n'], 2)} | "
+                         f"{_spread(figures['force_error_max_n'], 3)} | "
+                         f"{figures['never_settled']} | {len(figures['faults'])} |")
+    return "\n".join(lines)
+
+
+def target_table(summary: dict) -> str:
+    """Markdown: the target cell per seed, both landing laws side by side."""
+    laws = summary["target_by_landing_law"]
+    per_seed = {law: {s["seed"]: s for s in laws[law]["per_seed"]} for law in LANDING_LAWS}
+    header = "| seed | " + " | ".join(
+        f"{law}: outcome | max \\|e_f\\| F/T (N) | overshoot (N) | settling (s)" for law in LANDING_LAWS)
+    lines = [header + " |", "|---|" + "---|" * (4 * len(LANDING_LAWS))]
+
+    def number(value: float | None, digits: int) -> str:
+        return "–" if value is None else f"{value:.{digits}f}"
+
+    for seed in sorted(set().union(*(set(p) for p in per_seed.values()))):
+        cells = []
+        for law in LANDING_LAWS:
+            row = per_seed[law].get(seed)
+            cells += (["not run"] + ["–"] * 3 if row is None else
+                      [row["outcome"], number(row["force_error_max_n"], 3),
+                       number(row["overshoot_n"], 3), number(row["settling_time_s"], 3)])
+        lines.append(f"| {seed} | " + " | ".join(cells) + " |")
+    for law in LANDING_LAWS:
+        verdicts = []
+        for key, limit in laws[law]["limits"].items():
+            met = "met by every seed" if limit["met_by_every_seed"] else "**not met**"
+            verdicts.append(f"{key} ≤ {limit['limit']:g}: {met} (median {number(limit['median'], 3)}, "
+                            f"{number(limit['min'], 3)}–{number(limit['max'], 3)})")
+        lines.append(f"\n{law}: " + "; ".join(verdicts))
+    return "\n".join(lines)
+
+
 def readme_text(summary: dict) -> str:
     return "\n\n".join([
         ("Mean |e_f| against the true tissue force (N), mean ± 95 % CI over "
@@ -447,6 +583,11 @@ def readme_text(summary: dict) -> str:
         landing_table(summary),
         "Paired differences (baseline − proposed, mean |e_f| true):",
         significance_text(summary, "true_force_error_mean_n"),
+        (f"Landing laws, proposed law at {LANDING_SPEED * 1e3:g} mm/s, median (range) over the "
+         "phantoms and seeds both ran:"),
+        landing_law_table(summary),
+        "The target cell (proposed, 6 N, 15 mm/s, default phantom) per seed:",
+        target_table(summary),
     ])
 
 
