@@ -184,7 +184,9 @@ def grid_runs(phantoms: list[tuple[str, Path]], seeds: int, directory: Path) -> 
                  for name, _ in phantoms for landing_force in FORCES
                  for seed in range(target_seeds if name == "default" and landing_force == force
                                    else seeds)]
-    return runs
+    # Phantom by phantom (the default first): a benchmark cut short has whole phantoms.
+    order = {name: k for k, (name, _) in enumerate(phantoms)}
+    return sorted(runs, key=lambda run: order[run.phantom])
 
 
 # ------------------------------------------------------------------ running
