@@ -85,6 +85,33 @@ std::optional<double> ContactApproach::takeOver(const PathPlan& plan, double f_d
   return nearest.s;
 }
 
+std::optional<double> ContactApproach::takeOverOrStart(const PathPlan& plan, double s_start,
+                                                       double f_d, const ModeInputs& in) {
+  const std::optional<double> taken_over = takeOver(plan, f_d, in);
+  handing_over_ = !taken_over;
+  if (taken_over) {
+    phase_ = ModePhase::kInContact;
+  } else {
+    start(plan, s_start, f_d, in);
+  }
+  return taken_over;
+}
+
+ContactApproach::HandOverTick ContactApproach::runHandOver(const PathPlan& plan,
+                                                           const ModeInputs& in,
+                                                           ControllerStatus& status,
+                                                           ModeRequest& request) {
+  HandOverTick tick;
+  tick.torque = run(plan, in, status, request);
+  status.phase = phase_;
+  status.motion_done = false;
+  if (settled_) {
+    handing_over_ = false;
+    tick.ready_at = s_;
+  }
+  return tick;
+}
+
 bool ContactApproach::inContactPhase() const {
   return phase_ == ModePhase::kLiftOff || phase_ == ModePhase::kLanding ||
          phase_ == ModePhase::kInContact;

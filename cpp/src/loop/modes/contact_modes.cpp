@@ -31,15 +31,9 @@ void SweepMode::enter(const PathPlan& plan, double s_start, double s_end, double
   probe_speed_ = 0.0;
   done_ = false;
   reached_start_ = false;
-  const std::optional<double> taken_over = approach_.takeOver(plan, f_d, in);
-  approaching_ = !taken_over;
-  if (taken_over) {
-    s_ = *taken_over;
-  } else {
-    approach_.start(plan, s_start_, f_d, in);
-    s_ = s_start_;
-  }
-  status.phase = approaching_ ? approach_.phase() : ModePhase::kSweeping;
+  const std::optional<double> taken_over = approach_.takeOverOrStart(plan, s_start_, f_d, in);
+  s_ = taken_over.value_or(s_start_);
+  status.phase = taken_over ? ModePhase::kSweeping : approach_.phase();
   status.s = s_;
   status.f_d = f_d;
   status.motion_done = false;
@@ -47,15 +41,10 @@ void SweepMode::enter(const PathPlan& plan, double s_start, double s_end, double
 
 Vector7d SweepMode::run(const ModeInputs& in, ControllerStatus& status, ModeRequest& request) {
   const PathPlan& plan = *in.context.plan;
-  if (approaching_) {
-    const Vector7d torque = approach_.run(plan, in, status, request);
-    status.phase = approach_.phase();
-    status.motion_done = false;
-    if (approach_.settled()) {
-      approaching_ = false;
-      s_ = approach_.s();
-    }
-    return torque;
+  if (approach_.handingOver()) {
+    const ContactApproach::HandOverTick tick = approach_.runHandOver(plan, in, status, request);
+    if (tick.ready_at) s_ = *tick.ready_at;
+    return tick.torque;
   }
   // s moves to s_start first (if the probe was taken over elsewhere), then to s_end, at v_s or
   // slower where the plan's speed profile says so, speeding up and slowing down to a stop at the
@@ -90,8 +79,6 @@ Vector7d SweepMode::run(const ModeInputs& in, ControllerStatus& status, ModeRequ
   return torque;
 }
 
-bool SweepMode::inContactPhase() const {
-  return approaching_ ? approach_.inContactPhase() : true;
-}
+bool SweepMode::inContactPhase() const { return approach_.inContactPhase(); }
 
 }  // namespace robdvt

@@ -17,15 +17,10 @@ void InteractMode::enter(const PathPlan& plan, double s_start, double f_d, const
                          ControllerStatus& status) {
   const VirtualFixtureParams& limits = config_.interact.fixture;
   f_d_start_ = std::clamp(f_d, limits.f_min, limits.f_max);
-  const std::optional<double> taken_over = approach_.takeOver(plan, f_d_start_, in);
-  approaching_ = !taken_over;
-  if (taken_over) {
-    startFixture(*taken_over, in);
-  } else {
-    approach_.start(plan, s_start, f_d_start_, in);
-  }
-  status.phase = approaching_ ? approach_.phase() : ModePhase::kGuiding;
-  status.s = approaching_ ? s_start : fixture_.s();
+  const std::optional<double> taken_over = approach_.takeOverOrStart(plan, s_start, f_d_start_, in);
+  if (taken_over) startFixture(*taken_over, in);
+  status.phase = taken_over ? ModePhase::kGuiding : approach_.phase();
+  status.s = taken_over ? fixture_.s() : s_start;
   status.f_d = f_d_start_;
   status.motion_done = false;
 }
@@ -48,15 +43,10 @@ CartesianImpedanceGains InteractMode::gains(double t) const {
 
 Vector7d InteractMode::run(const ModeInputs& in, ControllerStatus& status, ModeRequest& request) {
   const PathPlan& plan = *in.context.plan;
-  if (approaching_) {
-    const Vector7d torque = approach_.run(plan, in, status, request);
-    status.phase = approach_.phase();
-    status.motion_done = false;
-    if (approach_.settled()) {
-      approaching_ = false;
-      startFixture(approach_.s(), in);
-    }
-    return torque;
+  if (approach_.handingOver()) {
+    const ContactApproach::HandOverTick tick = approach_.runHandOver(plan, in, status, request);
+    if (tick.ready_at) startFixture(*tick.ready_at, in);
+    return tick.torque;
   }
   const PathSample sample = plan.sample(fixture_.s());
   const Eigen::Vector3d tangent = sample.position_ds.normalized();
@@ -72,8 +62,6 @@ Vector7d InteractMode::run(const ModeInputs& in, ControllerStatus& status, ModeR
   return torque;
 }
 
-bool InteractMode::inContactPhase() const {
-  return approaching_ ? approach_.inContactPhase() : true;
-}
+bool InteractMode::inContactPhase() const { return approach_.inContactPhase(); }
 
 }  // namespace robdvt

@@ -11,7 +11,9 @@
 //   in contact  force control at fixed s; settled once |e_f| < settle_error for settle_time.
 // A probe already within the engage tolerances of the line above F_p(s) (or a contact controller
 // engaged at s, e.g. a LAND re-issued in contact) skips straight to landing / in contact, taken
-// over where it is (ContactController::engage). Real-time safe.
+// over where it is (ContactController::engage). A mode that moves s in contact (SWEEP, INTERACT)
+// enters through takeOverOrStart and runs runHandOver until the landing has settled, which
+// tells it once where to start from. Real-time safe.
 #pragma once
 
 #include <optional>
@@ -23,6 +25,13 @@ namespace robdvt {
 
 class ContactApproach {
  public:
+  // One tick of runHandOver: the approach's torque and, on the tick the landing settles, the
+  // path parameter the mode starts from.
+  struct HandOverTick {
+    Vector7d torque = Vector7d::Zero();
+    std::optional<double> ready_at;
+  };
+
   ContactApproach(const ControllerConfig& config, FreeSpaceMotion& motion,
                   ContactController& contact)
       : config_(config), motion_(motion), contact_(contact) {}
@@ -35,9 +44,20 @@ class ContactApproach {
   std::optional<double> takeOver(const PathPlan& plan, double f_d, const ModeInputs& in);
   Vector7d run(const PathPlan& plan, const ModeInputs& in, ControllerStatus& status,
                ModeRequest& request);
+  // For a mode that moves s in contact: takes the probe over where it is (takeOver) and returns
+  // the path parameter to start from at once, or else starts the approach to s_start (start),
+  // returns nothing and is handingOver() until the landing has settled.
+  std::optional<double> takeOverOrStart(const PathPlan& plan, double s_start, double f_d,
+                                        const ModeInputs& in);
+  // One tick while handingOver(): run(), with status.phase the approach's and motion_done false.
+  // On the tick the landing settles, ready_at is where the mode starts and handingOver() ends.
+  HandOverTick runHandOver(const PathPlan& plan, const ModeInputs& in, ControllerStatus& status,
+                           ModeRequest& request);
+  bool handingOver() const { return handing_over_; }
 
   ModePhase phase() const { return phase_; }
-  // The approach is in or at the skin (lift-off, landing, in contact).
+  // The approach is in or at the skin (lift-off, landing, in contact; a mode taken over or
+  // handed over stays in contact).
   bool inContactPhase() const;
   bool settled() const { return settled_; }
   double s() const { return s_; }
@@ -53,6 +73,7 @@ class ContactApproach {
   double s_ = 0.0;
   double f_d_ = 0.0;
   bool settled_ = false;
+  bool handing_over_ = false;
   double settled_since_ = -1.0;  // s, start of the current |e_f| < settle_error window
 };
 

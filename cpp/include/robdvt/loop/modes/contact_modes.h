@@ -49,7 +49,6 @@ class SweepMode : public ExamModeState {
  private:
   ContactApproach& approach_;
   ContactController& contact_;
-  bool approaching_ = false;
   double s_ = 0.0;
   double s_start_ = 0.0;
   double s_end_ = 1.0;

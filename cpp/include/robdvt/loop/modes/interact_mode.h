@@ -52,7 +52,6 @@ class InteractMode : public ExamModeState {
   ContactApproach& approach_;
   ContactController& contact_;
   VirtualFixture fixture_;
-  bool approaching_ = false;
   double f_d_start_ = 0.0;       // N
   double fixture_started_ = 0.0;  // s, robot time
 };
