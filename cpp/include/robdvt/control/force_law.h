@@ -108,7 +108,8 @@ inline double blendedForceVelocity(double alpha, double v_prime, double v_approa
 
 // How a velocity-type force law lands (config contact.landing_law).
 //   kPaper       Eq. 4–5 alone: the reference depth z_f moves at v_f.
-//   kSpringLead  Eq. 4–5 and, while landing, the spring-lead correction (springLeadDepth). On the
+//   kSpringLead  Eq. 4–5 and, while landing until the force first reaches f_d, the spring-lead
+//                correction (springLeadDepth). On the
 //                non-ideal plant with the paper's law alone, the arm's momentum and the damping,
 //                not the Cartesian spring, carry the force up to 5.2 of 6 N; when the probe
 //                stops the spring is ~1.5 N short of the force, and the unmodelled joint

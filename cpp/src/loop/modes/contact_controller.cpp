@@ -91,6 +91,7 @@ Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate
     v_f_ = blendedForceVelocity(alpha, force_law_.velocity(e_f_), config_.approach_speed);
   }
   z_f_ += v_f_ * dt;
+  if (landing_ && in.contact.f >= f_d_) landing_ = false;  // the landing reached f_d once
   if (landing_ && config_.landing_law == LandingLaw::kSpringLead &&
       !isImpedanceController(force_law_.type())) {
     const double probe_depth = n_z.dot(in.kinematics.pose.position - sample.position);

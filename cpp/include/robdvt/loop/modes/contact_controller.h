@@ -15,8 +15,11 @@
 // probe's own and decay to zero at offset_speed / offset_angular_speed, α starts at the filter's
 // steady state for the current force and f_d ramps to its target at max_force_rate when the probe
 // is already pressing. A fresh landing from the hover pose is therefore exactly the paper's law.
-// While landing (setLanding), config contact.landing_law decides whether the spring-lead correction
-// (force_law.h, springLeadDepth) applies to z_f on top of Eq. 5.
+// While landing (setLanding) and until the force first reaches f_d, config contact.landing_law
+// decides whether the spring-lead correction (force_law.h, springLeadDepth) applies to z_f on
+// top of Eq. 5. Once: applied again whenever f dipped below f_d, it ratcheted the reference in
+// on stick-slip and the force limit-cycled 6.0–6.3 N at 6 N without settling for 8 s
+// (test_input_fuzz, an untared landing).
 // The null space follows the plan's posture at s with the contact null-space stiffness, plus the
 // joint-limit avoidance. Real-time safe.
 #pragma once
@@ -38,7 +41,8 @@ class ContactController {
   bool engaged() const { return engaged_; }
 
   void setTargetForce(double f_d) { f_d_target_ = f_d; }
-  // LAND lands (until settled): config landing_law applies. engage() clears it.
+  // LAND lands: config landing_law applies until the force first reaches f_d (or LAND settles,
+  // or setLanding(false)). engage() clears it.
   void setLanding(bool landing) { landing_ = landing; }
   // f_d has reached its target (no ramp in progress).
   bool forceRampDone() const { return f_d_ == f_d_target_; }
