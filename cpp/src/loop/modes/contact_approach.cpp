@@ -36,6 +36,7 @@ void ContactApproach::start(const PathPlan& plan, double s, double f_d, const Mo
   if (contact_.engaged() && std::abs(contact_.s() - s) * plan.path.pathLength() <= a.engage_lateral) {
     s_ = contact_.s();  // a LAND re-issued in contact: carry on where the law is
     contact_.setTargetForce(f_d);
+    contact_.setLanding(true);
     phase_ = in.contact.touching ? ModePhase::kInContact : ModePhase::kLanding;
     return;
   }
@@ -84,6 +85,33 @@ std::optional<double> ContactApproach::takeOver(const PathPlan& plan, double f_d
   return nearest.s;
 }
 
+std::optional<double> ContactApproach::takeOverOrStart(const PathPlan& plan, double s_start,
+                                                       double f_d, const ModeInputs& in) {
+  const std::optional<double> taken_over = takeOver(plan, f_d, in);
+  handing_over_ = !taken_over;
+  if (taken_over) {
+    phase_ = ModePhase::kInContact;
+  } else {
+    start(plan, s_start, f_d, in);
+  }
+  return taken_over;
+}
+
+ContactApproach::HandOverTick ContactApproach::runHandOver(const PathPlan& plan,
+                                                           const ModeInputs& in,
+                                                           ControllerStatus& status,
+                                                           ModeRequest& request) {
+  HandOverTick tick;
+  tick.torque = run(plan, in, status, request);
+  status.phase = phase_;
+  status.motion_done = false;
+  if (settled_) {
+    handing_over_ = false;
+    tick.ready_at = s_;
+  }
+  return tick;
+}
+
 bool ContactApproach::inContactPhase() const {
   return phase_ == ModePhase::kLiftOff || phase_ == ModePhase::kLanding ||
          phase_ == ModePhase::kInContact;
@@ -91,6 +119,7 @@ bool ContactApproach::inContactPhase() const {
 
 void ContactApproach::engage(const PathPlan& plan, const ModeInputs& in) {
   contact_.engage(plan, s_, f_d_, in);
+  contact_.setLanding(true);
   phase_ = in.contact.touching ? ModePhase::kInContact : ModePhase::kLanding;
 }
 
@@ -104,6 +133,7 @@ void ContactApproach::updateSettled(const ModeInputs& in) {
     settled_since_ = in.context.t;
   } else if (in.context.t - settled_since_ >= config_.settle_time) {
     settled_ = true;
+    contact_.setLanding(false);
   }
 }
 
