@@ -8,7 +8,11 @@ def test_the_operator_process_moves_the_probe_and_runs_its_compression_cycle(run
     assert result["returncode"] == 0, result["stderr"]
     assert "short done" in result["stderr"]
     assert result["fault"] is None
-    assert result["s_max"] == pytest.approx(0.30, abs=0.02)  # pushed along the path to its site
+    # Pushed along the path to its site: where the clinician finished the move (its 2 mm
+    # tolerance is 0.007 of this 302 mm path, plus the coast seen in the dwell), and the coast
+    # past it on the way (0.303–0.320 measured since --fast waits for the commander in every mode).
+    assert result["s_move_done"] == pytest.approx(0.30, abs=0.01)
+    assert 0.30 - 0.01 <= result["s_max"] <= 0.30 + 0.03
     # The cycle: pressed to its 6 N peak and lifted back to the 3 N rest, each held within the
     # clinician's 0.3 N tolerance plus 0.3 N for f_d's lag behind what the clinician sees. A
     # press that coasts past the peak is lifted back: the coast itself stays under 1.5 N.

@@ -67,7 +67,10 @@ def main(kind: str) -> None:
     interact = trace["mode"] == "INTERACT"
     pressing = interact & (trace["phase"] == "pressing")
     log_doc = json.loads(log.read_text()) if log.is_file() else None
-    held_peak = None
+    held_peak = move_done_s = None
+    if log_doc is not None and 1 in log_doc["step"]:
+        move_ends = log_doc["t"][log_doc["step"].index(1)]  # the move and its dwell are done
+        move_done_s = float(trace["s"][np.searchsorted(trace["t"], move_ends)])
     if log_doc is not None and "release" in log_doc["phase"]:
         lift_starts = log_doc["t"][log_doc["phase"].index("release")]
         held_peak = float(trace["f_d"][np.searchsorted(trace["t"], lift_starts)])
@@ -75,6 +78,7 @@ def main(kind: str) -> None:
         "returncode": operator.returncode, "stderr": stderr, "fault": fault, "wall_s": wall,
         "log": log_doc,
         "s_max": float(trace["s"][interact].max()),
+        "s_move_done": move_done_s,  # s where the clinician finished its move to 0.30
         "f_d_max_pressing": float(trace["f_d"][pressing].max()) if pressing.any() else None,
         "f_d_held_peak": held_peak,  # f_d when the clinician begins to lift
         "pedal_ticks": int(trace["pedal"].sum()),
