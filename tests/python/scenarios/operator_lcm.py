@@ -67,13 +67,16 @@ def main(kind: str) -> None:
     interact = trace["mode"] == "INTERACT"
     pressing = interact & (trace["phase"] == "pressing")
     log_doc = json.loads(log.read_text()) if log.is_file() else None
-    held_peak = move_done_s = None
-    if log_doc is not None and 1 in log_doc["step"]:
-        move_ends = log_doc["t"][log_doc["step"].index(1)]  # the move and its dwell are done
-        move_done_s = float(trace["s"][np.searchsorted(trace["t"], move_ends)])
-    if log_doc is not None and "release" in log_doc["phase"]:
-        lift_starts = log_doc["t"][log_doc["phase"].index("release")]
-        held_peak = float(trace["f_d"][np.searchsorted(trace["t"], lift_starts)])
+
+    def at_first(column: str, log_key: str, log_value: object) -> float | None:
+        """The trace's `column` when the clinician's log first shows log_key == log_value."""
+        if log_doc is None or log_value not in log_doc[log_key]:
+            return None
+        t = log_doc["t"][log_doc[log_key].index(log_value)]
+        return float(trace[column][np.searchsorted(trace["t"], t)])
+
+    move_done_s = at_first("s", "step", 1)  # the move to 0.30 and its dwell are done
+    held_peak = at_first("f_d", "phase", "release")  # the lift begins
     print(json.dumps({
         "returncode": operator.returncode, "stderr": stderr, "fault": fault, "wall_s": wall,
         "log": log_doc,
