@@ -164,7 +164,7 @@ std::variant<ExamCommand, CommandRejection> decodeExamCommand(const void* data, 
   }
   auto command = validatedCommand(message, limits);
   if (auto* reason = std::get_if<std::string>(&command)) {
-    return CommandRejection{*reason, message.owner_id, message.command_id};
+    return CommandRejection{*reason, message.owner_id, message.command_id, message.heartbeat};
   }
   return std::get<ExamCommand>(command);
 }
@@ -257,11 +257,18 @@ void LcmBridge::handleMessage(const std::string& channel, const void* data, std:
   }
 }
 
+void NamedRejection::record(const CommandRejection& rejection) {
+  if (rejection.heartbeat && rejection.owner_id == owner_id && rejection.command_id == command_id) {
+    return;
+  }
+  owner_id = rejection.owner_id;
+  command_id = rejection.command_id;
+  reason = rejection.reason;
+}
+
 void LcmBridge::rejectCommand(const CommandRejection& rejection) {
   ++dropped_commands_;
-  rejected_owner_id_ = rejection.owner_id;
-  rejected_command_id_ = rejection.command_id;
-  command_rejection_ = rejection.reason;
+  command_rejection_.record(rejection);
   report(kExamCommandChannel, rejection.reason);
 }
 
@@ -276,12 +283,12 @@ void LcmBridge::onExamCommand(const void* data, std::size_t size) {
   const double now = loop_.robotTime();
   const CommandArbiter::Decision decision = arbiter_.judge(command, now);
   if (decision.verdict == CommandArbiter::Verdict::kRejected) {
-    rejectCommand({decision.reason, command.owner_id, command.command_id});
+    rejectCommand({decision.reason, command.owner_id, command.command_id, command.heartbeat});
     return;
   }
   if (decision.verdict == CommandArbiter::Verdict::kCommand) {
     if (!loop_.inbox().tryPush(command)) {
-      rejectCommand({"command inbox full", command.owner_id, command.command_id});
+      rejectCommand({"command inbox full", command.owner_id, command.command_id, false});
       return;
     }
     ++accepted_commands_;
@@ -375,9 +382,9 @@ void LcmBridge::publish(const TickSample& sample) {
   status.late_ticks = sample.late_ticks;
   status.worst_lateness_us = sample.worst_lateness_us;
   status.dropped_commands = dropped_commands_.load();
-  status.rejected_owner_id = rejected_owner_id_;
-  status.rejected_command_id = rejected_command_id_;
-  status.command_rejection = command_rejection_;
+  status.rejected_owner_id = command_rejection_.owner_id;
+  status.rejected_command_id = command_rejection_.command_id;
+  status.command_rejection = command_rejection_.reason;
   status.rejected_paths = rejected_paths_.load();
   status.rejected_path_id = rejected_path_id_;
   status.path_rejection = path_rejection_;

@@ -142,6 +142,23 @@ TEST(DecodeExamCommand, NamesTheBadField) {
 
 }
 
+TEST(NamedRejection, KeepsACommandsReasonWhenItsOwnHeartbeatIsRefusedAfterIt) {
+  NamedRejection named;
+  named.record({"owner 1 holds the controller", 2, 1, false});
+  // Commander 2's heartbeat for the refused command crossed the status naming the refusal.
+  named.record({"heartbeat from 2, but owner 1 holds it", 2, 1, true});
+  EXPECT_EQ(named.reason, "owner 1 holds the controller");
+  EXPECT_EQ(named.owner_id, 2);
+  EXPECT_EQ(named.command_id, 1);
+  // Any other refusal is named: another command, another commander's heartbeat.
+  named.record({"heartbeat from 3, which does not own the controller", 3, 1, true});
+  EXPECT_EQ(named.owner_id, 3);
+  named.record({"field 'command_id': 1 is not above", 3, 1, false});
+  EXPECT_EQ(named.reason, "field 'command_id': 1 is not above");
+  named.record({"heartbeat for command 2", 3, 2, true});
+  EXPECT_EQ(named.reason, "heartbeat for command 2");
+}
+
 }  // namespace
 }  // namespace robdvt
 

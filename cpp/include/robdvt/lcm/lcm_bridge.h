@@ -39,6 +39,18 @@ struct CommandRejection {
   std::string reason;  // names the field
   std::int64_t owner_id = 0;
   std::int64_t command_id = 0;
+  bool heartbeat = false;  // the refused message was a heartbeat, not a command
+};
+
+// The command rejection CONTROLLER_STATUS names: the newest, except that a refused heartbeat for
+// the command whose refusal is named keeps that command's reason. A client's heartbeat can cross
+// the status that tells it its command was refused, and the command's reason is the one it needs.
+struct NamedRejection {
+  std::int64_t owner_id = 0;
+  std::int64_t command_id = 0;
+  std::string reason;
+
+  void record(const CommandRejection& rejection);
 };
 
 // Decodes one EXAM_COMMAND payload and validates it against what this controller can do and the
@@ -115,10 +127,8 @@ class LcmBridge {
   CommandArbiter arbiter_;
   // Configuration of the newest sample popped (before the first: the start configuration).
   Vector7d latest_q_ = toVector7d(kPandaReadyPose);
-  // The newest rejections, for CONTROLLER_STATUS.
-  std::int64_t rejected_owner_id_ = 0;
-  std::int64_t rejected_command_id_ = 0;
-  std::string command_rejection_;
+  // The rejections CONTROLLER_STATUS names.
+  NamedRejection command_rejection_;
   std::int64_t rejected_path_id_ = -1;
   std::string path_rejection_;
   std::int64_t reported_rejections_ = 0;
