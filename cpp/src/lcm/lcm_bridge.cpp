@@ -164,7 +164,7 @@ std::variant<ExamCommand, CommandRejection> decodeExamCommand(const void* data, 
   }
   auto command = validatedCommand(message, limits);
   if (auto* reason = std::get_if<std::string>(&command)) {
-    return CommandRejection{*reason, message.owner_id, message.command_id, message.heartbeat};
+    return CommandRejection{*reason, message.owner_id, message.command_id, message.heartbeat != 0};
   }
   return std::get<ExamCommand>(command);
 }
@@ -258,7 +258,7 @@ void LcmBridge::handleMessage(const std::string& channel, const void* data, std:
 }
 
 void NamedRejection::record(const CommandRejection& rejection) {
-  if (rejection.heartbeat && rejection.owner_id == owner_id && rejection.command_id == command_id) {
+  if (rejection.heartbeat && rejection.owner_id == owner_id && rejection.command_id <= command_id) {
     return;
   }
   owner_id = rejection.owner_id;

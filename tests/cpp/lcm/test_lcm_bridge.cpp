@@ -150,6 +150,12 @@ TEST(NamedRejection, KeepsACommandsReasonWhenItsOwnHeartbeatIsRefusedAfterIt) {
   EXPECT_EQ(named.reason, "owner 1 holds the controller");
   EXPECT_EQ(named.owner_id, 2);
   EXPECT_EQ(named.command_id, 1);
+  named.record({"field 'f_d': must be in [0, 20] N", 2, 5, false});
+  // A heartbeat keeper's heartbeat for an earlier command, sent as the refused one went out.
+  named.record({"heartbeat for command 4, but the last accepted command of owner 2 is 4", 2, 4,
+                true});
+  EXPECT_EQ(named.reason, "field 'f_d': must be in [0, 20] N");
+  EXPECT_EQ(named.command_id, 5);
   // Any other refusal is named: another command, another commander's heartbeat.
   named.record({"heartbeat from 3, which does not own the controller", 3, 1, true});
   EXPECT_EQ(named.owner_id, 3);

@@ -42,9 +42,10 @@ struct CommandRejection {
   bool heartbeat = false;  // the refused message was a heartbeat, not a command
 };
 
-// The command rejection CONTROLLER_STATUS names: the newest, except that a refused heartbeat for
-// the command whose refusal is named keeps that command's reason. A client's heartbeat can cross
-// the status that tells it its command was refused, and the command's reason is the one it needs.
+// The command rejection CONTROLLER_STATUS names: the newest, except that a refused heartbeat of
+// the named commander for the named command or an earlier one keeps the named reason. A client's
+// heartbeat can cross the status that tells it its command was refused (and its heartbeat
+// keeper's can lag its newest command), and the command's reason is the one it waits for.
 struct NamedRejection {
   std::int64_t owner_id = 0;
   std::int64_t command_id = 0;
