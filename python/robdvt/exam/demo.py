@@ -55,7 +55,7 @@ def run_demo(phantom: Path, out: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     trace_path = out / "trace.csv"
     with ControllerProcess(phantom, trace=trace_path) as controller:
-        client = ControllerClient()
+        client = ControllerClient(keep_alive=True)
         client.watch(controller)
         client.wait_for_controller()
         position, orientation = hover_pose(phantom, np.asarray(client.state.orientation))
@@ -68,6 +68,7 @@ def run_demo(phantom: Path, out: Path) -> dict:
         hold_end_s = client.state.utime * 1e-6
         ultrasound = press_and_segment(client, phantom, out)
         summary = controller.stop()
+        client.close()
     full_trace = load_trace(trace_path)
     trace = {key: column[full_trace["t"] <= hold_end_s] for key, column in full_trace.items()}
     metrics = trajectory_metrics(trace, position, orientation, summary)

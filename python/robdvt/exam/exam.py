@@ -36,7 +36,7 @@ from robdvt.runtime.processes import ChildProcess, set_niceness
 SEGMENTER_READY_TIMEOUT = 60.0  # s for seg serve to load its model and answer a frame
 COMMANDER_SILENT = next(f.flag for f in _core.FAULTS if f.name == "commander_silent")
 SITE_ATTEMPTS = 3      # a site is tried this often when the workflow falls silent
-WORKFLOW_NICENESS = -5  # the commanding workflow's heartbeats (0.5 s deadline) before the rest
+WORKFLOW_NICENESS = -5  # the commanding workflow's loop (clinician, keeper records) before the rest
 
 
 @dataclass
@@ -178,7 +178,7 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
     set_niceness(WORKFLOW_NICENESS)
     with ExamLogger(log_path, append=resume) as logger, ControllerProcess(plan.phantom) as controller, \
             _segmenter() as segmenter:
-        client = ControllerClient()
+        client = ControllerClient(keep_alive=True)
         client.watch(logger, controller, segmenter)
         live = LiveExam(client)
         client.wait_for_controller(timeout=30.0)
@@ -213,6 +213,7 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
         client.handle(0.5)  # the logger flushes every 100 ms
         segmenter.stop()
         controller.stop()
+        client.close()
     report = build_report(log_path, out)
     rebuilt = {site["index"]: site["verdict"] for site in report["sites"]}
     differing = [i for i, v in live_verdicts.items() if rebuilt.get(i) != v.verdict]

@@ -5,7 +5,9 @@ The controller takes commands from one owner at a time (cpp/include/robdvt/loop/
 command_arbiter.h): this client's first command claims it for a random owner id, its command
 ids increase, and while it waits it sends heartbeats (at least every HEARTBEAT_PERIOD of wall
 clock and every HEARTBEAT_ROBOT_PERIOD of robot time, so that the robot-time watchdog never
-trips on a live client, in --fast too). Every way a command can fail raises a WorkflowFailure
+trips on a live client, in --fast too). A client of a controller in real time can also have them
+sent by a heartbeat keeper (robdvt/runtime/heartbeat_keeper.py), a process of its own at a
+real-time priority, while this one is starved of CPU. Every way a command can fail raises a WorkflowFailure
 naming why: the controller faulted, rejected the command, refused the path, or another
 commander took over.
 """
@@ -15,6 +17,9 @@ from __future__ import annotations
 import os
 import random
 import select
+import struct
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Sequence
 
@@ -24,6 +29,7 @@ from robdvt_lcm import controller_status_t, exam_command_t, robot_state_t
 
 from robdvt import _core
 from robdvt.runtime.failures import ProcessEnded, WorkflowFailure
+from robdvt.runtime.processes import describe_exit, die_with_parent
 
 ROBOT_STATE = _core.channels.ROBOT_STATE
 CONTROLLER_STATUS = _core.channels.CONTROLLER_STATUS
@@ -31,6 +37,12 @@ EXAM_COMMAND = _core.channels.EXAM_COMMAND
 PATH_MODEL = _core.channels.PATH_MODEL
 HEARTBEAT_PERIOD = 0.05        # s of wall clock
 HEARTBEAT_ROBOT_PERIOD = 0.05  # s of robot time (--fast runs tens of times faster than the wall)
+# What a client writes to its heartbeat keeper's stdin: the id of the command to keep alive, or
+# KEEPER_NO_COMMAND; one whenever it changes and at least every KEEPER_ALIVE_PERIOD of wall clock
+# while the client's loop runs (each is its proof of life).
+KEEPER_RECORD = struct.Struct("<q")
+KEEPER_NO_COMMAND = -1
+KEEPER_ALIVE_PERIOD = 0.1  # s of wall clock
 # LCM's own default URL (loopback-only, ttl 0) with a 4 MiB socket receive buffer (the kernel
 # caps it at net.core.rmem_max): 1 kHz ROBOT_STATE + CONTROLLER_STATUS and 30 Hz US frames fill
 # the 208 KiB default in ~0.1 s, so a subscriber starved that long on a busy machine lost messages.
@@ -76,12 +88,74 @@ def new_owner_id() -> int:
     return random.SystemRandom().randrange(1, 2**62)
 
 
-class ControllerClient:
-    """Keeps the newest state and status; commands the controller as owner `owner_id`."""
+def heartbeat_message(owner_id: int, command_id: int) -> bytes:
+    """An encoded EXAM_COMMAND heartbeat for `owner_id`'s command `command_id`."""
+    message = exam_command_t()
+    message.utime = int(time.time() * 1e6)
+    message.owner_id = owner_id
+    message.command_id = command_id
+    message.heartbeat = True
+    message.mode = ""
+    message.controller = ""
+    return message.encode()
 
-    def __init__(self, url: str | None = None, owner_id: int | None = None) -> None:
+
+class HeartbeatKeeperLink:
+    """This side of a heartbeat keeper (robdvt/runtime/heartbeat_keeper.py): starts it, tells it
+    the command to keep alive and that this process still runs, and ends it."""
+
+    def __init__(self, owner_id: int, url: str | None) -> None:
+        argv = [sys.executable, "-m", "robdvt.runtime.heartbeat_keeper", str(owner_id)]
+        self.process = subprocess.Popen(argv + ([url] if url else []), stdin=subprocess.PIPE,
+                                        preexec_fn=die_with_parent)  # noqa: PLW1509 (one prctl call)
+        assert self.process.stdin is not None
+        self._pipe = self.process.stdin.fileno()
+        os.set_blocking(self._pipe, False)
+        self._told: int | None = None
+        self._told_at = 0.0
+        self.lost: str | None = None  # why the keeper no longer hears this client
+
+    def tell(self, command_id: int) -> None:
+        """The command to keep alive (KEEPER_NO_COMMAND: none), said when it changes and at
+        least every KEEPER_ALIVE_PERIOD. Never blocks."""
+        now = time.monotonic()
+        if self.lost is not None or (command_id == self._told
+                                     and now - self._told_at < KEEPER_ALIVE_PERIOD):
+            return
+        try:
+            os.write(self._pipe, KEEPER_RECORD.pack(command_id))
+        except BlockingIOError:
+            return  # the keeper is behind; the next record says the same
+        except BrokenPipeError:
+            code = self.process.poll()
+            self.lost = "heartbeat keeper " + ("stopped reading" if code is None
+                                               else describe_exit(code))
+            print(f"robdvt: {self.lost}; heartbeats from the workflow only", file=sys.stderr)
+            return
+        self._told, self._told_at = command_id, now
+
+    def close(self) -> None:
+        """Ends the keeper: its stdin closes, it exits (killed if it has not within 2 s)."""
+        if self.process.stdin is not None:
+            self.process.stdin.close()
+        try:
+            self.process.wait(2.0)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+
+
+class ControllerClient:
+    """Keeps the newest state and status; commands the controller as owner `owner_id`.
+    `keep_alive`: also have a heartbeat keeper send the heartbeats (a controller in real time
+    only: in --fast the controller waits for a silent commander, and the keeper would let it run
+    ahead of this one)."""
+
+    def __init__(self, url: str | None = None, owner_id: int | None = None,
+                 keep_alive: bool = False) -> None:
         self.lcm = open_lcm(url)
         self.owner_id = owner_id if owner_id is not None else new_owner_id()
+        self._keeper = HeartbeatKeeperLink(self.owner_id, url) if keep_alive else None
         # The newest messages, decoded when first read (they arrive at 1 kHz each).
         self._state_data: bytes | None = None
         self._status_data: bytes | None = None
@@ -107,6 +181,9 @@ class ControllerClient:
         for subscription in self._subscriptions:
             self.lcm.unsubscribe(subscription)
         self._subscriptions = []
+        if self._keeper is not None:
+            self._keeper.close()
+            self._keeper = None
 
     def _on_state(self, channel: str, data: bytes) -> None:
         self._state_data = data
@@ -167,26 +244,24 @@ class ControllerClient:
 
     def heartbeat_if_due(self) -> None:
         """Sends a heartbeat for the last command when one is due (none before any command, nor
-        for a command the controller rejected)."""
-        if self._last_command_id is None:
-            return
+        for a command the controller rejected, nor once another commander took over), and tells
+        the heartbeat keeper what to keep alive."""
         status = self.status
-        if (status is not None and status.rejected_owner_id == self.owner_id
-                and status.rejected_command_id == self._last_command_id):
+        if self._last_command_id is not None and status is not None and (
+                (status.rejected_owner_id == self.owner_id
+                 and status.rejected_command_id == self._last_command_id)
+                or (self._owned and status.owner_id not in (0, self.owner_id))):
             self._last_command_id = None
+        if self._keeper is not None:
+            self._keeper.tell(KEEPER_NO_COMMAND if self._last_command_id is None
+                              else self._last_command_id)
+        if self._last_command_id is None:
             return
         now = time.monotonic()
         if (now - self._last_heartbeat_wall < HEARTBEAT_PERIOD
                 and self.robot_time - self._last_heartbeat_robot < HEARTBEAT_ROBOT_PERIOD):
             return
-        message = exam_command_t()
-        message.utime = int(time.time() * 1e6)
-        message.owner_id = self.owner_id
-        message.command_id = self._last_command_id
-        message.heartbeat = True
-        message.mode = ""
-        message.controller = ""
-        self.lcm.publish(EXAM_COMMAND, message.encode())
+        self.lcm.publish(EXAM_COMMAND, heartbeat_message(self.owner_id, self._last_command_id))
         self._last_heartbeat_wall = now
         self._last_heartbeat_robot = self.robot_time
 
@@ -268,6 +343,8 @@ class ControllerClient:
         self._last_command_id = message.command_id
         self._last_heartbeat_wall = time.monotonic()
         self._last_heartbeat_robot = self.robot_time
+        if self._keeper is not None:
+            self._keeper.tell(message.command_id)
         return message.command_id
 
     def publish_path(self, encoded_model: bytes, model_id: int, timeout: float = 10.0) -> None:

@@ -26,7 +26,7 @@ STDERR_LINES = 20
 _PRCTL = ctypes.CDLL(None, use_errno=True).prctl  # resolved before any fork
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """Runs in the forked child before exec: one libc call, no locks taken."""
     _PRCTL(PR_SET_PDEATHSIG, signal.SIGTERM)
 
@@ -78,7 +78,7 @@ class ChildProcess:
         try:
             self.process = subprocess.Popen(
                 self.argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                env=self.env, preexec_fn=_die_with_parent)  # noqa: PLW1509 (one prctl call)
+                env=self.env, preexec_fn=die_with_parent)  # noqa: PLW1509 (one prctl call)
         except OSError as error:
             raise RuntimeError(f"{self.name}: cannot start {self.argv[0]}: {error.strerror}") from error
         self._readers = [
