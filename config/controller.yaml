@@ -80,6 +80,7 @@ payload:                 # on the F/T sensor (probe + wrist camera), frame S
 tare:                    # TARE: zero the F/T in free space (loop/modes/tare_mode.h)
   settle_time: 0.2       # s held still before averaging
   window: 0.5            # s of payload-compensated F/T wrench averaged into the offset
+  contact_bandwidth: 3.0 # Hz: low-pass of the joint-torque estimate that judges contact
 
 safety:                  # enforced whatever the command (README: safety)
   max_contact_force: 15.0          # N, norm of the F/T force: above it RETRACT and a fault

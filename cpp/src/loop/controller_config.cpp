@@ -123,6 +123,7 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   YamlFields tare = fields.child("tare");
   config.tare.settle_time = tare.number("settle_time", 0.2, 0.0, 5.0);
   config.tare.window = tare.number("window", 0.5, 0.01, 10.0);
+  config.tare.contact_bandwidth = tare.number("contact_bandwidth", 3.0, 0.1, 1000.0);
   tare.rejectUnknown();
 
   YamlFields safety = fields.child("safety");

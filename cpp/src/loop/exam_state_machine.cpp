@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "robdvt/control/payload_compensation.h"
+#include "robdvt/core/low_pass.h"
 #include "robdvt/loop/faults.h"
 
 namespace robdvt {
@@ -33,13 +34,20 @@ ContactReading ExamStateMachine::readContact(const RobotState& state,
   reading.force_norm = wrench.head<3>().norm();
   reading.touching = reading.force_norm > config_.contact_filter.f_low;
   reading.force_P = wrench.head<3>();
+  reading.external_force = external_force_;
   return reading;
+}
+
+void ExamStateMachine::filterExternalForce(const TickContext& context, const RobotState& state) {
+  const Eigen::Vector3d estimate = state.O_F_ext_hat_K.head<3>();
+  if (!estimate.allFinite()) return;  // a non-finite state faults; the filter keeps its value
+  external_force_ += lowPassGain(config_.tare.contact_bandwidth, context.dt) *
+                     (estimate - external_force_);
 }
 
 bool ExamStateMachine::refusesTare(const ModeInputs& in) const {
   const bool leaving = active_->mode() == ExamMode::kRetract && !status_.motion_done;
-  return active_->inContactPhase() || active_->usesPath() || leaving ||
-         in.state.O_F_ext_hat_K.head<3>().norm() > config_.contact_filter.f_low;
+  return active_->inContactPhase() || active_->usesPath() || leaving;
 }
 
 void ExamStateMachine::observe(const ModeInputs& in) {
@@ -71,6 +79,7 @@ void ExamStateMachine::enterRetract(const ModeInputs& in) {
 void ExamStateMachine::start(const TickContext& context, const RobotState& state,
                              const TickKinematics& kinematics) {
   status_ = ControllerStatus{};
+  if (state.O_F_ext_hat_K.allFinite()) external_force_ = state.O_F_ext_hat_K.head<3>();
   const ContactReading contact = readContact(state, kinematics);
   const ModeInputs in{context, state, kinematics, contact};
   observe(in);
@@ -173,6 +182,7 @@ bool ExamStateMachine::react(std::int32_t flags, const ModeInputs& in) {
 
 Vector7d ExamStateMachine::torque(const TickContext& context, const RobotState& state,
                                   const TickKinematics& kinematics) {
+  filterExternalForce(context, state);
   const ContactReading contact = readContact(state, kinematics);
   const ModeInputs in{context, state, kinematics, contact};
   observe(in);

@@ -145,6 +145,43 @@ TEST_F(StateMachineTest, StartsInHoldAndLeavesAFaultOnlyForHold) {
   EXPECT_EQ(loop_->status().fault_flags, 0);
 }
 
+// The joint-torque estimate of a moving arm carries its joints' friction (up to ~2 N as a
+// RETRACT ends, measured), and at rest single ticks of its noise pass f_low: a TARE judges
+// contact once it has held the arm for settle_time, from the estimate low-passed.
+TEST_F(StateMachineTest, ATareJudgesContactOnceTheArmIsHeldStill) {
+  const double f_low = config_.contact_filter.f_low;
+  RobotState& state = robot_.mutableState();
+  // Moving with friction reading 1.5 f_low: taken; the hold stops the arm, the "force" goes.
+  state.dq[3] = 0.05;
+  state.O_F_ext_hat_K[2] = 1.5 * f_low;
+  for (int k = 0; k < 300; ++k) tick();
+  command(of(ExamMode::kTare));
+  EXPECT_EQ(loop_->status().mode, ExamMode::kTare);
+  for (int k = 0; k < 20; ++k) tick();
+  state.dq.setZero();
+  state.O_F_ext_hat_K.setZero();
+  // Single noise ticks of 1.5 f_low, one every 50 ms while averaging: still no contact.
+  for (int k = 0; !loop_->status().motion_done && loop_->status().mode == ExamMode::kTare &&
+                  k < 2000;
+       ++k) {
+    state.O_F_ext_hat_K[2] = k % 50 == 0 ? 1.5 * f_low : 0.0;
+    tick();
+  }
+  EXPECT_EQ(loop_->status().mode, ExamMode::kTare);
+  EXPECT_TRUE(loop_->status().motion_done);
+  EXPECT_EQ(loop_->status().fault_flags, 0);
+  // Pressed with 1.5 f_low that stays once the hold has had settle_time: a contact, found then.
+  state.O_F_ext_hat_K[2] = 1.5 * f_low;
+  for (int k = 0; k < 300; ++k) tick();
+  command(of(ExamMode::kTare));
+  EXPECT_EQ(loop_->status().mode, ExamMode::kTare);
+  const double entered = robot_.state().time;
+  while (loop_->status().mode == ExamMode::kTare && robot_.state().time < entered + 1.0) tick();
+  EXPECT_EQ(loop_->status().mode, ExamMode::kFault);
+  EXPECT_TRUE(loop_->status().fault_flags & kFaultTareInContact);
+  EXPECT_NEAR(robot_.state().time - entered, config_.tare.settle_time, 0.0015);
+}
+
 TEST_F(StateMachineTest, ReissuedLandInContactKeepsPressingWithoutTheApproachPush) {
   // Today's code reset α and pushed at v_0 for ~50 ms: here α starts at its steady state.
   pressAt(0.4, 0.004, 6.0);

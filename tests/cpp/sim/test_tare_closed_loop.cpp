@@ -79,7 +79,7 @@ TEST_F(TareTest, TheInitialBiasIsFoundAndRemoved) {
   EXPECT_NEAR(pressed_truth, 6.0, 0.08);
 }
 
-TEST_F(TareTest, ATareInContactIsRefusedAndKeepsTheOffset) {
+TEST_F(TareTest, ATareInContactIsRefusedOrStoppedAndKeepsTheOffset) {
   loop_.tare();
   const Vector6d offset = loop_.status().ft_offset;
   loop_.command(ClosedLoop::land(6.0, 0.5));
@@ -88,15 +88,21 @@ TEST_F(TareTest, ATareInContactIsRefusedAndKeepsTheOffset) {
   EXPECT_EQ(loop_.status().mode, ExamMode::kLand);
   EXPECT_TRUE(loop_.status().fault_flags & kFaultTareInContact);
   EXPECT_EQ(faultNames(loop_.status().fault_flags), "tare_in_contact");
-  // Pressed and held: the joint-torque estimate sees the contact even outside a contact mode.
+  // Pressed and held: the joint-torque estimate sees the contact even outside a contact mode,
+  // once the tare has held the arm for settle_time; it stops, leaving the skin (in contact, a
+  // stop is a RETRACT), and nothing zeroed the contact force away.
   loop_.command(ClosedLoop::simple(ExamMode::kHold));
   loop_.run(0.2);
+  const double pressed_with = loop_.status().f;
   loop_.command(ClosedLoop::simple(ExamMode::kTare));
-  EXPECT_EQ(loop_.status().mode, ExamMode::kHold);
+  loop_.run(loop_.config_.tare.settle_time + 0.01);
+  EXPECT_EQ(loop_.status().mode, ExamMode::kRetract);
   EXPECT_TRUE(loop_.status().fault_flags & kFaultTareInContact);
+  EXPECT_EQ(loop_.status().ft_offset, offset);
+  EXPECT_GT(pressed_with, 1.0);
+  EXPECT_GT(loop_.status().f, 1.0);  // still on the skin as the retract begins, force unzeroed
   loop_.run(1.0);
   EXPECT_EQ(loop_.status().ft_offset, offset);
-  EXPECT_GT(loop_.status().f, 1.0);  // still pressed: nothing zeroed the contact force away
 }
 
 TEST_F(TareTest, AHandOnTheProbeDuringTheTareStopsItWithTheOldOffset) {

@@ -62,10 +62,15 @@ struct InteractParams {
 // TARE, in free space only (TareMode): hold still for settle_time, then average the
 // payload-compensated F/T wrench over window; the mean becomes the offset subtracted from every
 // later reading. With the default sensor (0.02 N white noise at 1 kHz) the mean of a 0.5 s window
-// is within 0.001 N (1σ) of the bias; the bias drifts ~0.004 N meanwhile.
+// is within 0.001 N (1σ) of the bias; the bias drifts ~0.004 N meanwhile. Contact is judged
+// once the hold has had settle_time (a moving joint's friction reads as external force, up to
+// ~2 N as a RETRACT ends), from the joint-torque estimate low-passed at contact_bandwidth (at
+// rest its raw ticks reach 1.0-1.3 N near the arm's far end, against f_low = 1 N; low-passed
+// at 3 Hz, 0.36 N).
 struct TareParams {
-  double settle_time = 0.2;  // s
-  double window = 0.5;       // s
+  double settle_time = 0.2;        // s
+  double window = 0.5;             // s
+  double contact_bandwidth = 3.0;  // Hz
 };
 
 struct ControllerConfig {

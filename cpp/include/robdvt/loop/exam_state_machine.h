@@ -17,8 +17,8 @@
 //   FAULT    safe hold about the configuration at the fault; left only by a HOLD command.
 //   TARE     hold still in free space and zero the F/T (TareMode); done once averaged. Refused
 //            (kFaultTareInContact, the mode unchanged) in or near contact: a contact phase, a
-//            mode on the path, a RETRACT still leaving, or the joint-torque estimate of the
-//            external force above f_low.
+//            mode on the path, a RETRACT still leaving; a probe pressed on anything is found by
+//            TareMode once it has held the arm still (kFaultTareInContact, then FAULT).
 //
 // Every F/T reading is payload compensated (config payload) and tared: the last TARE's mean is
 // subtracted (none before the first TARE).
@@ -68,6 +68,8 @@ class ExamStateMachine {
 
  private:
   ContactReading readContact(const RobotState& state, const TickKinematics& kinematics) const;
+  // One tick of ContactReading::external_force's low-pass.
+  void filterExternalForce(const TickContext& context, const RobotState& state);
   // The probe is in or near contact for a TARE (see above).
   bool refusesTare(const ModeInputs& in) const;
   void observe(const ModeInputs& in);
@@ -79,6 +81,7 @@ class ExamStateMachine {
   ControllerConfig config_;
   ControllerStatus status_;
   Vector6d ft_offset_ = Vector6d::Zero();  // the tare offset, S
+  Eigen::Vector3d external_force_ = Eigen::Vector3d::Zero();  // ContactReading::external_force
   SafetySupervisor supervisor_;
   FreeSpaceMotion motion_;
   ContactController contact_;

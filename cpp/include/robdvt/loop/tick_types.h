@@ -31,6 +31,9 @@ struct ContactReading {
   double force_norm = 0.0;  // N, |force| in any direction, tared
   bool touching = false;    // force_norm above f_low: the probe is in or near contact
   Eigen::Vector3d force_P = Eigen::Vector3d::Zero();  // N, the whole force on the environment, P
+  // N, B: the joint-torque estimate O_F_ext_hat_K's force, low-passed at tare.contact_bandwidth
+  // (its noise is ~0.25 N 1σ per axis at rest, with single ticks above 1 N; a contact lasts).
+  Eigen::Vector3d external_force = Eigen::Vector3d::Zero();
 };
 
 // What the tick hands the state machine besides the robot state.

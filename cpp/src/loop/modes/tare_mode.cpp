@@ -16,12 +16,12 @@ void TareMode::enter(const ModeInputs& in, ControllerStatus& status) {
 Vector7d TareMode::run(const ModeInputs& in, ControllerStatus& status, ModeRequest& request) {
   const Vector7d torque = hold_.run(in, status, request);
   if (done_) return torque;
-  if (in.state.O_F_ext_hat_K.head<3>().norm() > config_.contact_filter.f_low) {
+  const double elapsed = in.context.t - entered_;
+  if (elapsed < config_.tare.settle_time) return torque;
+  if (in.contact.external_force.norm() > config_.contact_filter.f_low) {
     request.stop_flags |= kFaultTareInContact;
     return torque;
   }
-  const double elapsed = in.context.t - entered_;
-  if (elapsed < config_.tare.settle_time) return torque;
   sum_ += in.contact.compensated;
   ++samples_;
   if (elapsed >= config_.tare.settle_time + config_.tare.window) {

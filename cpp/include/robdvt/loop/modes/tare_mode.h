@@ -6,10 +6,12 @@
 // absorbs: the sensor's bias at that moment and the payload model's error at that orientation
 // (so a tare is best taken in the orientation of the scan, e.g. at the hover pose).
 //
-// Free space only. Whether the probe touches anything is judged by the joint-torque estimate
-// O_F_ext_hat_K, which does not share the F/T's bias (a biased F/T may read "contact" in the
-// air): above f_low while averaging, the tare stops with kFaultTareInContact and the old offset
-// stays. (Refusing a TARE commanded in or near contact is ExamStateMachine::accept's.)
+// Free space only. Whether the probe touches anything is judged once the hold has had
+// settle_time (a moving joint's friction reads as force), by the joint-torque estimate
+// (ContactReading::external_force, low-passed), which does not share the F/T's bias (a biased
+// F/T may read "contact" in the air): above f_low, the tare stops with kFaultTareInContact and
+// the old offset stays. (Refusing a TARE commanded in a mode near contact is
+// ExamStateMachine::accept's.)
 // Real-time safe.
 #pragma once
 
