@@ -4,13 +4,13 @@ and `robdvt seg serve` beside it:
     survey_frame      MOVE the wrist camera to its survey pose over the arm, CAMERA_REQUEST, and
                       the answering CAMERA_RGBD frame
     recorded_sweep    publish a path, LAND at s = 0, SWEEP to s = 1, recording every US_FRAME
-                      pose and every VESSEL_OBS acquired during the SWEEP
+                      pose and every VESSEL_OBS acquired during the SWEEP, RETRACT
     planned_fine      sweep the coarse path; where the chain lost the vein or saw it far off the
                       image centre (fine.py, step 5), sweep a path re-centred over the vein
-                      the chain gives, up to
-                      FineSettings.max_sweeps sweeps in all; the fine path from the last sweep
-    run_planning      `robdvt plan [coarse|fine]`: the stages asked for in one controller run,
-                      then RETRACT; writes the paths, pictures and DIR/metrics.json
+                      the chain gives, up to FineSettings.max_sweeps sweeps in all; the fine
+                      path from the last sweep
+    run_planning      `robdvt plan [coarse|fine]`: the stages asked for in one controller run;
+                      writes the paths, pictures and DIR/metrics.json
 
 metrics.json's "outcome" is "completed", "bad_input" (a PlanningError: no arm, a sticker
 missing, the vein lost; the path is never swept), "refused" (the controller refused a path) or
@@ -239,9 +239,10 @@ def survey_frame(client: ControllerClient, phantom: _core.Phantom, request_id: i
 
 def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _core.PathModel,
                    settings: SweepSettings) -> SweepRecord:
-    """LAND at s = 0 and SWEEP to s = 1 of `model`; the frames acquired during the SWEEP. Swept
-    anew from s = 0 (at most COMMAND_SENDS times in all) when it failed because of this process
-    (lapsed)."""
+    """LAND at s = 0 and SWEEP to s = 1 of `model`, then RETRACT; the frames acquired during the
+    SWEEP. Swept anew from s = 0 (at most COMMAND_SENDS times in all) when it failed because of
+    this process (lapsed). The probe leaves the skin before the workflow computes on the frames
+    (fits, plots: seconds without a command), not pressed on it meanwhile."""
     for attempt in range(1, COMMAND_SENDS + 1):
         try:
             lift_off(client)
@@ -257,6 +258,8 @@ def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _co
                 raise
             print(f"plan: {error}; sweeping path {model.id} again", file=sys.stderr)
     client.handle(OBSERVATION_LAG)
+    if (failure := retract(client)) is not None:
+        raise failure
     record = recorder.window(start, end)
     record.probe_flipped = bool(client.status.probe_flipped)
     record.duration_s = (end - start) * 1e-6
@@ -464,9 +467,9 @@ def run_planning(request: PlanRequest, say=print) -> dict:
     timing: dict[str, float] = {}
     failure: BaseException | None = None
     records: dict[str, SweepRecord] = {}
-    set_niceness(WORKFLOW_NICENESS)  # its heartbeats (0.5 s deadline) before seg serve's work
+    set_niceness(WORKFLOW_NICENESS)  # its loop before seg serve's work
     with ControllerProcess(request.phantom) as controller, SegServe() as seg:
-        client = ControllerClient()
+        client = ControllerClient(keep_alive=True)
         client.watch(controller, seg)
         recorder = SweepRecorder(client)
         client.wait_for_controller(timeout=30.0)
