@@ -264,13 +264,15 @@ def test_the_loss_does_not_let_a_missed_sliver_vanish():
 
 def test_training_on_tiny_data_lowers_the_loss_and_writes_a_reproducible_record(tmp_path):
     settings = TrainSettings(train_n=48, ramp_n=16, out_of_view_n=16, val_n=16, val_ramp_n=16,
-                             val_out_of_view_n=0, data_seed=11, val_seed=12, epochs=6,
+                             val_out_of_view_n=0, data_seed=11, val_seed=12, epochs=14,
                              batch_size=8, channels="4,8,8", levels=2, input_rows=64,
                              roi_rows=128, threads=2)
     out = tmp_path / "tiny.pt"
     metadata = train(settings, out, cache=tmp_path / "cache", progress=False)
     losses = [epoch["train_loss"] for epoch in metadata["history"]]
-    assert len(losses) == 6
+    assert len(losses) == 14
+    # 0.69 of the first epoch's loss measured on an AMD EPYC; 6 epochs gave 0.80 there (below
+    # 0.8 on an Intel Xeon: torch's float results differ between CPUs).
     assert losses[-1] < 0.8 * losses[0], losses
     record = json.loads(out.with_suffix(".json").read_text())
     assert record["command"].startswith(f"robdvt seg train --out {out} --train-n 48 --ramp-n 16")
