@@ -247,7 +247,8 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
                       "wall_s": report["bench_wall_s"]}
             if index < repeats:
                 again = reports[f"phantom_{k:02d}_repeat"]
-                record["repeat"] = repeatability(report["sites"], again["sites"])
+                record["repeat"] = {**repeatability(report["sites"], again["sites"]),
+                                    "failure": again["bench_failure"]}
                 repeat_records.append(record["repeat"])
             phantoms.append(record)
             print(f"bench exam: phantom {index + 1}/{n} (draw {k}) {phantom.name}: {record['sites']} sites, "
@@ -281,7 +282,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
                                                for r in repeat_records), default=None),
             "verdict_agreement": float(np.mean([r["verdict_agreement"] for r in repeat_records]))
             if repeat_records else None},
-        "failed_exams": sum(1 for p in phantoms if p["failure"]),
+        "failed_exams": sum(1 for report in reports.values() if report["bench_failure"]),
         "cpu_model": cpu_model_name(),
         "per_phantom": phantoms,
     }
