@@ -29,15 +29,19 @@ from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
 from robdvt.runtime.heartbeat_keeper import LIVENESS_WINDOW
 from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.processes import set_fifo
 from robdvt.runtime.trace import load_trace
 
 STARVED_FOR = 1.2  # s of wall clock, more than twice the watchdog's 0.5 s
 SCAN_SPEED = 0.01  # m/s
+RESUMER_PRIORITY = 20
 
 
 def starve(seconds: float) -> None:
-    """Stops this process for `seconds` of wall clock (a child sends SIGCONT)."""
-    subprocess.Popen(["sh", "-c", f"sleep {seconds}; kill -CONT {os.getpid()}"])
+    """Stops this process for `seconds` of wall clock (a child at SCHED_FIFO, when permitted, sends
+    SIGCONT: on a busy machine an ordinary one could come late, past the keeper's window)."""
+    subprocess.Popen(["sh", "-c", f"sleep {seconds}; kill -CONT {os.getpid()}"],
+                     preexec_fn=lambda: set_fifo(0, RESUMER_PRIORITY))  # noqa: PLW1509
     os.kill(os.getpid(), signal.SIGSTOP)
 
 
