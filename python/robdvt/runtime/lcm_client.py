@@ -7,9 +7,9 @@ ids increase, and while it waits it sends heartbeats (at least every HEARTBEAT_P
 clock and every HEARTBEAT_ROBOT_PERIOD of robot time, so that the robot-time watchdog never
 trips on a live client, in --fast too). A client of a controller in real time can also have them
 sent by a heartbeat keeper (robdvt/runtime/heartbeat_keeper.py), a process of its own at a
-real-time priority, while this one is starved of CPU. Every way a command can fail raises a WorkflowFailure
-naming why: the controller faulted, rejected the command, refused the path, or another
-commander took over.
+real-time priority, while this one is starved of CPU. Every way a command can fail raises a
+WorkflowFailure naming why: the controller faulted, rejected the command, refused the path, or
+another commander took over.
 """
 
 from __future__ import annotations
