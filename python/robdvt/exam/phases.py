@@ -18,7 +18,8 @@ for the command sequence and its fault handling, on a ControllerClient.
                                    until(client) holds, the clinician having had the probe
     interacting(client, until)     the same wait, for a controller already in INTERACT
     retract(client)                leave the skin along −z_P, from any mode (a FAULT is first
-                                   acknowledged with HOLD); never raises, returns the failure
+                                   acknowledged with HOLD; a RETRACT that has arrived is left
+                                   as it is); never raises, returns the failure
 
 Each raises a WorkflowFailure (runtime/lcm_client.py) naming why when the controller does not
 do what was asked, so that no workflow reports success with the probe elsewhere.
@@ -111,9 +112,13 @@ def interacting(client: ControllerClient, until: Callable[[ControllerClient], bo
 
 
 def retract(client: ControllerClient, timeout: float = PHASE_TIMEOUT) -> WorkflowFailure | None:
-    """Leaves the skin whatever the mode; returns the failure if even that failed."""
+    """Leaves the skin whatever the mode (nothing to do after a RETRACT that has arrived);
+    returns the failure if even that failed."""
+    status = client.status
+    if status is not None and status.mode == "RETRACT" and status.motion_done:
+        return None
     try:
-        if client.status is not None and client.status.mode == "FAULT":
+        if status is not None and status.mode == "FAULT":
             client.command_and_wait("HOLD", timeout)
         client.command_and_wait("RETRACT", timeout)
     except WorkflowFailure as failure:

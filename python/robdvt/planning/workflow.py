@@ -9,8 +9,8 @@ and `robdvt seg serve` beside it:
                       image centre (fine.py, step 5), sweep a path re-centred over the vein
                       the chain gives, up to FineSettings.max_sweeps sweeps in all; the fine
                       path from the last sweep
-    run_planning      `robdvt plan [coarse|fine]`: the stages asked for in one controller run;
-                      writes the paths, pictures and DIR/metrics.json
+    run_planning      `robdvt plan [coarse|fine]`: the stages asked for in one controller run,
+                      then RETRACT; writes the paths, pictures and DIR/metrics.json
 
 metrics.json's "outcome" is "completed", "bad_input" (a PlanningError: no arm, a sticker
 missing, the vein lost; the path is never swept), "refused" (the controller refused a path) or

@@ -18,7 +18,8 @@
 //   TARE     hold still in free space and zero the F/T (TareMode); done once averaged. Refused
 //            (kFaultTareInContact, the mode unchanged) in or near contact: a contact phase, a
 //            mode on the path, a RETRACT still leaving; a probe pressed on anything is found by
-//            TareMode once it has held the arm still (kFaultTareInContact, then FAULT).
+//            TareMode once it has held the arm still (kFaultTareInContact, then RETRACT where
+//            the F/T reads contact, else FAULT).
 //
 // Every F/T reading is payload compensated (config payload) and tared: the last TARE's mean is
 // subtracted (none before the first TARE).
