@@ -8,6 +8,10 @@
 //   READY_POSE, the configuration the simulated robot starts in (rad);
 //   virtual_fixture_params(config_path) -> VirtualFixtureParams, INTERACT's Eq. 7–8 parameters
 //   (control/virtual_fixture.h), and VirtualFixture, those laws integrated as INTERACT does;
+//   REJECTION_KINDS: tuple of RejectionKind(name, value, description), the values of
+//   controller_status_t.command_rejection_kind; check_exam_command(encoded, config_path=None) ->
+//   CommandRefusal | None, the controller's own decoding, validation and limits applied to an
+//   encoded exam_command_t (what the LCM bridge does before the CommandArbiter);
 //   channels.ROBOT_STATE …
 //   VESSEL_OBS, PEDAL, SIM_OPERATOR_WRENCH, the LCM channel names (lcm/channels.h).
 #include <pybind11/eigen.h>
@@ -22,8 +26,10 @@
 
 #include "binders.h"
 #include "robdvt/core/data_paths.h"
+#include "robdvt/lcm/lcm_bridge.h"
 #include "robdvt/lcm/channels.h"
 #include "robdvt/loop/controller_config.h"
+#include "robdvt/loop/command_rejection.h"
 #include "robdvt/loop/exam_command.h"
 #include "robdvt/loop/faults.h"
 #include "robdvt/loop/tick_types.h"
@@ -72,6 +78,43 @@ void bindController(py::module_& m) {
       },
       py::arg("flags"), "Names of the faults set in a fault_flags bit set.");
 
+  py::class_<RejectionKindInfo>(m, "RejectionKind",
+                                "One value of controller_status_t.command_rejection_kind.")
+      .def_property_readonly("name", [](const RejectionKindInfo& k) { return std::string(k.name); })
+      .def_property_readonly("value",
+                             [](const RejectionKindInfo& k) { return static_cast<int>(k.kind); })
+      .def_property_readonly("description",
+                             [](const RejectionKindInfo& k) { return std::string(k.description); })
+      .def("__repr__", [](const RejectionKindInfo& k) {
+        return "RejectionKind(" + std::string(k.name) + ", " +
+               std::to_string(static_cast<int>(k.kind)) + ")";
+      });
+  py::tuple kinds(kRejectionKinds.size());
+  for (std::size_t i = 0; i < kRejectionKinds.size(); ++i) kinds[i] = py::cast(kRejectionKinds[i]);
+  m.attr("REJECTION_KINDS") = kinds;
+
+  py::class_<CommandRejection>(m, "CommandRefusal", "Why the controller would drop an EXAM_COMMAND.")
+      .def_property_readonly("kind",
+                             [](const CommandRejection& r) { return std::string(rejectionKindName(r.kind)); })
+      .def_readonly("reason", &CommandRejection::reason)
+      .def("__repr__", [](const CommandRejection& r) {
+        return "CommandRefusal(" + std::string(rejectionKindName(r.kind)) + ": " + r.reason + ")";
+      });
+  m.def(
+      "check_exam_command",
+      [](const py::bytes& encoded, const std::optional<std::string>& config_path)
+          -> std::optional<CommandRejection> {
+        const std::string bytes = encoded;
+        auto decoded = decodeExamCommand(bytes.data(), static_cast<int>(bytes.size()),
+                                         configFrom(config_path));
+        if (auto* refusal = std::get_if<CommandRejection>(&decoded)) return *refusal;
+        return std::nullopt;
+      },
+      py::arg("encoded"), py::arg("config_path") = py::none(),
+      "The controller's check of an encoded exam_command_t against a controller config (default: "
+      "config/controller.yaml): None when the LCM bridge would pass it on to the arbiter, else "
+      "the CommandRefusal it would name in CONTROLLER_STATUS.");
+
   std::vector<std::string> modes;
   for (ExamMode mode : {ExamMode::kHold, ExamMode::kMove, ExamMode::kLand, ExamMode::kSweep,
                         ExamMode::kInteract, ExamMode::kRetract, ExamMode::kFault, ExamMode::kTare}) {
@@ -85,7 +128,7 @@ void bindController(py::module_& m) {
     phases.emplace_back(modePhaseName(phase));
   }
   m.attr("MODE_PHASES") = py::tuple(py::cast(phases));
-  py::module_ channels = m.def_submodule("channels", "The LCM channel names (DESIGN.md \"LCM\").");
+  py::module_ channels = m.def_submodule("channels", "The LCM channel names (docs/design.md \"LCM\").");
   channels.attr("ROBOT_STATE") = kRobotStateChannel;
   channels.attr("CONTROLLER_STATUS") = kControllerStatusChannel;
   channels.attr("EXAM_COMMAND") = kExamCommandChannel;

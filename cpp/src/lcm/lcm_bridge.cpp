@@ -31,6 +31,13 @@ bool allFinite(const double* values, int n) {
   return true;
 }
 
+// A limit or value in a rejection reason: shortest form ("2", "0.03", "1.5e-05").
+std::string number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", value);
+  return text;
+}
+
 std::int64_t toMicroseconds(double seconds) { return static_cast<std::int64_t>(std::llround(seconds * 1e6)); }
 
 template <int N>
@@ -102,8 +109,9 @@ std::variant<ExamCommand, std::string> validatedCommand(const robdvt_lcm::exam_c
     // the force limit-cycles about f_low (measured: ±1.6 N at 2 Hz for f_d = 1.5 N).
     const double min_f_d = limits.contact_filter.f_high;
     if (!(message.f_d >= min_f_d && message.f_d < safety.max_contact_force)) {
-      return "field 'f_d': expected a contact force in [" + std::to_string(min_f_d) + " (contact_filter.f_high), " +
-             std::to_string(safety.max_contact_force) + ") N, got " + std::to_string(message.f_d);
+      return "field 'f_d': expected a contact force in [" + number(min_f_d) +
+             " (contact_filter.f_high), " + number(safety.max_contact_force) +
+             " (safety.max_contact_force)) N, got " + number(message.f_d);
     }
     if (message.s_start < 0.0 || message.s_start > 1.0 || message.s_end < 0.0 ||
         message.s_end > 1.0) {
@@ -114,29 +122,29 @@ std::variant<ExamCommand, std::string> validatedCommand(const robdvt_lcm::exam_c
     const VirtualFixtureParams& fixture = limits.interact.fixture;
     if (!(message.f_d >= fixture.f_min && message.f_d <= fixture.f_max)) {
       return "field 'f_d': expected the virtual fixture's starting force in [" +
-             std::to_string(fixture.f_min) + ", " + std::to_string(fixture.f_max) + "] N, got " +
-             std::to_string(message.f_d);
+             number(fixture.f_min) + ", " + number(fixture.f_max) + "] N, got " +
+             number(message.f_d);
     }
     if (message.s_start < 0.0 || message.s_start > 1.0) {
       return std::string("field 's_start': expected normalised arc length in [0, 1]");
     }
   }
   if (*mode == ExamMode::kSweep && !(message.v_s > 0.0 && message.v_s <= safety.max_scan_speed)) {
-    return "field 'v_s': expected a scan speed in (0, " + std::to_string(safety.max_scan_speed) +
-           "] m/s (the automatic scan speed limit), got " + std::to_string(message.v_s);
+    return "field 'v_s': expected a scan speed in (0, " + number(safety.max_scan_speed) +
+           " (safety.max_scan_speed)] m/s, got " + number(message.v_s);
   }
   if (*mode == ExamMode::kMove) {
     const double* q = message.target_orientation;
     const Eigen::Quaterniond orientation(q[0], q[1], q[2], q[3]);
     if (std::abs(orientation.norm() - 1.0) > kUnitQuaternionTolerance) {
       return "field 'target_orientation': expected a unit quaternion (w, x, y, z), norm is " +
-             std::to_string(orientation.norm());
+             number(orientation.norm());
     }
     const Eigen::Vector3d position(message.target_position[0], message.target_position[1],
                                    message.target_position[2]);
     if ((position - Eigen::Vector3d(0.0, 0.0, kShoulderHeight)).norm() > kPandaReach) {
       return "field 'target_position': out of the Panda's reach (" +
-             std::to_string((position - Eigen::Vector3d(0.0, 0.0, kShoulderHeight)).norm()) +
+             number((position - Eigen::Vector3d(0.0, 0.0, kShoulderHeight)).norm()) +
              " m from the shoulder, reach 0.855 m)";
     }
     if (message.max_speed < 0.0) return std::string("field 'max_speed': must be ≥ 0 m/s");
@@ -154,17 +162,20 @@ std::variant<ExamCommand, CommandRejection> decodeExamCommand(const void* data, 
   const std::size_t bytes = size < 0 ? 0 : static_cast<std::size_t>(size);
   // The layout of lcmtypes/exam_command_t.lcm up to its last variable-length field.
   EncodedReader reader(data, bytes);
-  if (!reader.skip(8 + 8 + 8 + 8 + 1 + 1)) return CommandRejection{reader.truncated(kType)};
+  if (!reader.skip(8 + 8 + 8 + 8 + 1 + 1)) return CommandRejection{RejectionKind::kMalformed, reader.truncated(kType)};
   for (const char* field : {"mode", "controller"}) {
-    if (auto problem = reader.string(kType, field)) return CommandRejection{*problem};
+    if (auto problem = reader.string(kType, field)) {
+      return CommandRejection{RejectionKind::kMalformed, *problem};
+    }
   }
   robdvt_lcm::exam_command_t message;
   if (auto problem = decodeLcmMessage(data, bytes, message, kType)) {
-    return CommandRejection{*problem};
+    return CommandRejection{RejectionKind::kMalformed, *problem};
   }
   auto command = validatedCommand(message, limits);
   if (auto* reason = std::get_if<std::string>(&command)) {
-    return CommandRejection{*reason, message.owner_id, message.command_id, message.heartbeat != 0};
+    return CommandRejection{RejectionKind::kInvalidField, *reason, message.owner_id,
+                            message.command_id, message.heartbeat != 0};
   }
   return std::get<ExamCommand>(command);
 }
@@ -263,6 +274,7 @@ void NamedRejection::record(const CommandRejection& rejection) {
   }
   owner_id = rejection.owner_id;
   command_id = rejection.command_id;
+  kind = rejection.kind;
   reason = rejection.reason;
 }
 
@@ -283,12 +295,14 @@ void LcmBridge::onExamCommand(const void* data, std::size_t size) {
   const double now = loop_.robotTime();
   const CommandArbiter::Decision decision = arbiter_.judge(command, now);
   if (decision.verdict == CommandArbiter::Verdict::kRejected) {
-    rejectCommand({decision.reason, command.owner_id, command.command_id, command.heartbeat});
+    rejectCommand({decision.kind, decision.reason, command.owner_id, command.command_id,
+                   command.heartbeat});
     return;
   }
   if (decision.verdict == CommandArbiter::Verdict::kCommand) {
     if (!loop_.inbox().tryPush(command)) {
-      rejectCommand({"command inbox full", command.owner_id, command.command_id, false});
+      rejectCommand({RejectionKind::kInboxFull, "command inbox full", command.owner_id,
+                     command.command_id, false});
       return;
     }
     ++accepted_commands_;
@@ -385,6 +399,7 @@ void LcmBridge::publish(const TickSample& sample) {
   status.rejected_owner_id = command_rejection_.owner_id;
   status.rejected_command_id = command_rejection_.command_id;
   status.command_rejection = command_rejection_.reason;
+  status.command_rejection_kind = static_cast<std::int32_t>(command_rejection_.kind);
   status.rejected_paths = rejected_paths_.load();
   status.rejected_path_id = rejected_path_id_;
   status.path_rejection = path_rejection_;

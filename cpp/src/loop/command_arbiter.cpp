@@ -14,6 +14,7 @@ CommandArbiter::Decision CommandArbiter::judge(const ExamCommand& message, doubl
   if (message.owner_id == current) {
     if (message.heartbeat) {
       if (message.command_id != last_command_id_) {
+        decision.kind = RejectionKind::kUnknownHeartbeat;
         decision.reason = "heartbeat for command " + std::to_string(message.command_id) +
                           ", but the last accepted command of owner " + std::to_string(current) +
                           " is " + std::to_string(last_command_id_);
@@ -22,6 +23,7 @@ CommandArbiter::Decision CommandArbiter::judge(const ExamCommand& message, doubl
       decision.verdict = Verdict::kHeartbeat;
     } else {
       if (message.command_id <= last_command_id_) {
+        decision.kind = RejectionKind::kStaleCommandId;
         decision.reason = "field 'command_id': " + std::to_string(message.command_id) +
                           " is not above owner " + std::to_string(current) +
                           "'s last accepted command " + std::to_string(last_command_id_);
@@ -34,6 +36,7 @@ CommandArbiter::Decision CommandArbiter::judge(const ExamCommand& message, doubl
     return decision;
   }
   if (message.heartbeat) {
+    decision.kind = current == 0 ? RejectionKind::kNotOwner : RejectionKind::kOwnedByAnother;
     decision.reason = "heartbeat from " + std::to_string(message.owner_id) +
                       (current == 0 ? std::string(", which does not own the controller")
                                     : ", but owner " + std::to_string(current) + " holds it");
@@ -43,6 +46,7 @@ CommandArbiter::Decision CommandArbiter::judge(const ExamCommand& message, doubl
   if (current != 0 && !(message.takeover && stop)) {
     char silence[32];
     std::snprintf(silence, sizeof silence, "%.3f", robot_time - last_heard_);
+    decision.kind = RejectionKind::kOwnedByAnother;
     decision.reason = "owner " + std::to_string(current) + " holds the controller (heard " +
                       silence + " s ago); " + std::to_string(message.owner_id) +
                       " may take over only with a HOLD or RETRACT with 'takeover' set";

@@ -39,6 +39,9 @@ std::string rejection(const robdvt_lcm::exam_command_t& message) {
   const auto bytes = encode(message);
   const auto result = decodeExamCommand(bytes.data(), static_cast<int>(bytes.size()), kConfig);
   const auto* rejection = std::get_if<CommandRejection>(&result);
+  if (rejection && !rejection->reason.empty() && rejection->reason.find("exam_command_t") == std::string::npos) {
+    EXPECT_EQ(rejection->kind, RejectionKind::kInvalidField) << rejection->reason;
+  }
   return rejection ? rejection->reason : std::string();
 }
 
@@ -69,6 +72,7 @@ TEST(DecodeExamCommand, RejectsTruncatedAndRandomBytes) {
     const auto result = decodeExamCommand(bytes.data(), size, kConfig);
     ASSERT_TRUE(std::holds_alternative<CommandRejection>(result)) << size;
     EXPECT_NE(std::get<CommandRejection>(result).reason.find("exam_command_t"), std::string::npos);
+    EXPECT_EQ(std::get<CommandRejection>(result).kind, RejectionKind::kMalformed);
   }
   std::mt19937 rng(1);
   for (int trial = 0; trial < 1000; ++trial) {
@@ -110,8 +114,9 @@ TEST(DecodeExamCommand, NamesTheBadField) {
   message.f_d = 16.0;  // above the 15 N ceiling
   EXPECT_NE(rejection(message).find("field 'f_d'"), std::string::npos);
   message.f_d = 1.5;   // below contact_filter.f_high (2 N): the force would limit-cycle
-  EXPECT_NE(rejection(message).find("field 'f_d': expected a contact force in [2.000000 (contact_filter.f_high)"),
-            std::string::npos);
+  EXPECT_EQ(rejection(message),
+            "field 'f_d': expected a contact force in [2 (contact_filter.f_high), 15 "
+            "(safety.max_contact_force)) N, got 1.5");
   message.f_d = 2.0;
   EXPECT_EQ(rejection(message), "");
   message.f_d = 6.0;
@@ -144,24 +149,27 @@ TEST(DecodeExamCommand, NamesTheBadField) {
 
 TEST(NamedRejection, KeepsACommandsReasonWhenItsOwnHeartbeatIsRefusedAfterIt) {
   NamedRejection named;
-  named.record({"owner 1 holds the controller", 2, 1, false});
+  named.record({RejectionKind::kOwnedByAnother, "owner 1 holds the controller", 2, 1, false});
   // Commander 2's heartbeat for the refused command crossed the status naming the refusal.
-  named.record({"heartbeat from 2, but owner 1 holds it", 2, 1, true});
+  named.record({RejectionKind::kOwnedByAnother, "heartbeat from 2, but owner 1 holds it", 2, 1, true});
   EXPECT_EQ(named.reason, "owner 1 holds the controller");
+  EXPECT_EQ(named.kind, RejectionKind::kOwnedByAnother);
   EXPECT_EQ(named.owner_id, 2);
   EXPECT_EQ(named.command_id, 1);
-  named.record({"field 'f_d': must be in [0, 20] N", 2, 5, false});
+  named.record({RejectionKind::kInvalidField, "field 'f_d': must be in [0, 20] N", 2, 5, false});
   // A heartbeat keeper's heartbeat for an earlier command, sent as the refused one went out.
-  named.record({"heartbeat for command 4, but the last accepted command of owner 2 is 4", 2, 4,
-                true});
+  named.record({RejectionKind::kUnknownHeartbeat,
+                "heartbeat for command 4, but the last accepted command of owner 2 is 4", 2, 4, true});
   EXPECT_EQ(named.reason, "field 'f_d': must be in [0, 20] N");
+  EXPECT_EQ(named.kind, RejectionKind::kInvalidField);
   EXPECT_EQ(named.command_id, 5);
   // Any other refusal is named: another command, another commander's heartbeat.
-  named.record({"heartbeat from 3, which does not own the controller", 3, 1, true});
+  named.record({RejectionKind::kNotOwner, "heartbeat from 3, which does not own the controller", 3, 1, true});
   EXPECT_EQ(named.owner_id, 3);
-  named.record({"field 'command_id': 1 is not above", 3, 1, false});
+  EXPECT_EQ(named.kind, RejectionKind::kNotOwner);
+  named.record({RejectionKind::kStaleCommandId, "field 'command_id': 1 is not above", 3, 1, false});
   EXPECT_EQ(named.reason, "field 'command_id': 1 is not above");
-  named.record({"heartbeat for command 2", 3, 2, true});
+  named.record({RejectionKind::kUnknownHeartbeat, "heartbeat for command 2", 3, 2, true});
   EXPECT_EQ(named.reason, "heartbeat for command 2");
 }
 
@@ -222,19 +230,24 @@ ExamCommand commandFrom(std::int64_t owner, std::int64_t id, ExamMode mode = Exa
 TEST(CommandArbiter, OneOwnerAtATimeWithIncreasingIdsAndHeartbeatsThatAreNotCommands) {
   CommandArbiter arbiter(0.5);
   using V = CommandArbiter::Verdict;
-  EXPECT_EQ(arbiter.judge(commandFrom(1, 10, ExamMode::kHold, true), 0.0).verdict, V::kRejected);
+  const auto unowned = arbiter.judge(commandFrom(1, 10, ExamMode::kHold, true), 0.0);
+  EXPECT_EQ(unowned.verdict, V::kRejected);
+  EXPECT_EQ(unowned.kind, RejectionKind::kNotOwner);
   EXPECT_EQ(arbiter.judge(commandFrom(1, 10), 0.0).verdict, V::kCommand);  // claims
   EXPECT_EQ(arbiter.owner(0.1), 1);
   EXPECT_EQ(arbiter.judge(commandFrom(1, 10, ExamMode::kSweep, true), 0.1).verdict, V::kHeartbeat);
   // A repeated or lower id is not a new command, and a heartbeat for another id is refused.
-  EXPECT_EQ(arbiter.judge(commandFrom(1, 10), 0.2).verdict, V::kRejected);
+  EXPECT_EQ(arbiter.judge(commandFrom(1, 10), 0.2).kind, RejectionKind::kStaleCommandId);
   EXPECT_EQ(arbiter.judge(commandFrom(1, 9), 0.2).verdict, V::kRejected);
-  EXPECT_EQ(arbiter.judge(commandFrom(1, 11, ExamMode::kSweep, true), 0.2).verdict, V::kRejected);
+  const auto unknown = arbiter.judge(commandFrom(1, 11, ExamMode::kSweep, true), 0.2);
+  EXPECT_EQ(unknown.verdict, V::kRejected);
+  EXPECT_EQ(unknown.kind, RejectionKind::kUnknownHeartbeat);
   EXPECT_EQ(arbiter.judge(commandFrom(1, 12), 0.3).verdict, V::kCommand);
   // Another commander while the owner is heard: only a stop with takeover gets through.
   const auto refused = arbiter.judge(commandFrom(2, 100), 0.4);
   EXPECT_EQ(refused.verdict, V::kRejected);
   EXPECT_NE(refused.reason.find("owner 1 holds the controller"), std::string::npos);
+  EXPECT_EQ(refused.kind, RejectionKind::kOwnedByAnother);
   EXPECT_EQ(arbiter.judge(commandFrom(2, 101, ExamMode::kHold), 0.4).verdict, V::kRejected);
   EXPECT_EQ(arbiter.judge(commandFrom(2, 102, ExamMode::kHold, false, true), 0.45).verdict,
             V::kCommand);
@@ -243,6 +256,7 @@ TEST(CommandArbiter, OneOwnerAtATimeWithIncreasingIdsAndHeartbeatsThatAreNotComm
   const auto stale = arbiter.judge(commandFrom(1, 12, ExamMode::kSweep, true), 0.5);
   EXPECT_EQ(stale.verdict, V::kRejected);
   EXPECT_NE(stale.reason.find("owner 2 holds it"), std::string::npos);
+  EXPECT_EQ(stale.kind, RejectionKind::kOwnedByAnother);
   // An owner silent beyond the timeout (robot time) lapses: anyone may claim.
   EXPECT_EQ(arbiter.owner(0.951), 0);
   EXPECT_EQ(arbiter.judge(commandFrom(3, 1), 1.0).verdict, V::kCommand);

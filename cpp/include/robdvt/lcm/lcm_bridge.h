@@ -23,6 +23,7 @@
 
 #include "robdvt/lcm/channels.h"
 #include "robdvt/loop/command_arbiter.h"
+#include "robdvt/loop/command_rejection.h"
 #include "robdvt/loop/control_loop.h"
 #include "robdvt/loop/controller_config.h"
 #include "robdvt/robot/panda_limits.h"
@@ -36,6 +37,7 @@ namespace robdvt {
 
 // Why an EXAM_COMMAND was dropped, and whose it was (0 when the bytes did not decode).
 struct CommandRejection {
+  RejectionKind kind = RejectionKind::kMalformed;
   std::string reason;  // names the field
   std::int64_t owner_id = 0;
   std::int64_t command_id = 0;
@@ -49,6 +51,7 @@ struct CommandRejection {
 struct NamedRejection {
   std::int64_t owner_id = 0;
   std::int64_t command_id = 0;
+  RejectionKind kind = RejectionKind::kNone;
   std::string reason;
 
   void record(const CommandRejection& rejection);

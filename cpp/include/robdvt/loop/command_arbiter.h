@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <string>
 
+#include "robdvt/loop/command_rejection.h"
 #include "robdvt/loop/exam_command.h"
 
 namespace robdvt {
@@ -22,6 +23,7 @@ class CommandArbiter {
   enum class Verdict { kCommand, kHeartbeat, kRejected };
   struct Decision {
     Verdict verdict = Verdict::kRejected;
+    RejectionKind kind = RejectionKind::kNone;  // for kRejected: which rule refused it
     std::string reason;  // for kRejected: what was wrong, naming the field
   };
 
