@@ -89,10 +89,15 @@ void ExamStateMachine::start(const TickContext& context, const RobotState& state
 void ExamStateMachine::accept(const TickContext& context, const ExamCommand& command,
                               const RobotState& state, const TickKinematics& kinematics) {
   if (status_.mode == ExamMode::kFault && command.mode != ExamMode::kHold) return;
+  if (fault_unacknowledged_ && command.mode != ExamMode::kHold &&
+      command.mode != ExamMode::kRetract) {
+    return;
+  }
   const ContactReading contact = readContact(state, kinematics);
   const ModeInputs in{context, state, kinematics, contact};
   status_.last_command_id = command.command_id;
-  status_.fault_flags = 0;
+  if (command.mode == ExamMode::kHold) fault_unacknowledged_ = false;
+  if (!fault_unacknowledged_) status_.fault_flags = 0;
   if (command.sets_controller && !contact_.engaged()) {
     contact_.setForceLaw(command.controller, command.controller_gain);
     status_.controller = contact_.forceLaw();
@@ -151,12 +156,14 @@ void ExamStateMachine::fault(std::int32_t flags, const TickContext& context,
   const ContactReading contact = readContact(state, kinematics);
   const ModeInputs in{context, state, kinematics, contact};
   status_.fault_flags |= flags;
+  fault_unacknowledged_ = true;
   enterHold(fault_, in);
 }
 
 bool ExamStateMachine::react(std::int32_t flags, const ModeInputs& in) {
   if (flags == kFaultNone) return false;
   status_.fault_flags |= flags;
+  fault_unacknowledged_ = true;
   const ExamMode mode = active_->mode();
   if (mode == ExamMode::kFault) {
     // Holding after a fault: only a force above the ceiling moves the probe (away).

@@ -1,5 +1,5 @@
 // The exam state machine on a scripted robot, linked against robdvt_control alone: no MuJoCo, no
-// LCM (the layering of DESIGN.md: a libfranka backend would link this library alone). The robot's
+// LCM (the layering of docs/design.md: a libfranka backend would link this library alone). The robot's
 // state is set by the test — a probe pose (through IK) and the force it presses with — so each
 // transition and safety reaction is checked on exactly the state that should cause it.
 #include <gtest/gtest.h>
@@ -272,6 +272,29 @@ TEST_F(StateMachineTest, ASilentCommanderRetractsAContactModeAfterItsTimeoutOfRo
   EXPECT_EQ(loop_->status().mode, ExamMode::kRetract);
   EXPECT_TRUE(loop_->status().fault_flags & kFaultWatchdog);
   EXPECT_NEAR(robot_.state().time - silent_since, config_.safety.commander_timeout, 0.0025);
+}
+
+// A commander that fell silent and goes on sending from stale state (a SIGSTOPped workflow
+// raising the force of a compression ramp) must not land the probe again unseen: the watchdog's
+// reaction stands, flags and all, until a HOLD acknowledges it.
+TEST_F(StateMachineTest, AFaultReactionStandsUntilAHoldAcknowledgesIt) {
+  pressAt(0.5, 0.004, 6.0);
+  command(of(ExamMode::kSweep, 6.0, 0.5, 0.5));
+  while (loop_->status().mode == ExamMode::kSweep) loop_->tick();  // silent past the timeout
+  ASSERT_EQ(loop_->status().mode, ExamMode::kRetract);
+  command(of(ExamMode::kSweep, 7.0, 0.5, 0.5));  // the stale ramp's next step
+  EXPECT_EQ(loop_->status().mode, ExamMode::kRetract);
+  EXPECT_TRUE(loop_->status().fault_flags & kFaultWatchdog);
+  EXPECT_NE(loop_->status().last_command_id, id_);
+  command(of(ExamMode::kRetract));  // a RETRACT is taken and keeps the flags
+  EXPECT_EQ(loop_->status().mode, ExamMode::kRetract);
+  EXPECT_EQ(loop_->status().last_command_id, id_);
+  EXPECT_TRUE(loop_->status().fault_flags & kFaultWatchdog);
+  command(of(ExamMode::kHold));
+  EXPECT_EQ(loop_->status().fault_flags, 0);
+  command(of(ExamMode::kSweep, 6.0, 0.5, 0.5));
+  EXPECT_EQ(loop_->status().mode, ExamMode::kSweep);
+  EXPECT_EQ(loop_->status().last_command_id, id_);
 }
 
 ExamCommand interactAt(double s_start, double f_d) {

@@ -15,6 +15,11 @@
 //            or after landing at s_start); done once the fixture holds the probe.
 //   RETRACT  straight along −z_P by retract_distance; done on arrival.
 //   FAULT    safe hold about the configuration at the fault; left only by a HOLD command.
+//
+// A fault reaction (RETRACT or FAULT for a violated limit, a silent commander or a mode's stop)
+// stands until a HOLD acknowledges it: until then only HOLD, or a RETRACT (which keeps the
+// flags), is taken. A commander that fell silent and sends on from stale state cannot put the
+// probe back on the skin without first seeing, and acknowledging, what happened.
 //   TARE     hold still in free space and zero the F/T (TareMode); done once averaged. Refused
 //            (kFaultTareInContact, the mode unchanged) in or near contact: a contact phase, a
 //            mode on the path, a RETRACT still leaving; a probe pressed on anything is found by
@@ -53,8 +58,9 @@ class ExamStateMachine {
 
   // Enters HOLD about the current configuration.
   void start(const TickContext& context, const RobotState& state, const TickKinematics& kinematics);
-  // Switches to the commanded mode (already validated by the bridge). FAULT is left only by HOLD;
-  // LAND/SWEEP/INTERACT without a path plan are refused (kFaultNoPath).
+  // Switches to the commanded mode (already validated by the bridge). FAULT is left only by HOLD,
+  // an unacknowledged fault reaction only by HOLD or RETRACT (above); LAND/SWEEP/INTERACT
+  // without a path plan are refused (kFaultNoPath).
   void accept(const TickContext& context, const ExamCommand& command, const RobotState& state,
               const TickKinematics& kinematics);
   // Enters FAULT about the current configuration and records the fault flags.
@@ -96,6 +102,7 @@ class ExamStateMachine {
   InteractMode interact_;
   TareMode tare_;
   ExamModeState* active_ = &hold_;
+  bool fault_unacknowledged_ = false;  // a fault reaction that no HOLD has acknowledged yet
 };
 
 }  // namespace robdvt
