@@ -2,7 +2,7 @@
 
 Times MjcfRenderer.render (scene update, render, read-back, row flip, depth conversion and the
 copy into numpy) after a warm-up, for an exam-like scene seen by a wrist-style camera, or for any
-MJCF file given with --mjcf/--camera. Writes JSON to --json and prints one README table line.
+MJCF file given with --mjcf/--camera. Writes JSON to --json and prints one docs/results.md table line.
 
     .venv/bin/python bench/bench_render.py --json out/bench/render.json
 """

@@ -3,8 +3,8 @@ late ticks in --realtime while its sensor thread publishes at its default rates 
 on the arm, so every US frame is a full simulation; a CAMERA_REQUEST every REQUEST_PERIOD_S on
 top of the periodic RGBD).
 
-Runs in a private network namespace (LCM). Writes JSON to --json and prints one README table
-line per benchmark. The realtime figure is the controller's own count of ticks that missed
+Runs in a private network namespace (LCM). Writes JSON to --json and prints one docs/results.md
+table line per benchmark. The realtime figure is the controller's own count of ticks that missed
 their 1 ms deadline over the pressed window, from CONTROLLER_STATUS, and over the whole run from
 its exit summary; `--baseline` repeats the run with --no-sensors on the same machine.
 
@@ -25,11 +25,11 @@ from robdvt._core import channels
 from robdvt_lcm import camera_request_t
 
 from robdvt import _core
-from robdvt.exam import phases
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
+from robdvt.sim.oracle import oracle_path_model
 
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"

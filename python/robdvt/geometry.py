@@ -1,9 +1,11 @@
 """Rotations and probe frames in Python, in one place (the C++ core has its own in core/).
 
-Quaternions are w, x, y, z (DESIGN.md) and unit; functions take and return numpy arrays and
+Quaternions are w, x, y, z (docs/design.md) and unit; functions take and return numpy arrays and
 broadcast over leading dimensions where stated.
 
     probe_axis(q)                 z axis of P (the probe axis, into the skin) in B
+    HALF_TURN_ABOUT_Z             the quaternion of the probe turned 180° about z_P (the
+                                  controller may follow a path so: probe_flipped)
     probe_frames(tangents, axes)  rotation matrices with z the probe axis and x along the tangent
     quaternion_to_matrix / matrix_to_quaternion / quaternion_multiply / quaternion_conjugate /
     quaternion_log / slerp / sign_continuous
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+HALF_TURN_ABOUT_Z = np.array([0.0, 0.0, 0.0, 1.0])
 PARALLEL_SINE = 1e-3  # |sin| between probe axis and tangent below which no frame is defined
 
 

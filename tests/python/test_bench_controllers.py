@@ -1,5 +1,5 @@
-"""The controller benchmark's statistics on records with known answers: confidence intervals,
-Holm's correction, paired differences to the proposed law and the target cell's verdict."""
+"""The controller benchmark's statistics on records with known answers: paired differences to
+the proposed law and the target cell's verdict (the statistics themselves: test_bench_stats.py)."""
 
 from __future__ import annotations
 
@@ -13,31 +13,9 @@ from robdvt.bench.controllers import (
     CONTROLLERS,
     FORCES,
     SPEEDS,
-    holm_significant,
-    mean_ci,
     paired_differences,
     target_distribution,
 )
-
-
-def test_mean_ci_is_student_t():
-    values = [1.0, 2.0, 3.0, 4.0]
-    result = mean_ci(values)
-    # t(0.975, 3) = 3.182; std (ddof 1) = 1.291; half-width = 3.182 · 1.291 / 2 = 2.054.
-    assert result["mean"] == pytest.approx(2.5)
-    assert result["ci"] == pytest.approx(3.182446 * np.std(values, ddof=1) / 2, rel=1e-6)
-    assert result["ci"] == pytest.approx(2.054, abs=1e-3)
-    assert mean_ci([5.0]) == {"mean": 5.0, "ci": None, "n": 1}
-    assert mean_ci([])["mean"] is None
-
-
-def test_holm_rejects_in_order_and_stops_at_the_first_failure():
-    # α = 0.05, 4 hypotheses: thresholds 0.0125, 0.0167, 0.025, 0.05 for the sorted p-values.
-    assert holm_significant([0.01, 0.04, 0.03, 0.005]) == [True, False, False, True]
-    assert holm_significant([0.001, 0.013, 0.02, 0.04]) == [True, True, True, True]
-    assert holm_significant([0.03, 0.001]) == [True, True]   # 0.001 ≤ 0.025, then 0.03 ≤ 0.05
-    assert holm_significant([0.03, 0.03]) == [False, False]  # 0.03 > 0.025 stops at once
-    assert holm_significant([0.2, 0.3]) == [False, False]
 
 
 def record(label, force, speed, phantom, seed, error, *, outcome="completed", overshoot=0.1,
@@ -160,7 +138,7 @@ def test_the_paper_landing_config_differs_from_the_shipped_one_in_that_field_onl
 
 
 LAPSE = {"kind": "CommandRejected", "message": "controller rejected MOVE (command 1): heartbeat "
-         "from 7, which does not own the controller"}
+         "from 7, which does not own the controller", "rejection_kind": "not_owner"}
 
 
 def test_a_run_whose_commander_lapsed_is_tried_again_and_its_attempts_are_kept(tmp_path, monkeypatch):
@@ -191,7 +169,8 @@ def test_only_a_lapsed_commander_counts_as_a_lapse():
               "names": ["commander_silent"]}
     speed = {"kind": "ControllerFault", "message": "controller fault during LAND: probe_speed",
              "names": ["probe_speed"]}
-    owner = {"kind": "CommandRejected", "message": "owner 5 holds the controller (heard 0.1 s ago)"}
+    owner = {"kind": "CommandRejected", "message": "owner 5 holds the controller (heard 0.1 s ago)",
+             "rejection_kind": "owned_by_another"}
     assert controllers.commander_lapsed({"outcome": "faulted", "fault": LAPSE})
     assert controllers.commander_lapsed({"outcome": "faulted", "fault": silent})
     assert not controllers.commander_lapsed({"outcome": "faulted", "fault": speed})

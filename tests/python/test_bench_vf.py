@@ -8,8 +8,8 @@ import pytest
 
 from robdvt.bench.vf import readme_table, vf_metrics, vf_samples
 from robdvt.geometry import probe_axis, quaternion_multiply
-from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.sim.oracle import oracle_path_model
 
 OFF_PATH = 0.0005   # m across the path while compressing
 TWIST_DEG = 2.0     # the last compressing tick turned about the probe axis

@@ -61,7 +61,10 @@ def test_sweep_force_above_the_safety_limit_is_refused_before_the_controller_sta
         tmp_path, capsys):
     assert cli.main(["sweep", "--force", "20", "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err
-    assert "--force 20: must be below safety.max_contact_force (15 N)" in err
+    # The controller's own rule (robdvt._core.check_exam_command) names the field and its limits.
+    assert ("--force 20, --speed 0.015: the controller would refuse this SWEEP: field 'f_d': "
+            "expected a contact force in [2 (contact_filter.f_high), 15 "
+            "(safety.max_contact_force)) N, got 20") in err
     assert not (tmp_path / "run").exists()
 
 
@@ -70,7 +73,8 @@ def test_sweep_force_below_contact_establishment_is_refused(tmp_path, capsys):
     # limit-cycles (±1.6 N at 2 Hz measured at 1.5 N), so the controller refuses it too.
     assert cli.main(["sweep", "--force", "1.5", "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err
-    assert "--force 1.5: must be at least contact_filter.f_high (2 N)" in err
+    assert "--force 1.5, --speed 0.015: the controller would refuse this SWEEP" in err
+    assert "[2 (contact_filter.f_high), 15 (safety.max_contact_force)) N, got 1.5" in err
     assert not (tmp_path / "run").exists()
 
 
@@ -78,8 +82,9 @@ def test_sweep_speed_must_be_positive_and_within_the_limit(tmp_path, capsys):
     err = usage_error(capsys, ["sweep", "--speed", "0", "--out", str(tmp_path)])
     assert "argument --speed: expected a number in (0, 1] m/s, got 0" in err
     assert cli.main(["sweep", "--speed", "0.05", "--out", str(tmp_path / "run")]) == 2
-    assert "--speed 0.05: must be at most safety.max_scan_speed (0.03 m/s)" in \
-        capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--force 6, --speed 0.05: the controller would refuse this SWEEP" in err
+    assert "field 'v_s': expected a scan speed in (0, 0.03 (safety.max_scan_speed)] m/s, got 0.05" in err
 
 
 def test_sweep_phantom_that_does_not_exist_is_named(tmp_path, capsys):

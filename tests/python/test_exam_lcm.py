@@ -16,7 +16,7 @@ from pathlib import Path
 
 from robdvt import cli
 from robdvt.path.io import save_model
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.sim.oracle import oracle_path_model
 
 PHANTOM = Path(__file__).resolve().parents[1] / "data" / "phantoms" / "thrombus_near_start.yaml"
 
@@ -95,7 +95,7 @@ def test_segmenter_killed_mid_exam_stops_it_and_resume_finishes_it(tmp_path):
 def test_bench_examines_side_by_side_in_separate_networks_and_scores_the_repeat(tmp_path):
     # Two exams at once (bench phantom 0 and its repeat with other sensor noise): on one LCM
     # network their commanders would take each other's controller and both would fail.
-    from robdvt.exam.bench import run_bench
+    from robdvt.bench.exam import run_bench
     from robdvt.exam.exam import ExamSettings
 
     result = run_bench(1, tmp_path / "bench.json", repeats=1, keep=tmp_path / "exams",

@@ -16,8 +16,8 @@ from robdvt import _core, cli
 from robdvt.exam.compression import CompressionSettings, settings_record
 from robdvt.exam.report import build_report
 from robdvt.path.io import encode_lcm
-from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.sim.oracle import oracle_path_model
 
 CHANNELS = _core.channels
 REST, MAX = 1.5, 12.0        # N

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from robdvt.bench.path import SmoothingSplinePath
 from robdvt.geometry import quaternion_to_matrix
 from robdvt.path import FitSettings, fit_path, fit_path_samples
-from robdvt.path.bench import SmoothingSplinePath
 from robdvt.path.reference import REFERENCE_PATHS, ReferencePath, distance_to_polyline, path_errors
 
 WAYPOINTS = 300

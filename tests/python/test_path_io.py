@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from robdvt_lcm import path_model_t
 
 from robdvt import _core
 from robdvt.path import (
@@ -18,7 +19,7 @@ from robdvt.path import (
     receive_model,
     save_model,
 )
-from robdvt.path.io import model_to_json, read_waypoints_csv, to_lcm, write_evaluation_csv
+from robdvt.path.io import model_to_json, read_waypoints_csv, write_evaluation_csv
 from robdvt.path.reference import REFERENCE_PATHS
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_path_model.json"
@@ -106,29 +107,29 @@ def test_lcm_round_trip_in_python(model):
     assert _same(back, model.data())
 
 
-def test_python_and_cpp_codecs_agree(model):
-    """The wire format is the same whichever side encodes."""
-    python_bytes = encode_lcm(model, utime=5)
-    cpp_bytes = _core.path_model_data_to_lcm(model.data(), 5)
-    assert python_bytes == cpp_bytes
-    assert _same(_core.path_model_data_from_lcm(python_bytes), model.data())
-    assert _same(decode_lcm(cpp_bytes), model.data())
+def test_the_wire_format_is_lcms_own(model):
+    """What the controller's codec encodes, LCM's generated type (lcm-spy, any client) reads."""
+    message = path_model_t.decode(encode_lcm(model, utime=5))
+    assert message.utime == 5 and message.model_id == model.id and message.source == model.source
+    assert message.n_position_kernels == model.position_kernel_count
+    assert np.allclose(message.weights_position, model.data().weights_position)
 
 
 def test_received_models_are_validated(model):
     assert receive_model(encode_lcm(model, utime=0)).id == model.id
-    message = to_lcm(model, utime=0)
+    message = path_model_t.decode(encode_lcm(model, utime=0))
+    message.weights_position = [list(row) for row in message.weights_position]
     message.weights_position[1][3] = float("nan")
     with pytest.raises(
         ValueError,
         match=r"path_model_t 7 \('golden'\) rejected: .*weights_position.*\[1\]\[3\] is not a finite",
     ):
         receive_model(message.encode())
-    message = to_lcm(model, utime=0)
+    message = path_model_t.decode(encode_lcm(model, utime=0))
     message.xg = [1.5, 0.0, 0.1]
     with pytest.raises(ValueError, match="leaves the workspace box"):
         receive_model(message.encode())
-    message = to_lcm(model, utime=0)
+    message = path_model_t.decode(encode_lcm(model, utime=0))
     message.n_position_kernels = 1
     message.weights_position = [row[:1] for row in message.weights_position]
     with pytest.raises(ValueError, match="position_kernels.count': 1 is outside"):

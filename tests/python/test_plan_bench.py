@@ -3,9 +3,7 @@ check, and its phantoms (a stream of their own, reproducible, none a UNet traini
 
 from __future__ import annotations
 
-import json
-
-from robdvt.planning import bench
+from robdvt.bench import plan as bench
 
 
 def metrics(fine_max: float = 1.2, to_vein: float = 0.6, outcome: str = "completed") -> dict:
@@ -41,10 +39,3 @@ def test_a_row_over_a_bound_or_without_a_figure_misses_the_targets():
     assert row["fault"] == "no red (start) sticker" and row["deviation_fine_mean_mm"] is None
     assert row["planning_sweeps"] == 0
     assert len(row["missed_targets"]) == len(bench.TARGETS) and not row["meets_targets"]
-
-
-def test_the_phantoms_are_reproducible_distinct_and_not_training_seeds():
-    assert bench.bench_phantom_yaml(3) == bench.bench_phantom_yaml(3)
-    assert bench.bench_phantom_yaml(3) != bench.bench_phantom_yaml(4)
-    seeds = json.loads(bench.UNET_CARD.read_text())["training_phantom_seeds"]
-    assert bench.PLAN_STREAM not in seeds

@@ -24,8 +24,8 @@ from robdvt.planning.fine import (
     tilt_scaled,
     trace_centroids,
 )
-from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.sim.oracle import oracle_path_model
 
 WIDTH = 256
 LENGTH = 0.24  # m, the coarse path: a straight line along +y at x = 0.5, z = 0.05

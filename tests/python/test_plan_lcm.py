@@ -46,7 +46,8 @@ def test_a_missing_coarse_path_is_refused_before_anything_starts(tmp_path):
 
 
 def test_a_force_the_controller_would_refuse_is_refused_first(tmp_path):
-    for force, text in (("1", "contact_filter.f_high"), ("30", "safety.max_contact_force")):
+    for force, text in (("1", "[2 (contact_filter.f_high), 15 (safety.max_contact_force)) N, got 1"),
+                        ("30", "[2 (contact_filter.f_high), 15 (safety.max_contact_force)) N, got 30")):
         run = plan("--out", str(tmp_path / "out"), "--force", force, timeout=60)
         assert run.returncode == 2 and text in run.stderr, run.stdout + run.stderr
     assert not (tmp_path / "out").exists()

@@ -1,4 +1,4 @@
-"""planning.workflow.planned_fine without a robot: the sweeps it makes and the paths it
+"""planning.fine_sweeps.planned_fine without a robot: the sweeps it makes and the paths it
 publishes when the chain loses the vein or sees it far off the image centre (such a sweep is
 followed by one along the re-centred path, at most FineSettings.max_sweeps in all; the fine path
 comes from the last sweep; a vein still lost is a PlanningError naming the stretch and the
@@ -6,16 +6,16 @@ path); fine.largest_offset of known centroids."""
 
 from __future__ import annotations
 
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from robdvt import _core
-from robdvt.planning import workflow
+from robdvt.planning import fine_sweeps
 from robdvt.planning.coarse import PlanningError
 from robdvt.planning.fine import FineSettings, largest_offset
+from robdvt.planning.workflow import PLANNING_SWEEP
 from test_plan_fine import FRAMES, LENGTH, WIDTH, observations, straight_path
 
 
@@ -26,9 +26,9 @@ class Robot:
     def __init__(self, monkeypatch, *drops, shift: float = 0.0) -> None:
         """`shift` m: the first sweep's centroids that much farther across (and in the image)."""
         self.drops, self.shift, self.swept, self.published = list(drops), shift, [], []
-        monkeypatch.setattr(workflow, "recorded_sweep", self.sweep)
-        monkeypatch.setattr(workflow, "sweep_observations", self.observations)
-        monkeypatch.setattr(workflow, "publish_projected", self.publish)
+        monkeypatch.setattr(fine_sweeps, "recorded_sweep", self.sweep)
+        monkeypatch.setattr(fine_sweeps, "sweep_observations", self.observations)
+        monkeypatch.setattr(fine_sweeps, "publish_projected", self.publish)
 
     def sweep(self, client, recorder, model, settings):
         self.swept.append(int(model.id))
@@ -52,13 +52,12 @@ class Robot:
 
 
 def plan(robot: Robot, settings: FineSettings | None = None):
-    request = workflow.PlanRequest(phantom=Path("unused.yaml"), out=Path("unused"),
-                                   fine_settings=settings or FineSettings())
     recorder = SimpleNamespace(geometry=GEOMETRY)
     coarse = straight_path()
     records, sweeps = {}, []
-    planned = workflow.planned_fine(None, recorder, coarse, None, request, records, sweeps,
-                                    say=lambda *a: None)
+    planned = fine_sweeps.planned_fine(None, recorder, coarse, None, PLANNING_SWEEP,
+                                       settings or FineSettings(), None, records, sweeps,
+                                       say=lambda *a: None)
     return planned, coarse, records, sweeps
 
 

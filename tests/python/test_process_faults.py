@@ -116,7 +116,7 @@ def test_sweep_killed_outright_takes_its_controller_with_it(tmp_path):
 
 
 def test_dead_commander_of_an_attached_controller_trips_its_watchdog(run_scenario):
-    """The README's terminals: controller, seg serve and an attached sweep started separately."""
+    """The terminals of README.md's "several terminals": controller, seg serve and an attached sweep started separately."""
     result = run_scenario("attached_commander_killed", timeout=240.0)
     assert result["vessel_observations"] > 30, "seg serve answered the controller's US frames"
     assert result["mode_when_killed"] == "SWEEP"

@@ -1,6 +1,7 @@
-"""planning.workflow.lapsed / resending: a command that failed because of this process (never
-received, or this process fell silent past the commander timeout) is sent again, after the
-watchdog's retract is acknowledged with HOLD; a failure of the robot is raised at once."""
+"""runtime.recovery: a step that failed because of this process (a command never received, or
+this process silent past the commander timeout) is done again, after the watchdog's retract is
+acknowledged with HOLD; a failure of the robot is raised at once; metrics.json failure records
+are judged by the same rule."""
 
 from __future__ import annotations
 
@@ -9,17 +10,23 @@ from types import SimpleNamespace
 import pytest
 
 from robdvt import _core
-from robdvt.planning import workflow
-from robdvt.runtime.lcm_client import CommandRejected, ControllerFault
+from robdvt.runtime import recovery
+from robdvt.runtime.failures import failure_record
+from robdvt.runtime.lcm_client import CommandRejected, ControllerFault, ControllerTakenOver
 
-SILENT = workflow.COMMANDER_SILENT
+SILENT = recovery.COMMANDER_SILENT_FLAG
 OTHER_FAULT = next(f.flag for f in _core.FAULTS if f.name != "commander_silent")
 NEVER_RECEIVED = CommandRejected("controller rejected MOVE (command 4): heartbeat for command 4, "
-                                 "but the last accepted command of owner 9 is 3")
+                                 "but the last accepted command of owner 9 is 3",
+                                 "unknown_heartbeat")
+SILENT_TOO_LONG = CommandRejected("controller rejected SWEEP (command 7): heartbeat from 9, which "
+                                  "does not own the controller", "not_owner")
+BAD_FIELD = CommandRejected("controller rejected LAND (command 2): field 'f_d': 30",
+                            "invalid_field")
 
 
 class FakeClient:
-    """Enough of a ControllerClient for lapsed(): a status, and the commands it was sent."""
+    """Enough of a ControllerClient for recover(): a status, and the commands it was sent."""
 
     def __init__(self, fault_flags: int = 0) -> None:
         self.status = SimpleNamespace(fault_flags=fault_flags, mode="RETRACT", motion_done=True)
@@ -38,45 +45,60 @@ class FakeClient:
 
 
 def failing(*errors):
-    """An action that raises `errors` in turn, then returns "done"; its calls in .calls."""
-    def action(client):
-        action.calls += 1
-        if action.calls <= len(errors):
-            raise errors[action.calls - 1]
-        return "done"
-    action.calls = 0
-    return action
+    """A step that raises `errors` in turn, then returns its attempt number; its calls in .calls."""
+    def step(attempt):
+        step.calls.append(attempt)
+        if len(step.calls) <= len(errors):
+            raise errors[len(step.calls) - 1]
+        return attempt
+    step.calls = []
+    return step
+
+
+def quiet(attempt, error):
+    pass
 
 
 def test_a_command_never_received_is_sent_again_without_a_hold():
     client = FakeClient()
-    action = failing(NEVER_RECEIVED)
-    assert workflow.resending(client, action, client) == "done"
-    assert action.calls == 2 and client.commands == []
+    step = failing(NEVER_RECEIVED)
+    assert recovery.repeat_after_lapse(client, step, quiet) == 2
+    assert step.calls == [1, 2] and client.commands == []
 
 
 def test_after_the_watchdog_retracted_a_silent_process_the_hold_comes_first():
-    client = FakeClient(fault_flags=SILENT)
-    action = failing(ControllerFault("LAND", "RETRACT", SILENT))
-    assert workflow.resending(client, action, client) == "done"
-    assert action.calls == 2 and client.commands == ["HOLD"]
+    for error in (ControllerFault("LAND", "RETRACT", SILENT), SILENT_TOO_LONG):
+        client = FakeClient(fault_flags=SILENT)
+        lapses: list[int] = []
+        step = failing(error)
+        assert recovery.repeat_after_lapse(client, step, lambda a, e, told=lapses: told.append(a)) == 2
+        assert client.commands == ["HOLD"] and lapses == [1]
 
 
-def test_a_fault_of_the_robot_is_raised_at_once():
+def test_a_failure_of_the_robot_is_raised_at_once():
     client = FakeClient(fault_flags=OTHER_FAULT)
-    action = failing(ControllerFault("SWEEP", "RETRACT", OTHER_FAULT))
-    with pytest.raises(ControllerFault):
-        workflow.resending(client, action, client)
-    assert action.calls == 1 and client.commands == []
-    rejected = failing(CommandRejected("controller rejected LAND (command 2): field 'f_d': 30"))
-    with pytest.raises(CommandRejected):
-        workflow.resending(client, rejected, client)
-    assert rejected.calls == 1
+    for error in (ControllerFault("SWEEP", "RETRACT", OTHER_FAULT), BAD_FIELD,
+                  ControllerTakenOver("commander 5 took over")):
+        step = failing(error)
+        with pytest.raises(type(error)):
+            recovery.repeat_after_lapse(client, step, quiet)
+        assert step.calls == [1] and client.commands == []
 
 
-def test_it_gives_up_after_command_sends_attempts():
+def test_it_gives_up_after_step_attempts():
     client = FakeClient()
-    action = failing(*[NEVER_RECEIVED] * workflow.COMMAND_SENDS)
+    step = failing(*[NEVER_RECEIVED] * recovery.STEP_ATTEMPTS)
     with pytest.raises(CommandRejected):
-        workflow.resending(client, action, client)
-    assert action.calls == workflow.COMMAND_SENDS
+        recovery.repeat_after_lapse(client, step, quiet)
+    assert step.calls == list(range(1, recovery.STEP_ATTEMPTS + 1))
+
+
+def test_a_failure_record_is_judged_by_the_same_rule():
+    assert recovery.lapse_in_record(failure_record(SILENT_TOO_LONG))
+    assert recovery.lapse_in_record(failure_record(NEVER_RECEIVED))
+    assert recovery.lapse_in_record(failure_record(ControllerFault("SWEEP", "RETRACT", SILENT)))
+    assert not recovery.lapse_in_record(failure_record(BAD_FIELD))
+    assert not recovery.lapse_in_record(failure_record(ControllerFault("SWEEP", "RETRACT",
+                                                                       OTHER_FAULT)))
+    assert not recovery.lapse_in_record(None)
+    assert failure_record(BAD_FIELD)["rejection_kind"] == "invalid_field"

@@ -14,7 +14,6 @@ import pytest
 import yaml
 
 from robdvt import _core
-from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim.operator import (
     Clinician,
@@ -26,6 +25,7 @@ from robdvt.sim.operator import (
     minimum_jerk,
     parse_scenario,
 )
+from robdvt.sim.oracle import oracle_path_model
 
 PAPER_SCENARIO = REPO_ROOT / "scenarios" / "paper-phri.yaml"
 DT = 0.001

@@ -18,8 +18,8 @@ def result():
 
 
 def test_the_clinician_pushes_the_probe_to_the_site_and_compresses_it_once(result):
-    from robdvt.planning.oracle import oracle_path_model
     from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+    from robdvt.sim.oracle import oracle_path_model
 
     length = oracle_path_model(DEFAULT_PHANTOM).path_length
     first, second = result["first"], result["second"]

@@ -1,13 +1,22 @@
-"""`robdvt bench loop|controllers|vf`: argument parsing only, the work is imported when run."""
+"""`robdvt bench loop|controllers|vf|exam|plan|path|segmentation`: argument parsing only, the
+work is imported when run."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from robdvt.runtime.arguments import input_file, integer_in, output_directory, output_file
+from robdvt.runtime.arguments import (
+    input_file,
+    integer_in,
+    number_in,
+    output_directory,
+    output_file,
+)
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 
+SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
+PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v1.pt"
 LOOP_SECONDS = 10.0  # s of robot time
 RANDOM_PHANTOMS = 5  # robdvt.bench.controllers (kept here: --help must not import the benchmark)
 SENSOR_SEEDS = 3
@@ -29,6 +38,59 @@ def _vf(args: argparse.Namespace) -> int:
     from robdvt.bench.vf import run_command
 
     return run_command(args)
+
+
+def _exam(args: argparse.Namespace) -> int:
+    import json
+
+    from robdvt.bench.exam import run_bench
+    from robdvt.exam.exam import ExamSettings
+
+    result = run_bench(args.phantoms, args.json, repeats=args.repeats, keep=args.keep,
+                       settings=ExamSettings(mode=args.mode, site_spacing=args.site_spacing,
+                                             max_sites=args.max_sites),
+                       jobs=args.jobs)
+    print(json.dumps({key: result[key] for key in ("sites", "phantom_detection",
+                                                    "repeatability", "failed_exams")}, indent=2))
+    print(f"bench exam: wrote {args.json}")
+    return 0
+
+
+def _plan(args: argparse.Namespace) -> int:
+    import json
+
+    from robdvt.bench.plan import run_bench
+    from robdvt.runtime.netns import enter_network
+
+    enter_network(owns_run=True)
+    result = run_bench(args.phantoms, args.json, keep=args.keep, default=not args.no_default)
+    print(json.dumps({key: result[key] for key in ("phantoms", "completed", "meet_targets")},
+                     indent=2))
+    print(f"bench plan: wrote {args.json}")
+    return 0
+
+
+def _path(args: argparse.Namespace) -> int:
+    from robdvt.bench.path import run_benchmark
+
+    run_benchmark(args.json, seeds=args.seeds)
+    return 0
+
+
+def _segmentation(args: argparse.Namespace) -> int:
+    from robdvt.bench.segmentation import readme_tables, run_bench
+    from robdvt.segmentation.evaluate import write_report
+
+    result = run_bench(args.model, args.predecessor, args.phantoms, args.n, args.seed,
+                       args.ramps, args.out_of_view)
+    write_report(result, args.json)
+    tables = readme_tables(result)
+    print(tables)
+    if args.tables is not None:
+        args.tables.parent.mkdir(parents=True, exist_ok=True)
+        args.tables.write_text(tables + "\n")
+    print(f"bench segmentation: wrote {args.json}")
+    return 0
 
 
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
@@ -70,3 +132,50 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("--scenario", type=input_file,
                         default=REPO_ROOT / "scenarios" / "paper-phri.yaml")
     parser.set_defaults(run=_vf)
+
+    parser = bench.add_parser("exam", help="the exam on randomised phantoms: site sensitivity "
+                              "and specificity, DVT detection, repeatability")
+    parser.add_argument("--phantoms", type=integer_in(1, 500), default=20)
+    parser.add_argument("--repeats", type=integer_in(0, 500), default=3,
+                        help="examine the first N phantoms again with other sensor noise")
+    parser.add_argument("--max-sites", type=integer_in(1, 1000),
+                        help="test only the first N sites of each exam")
+    parser.add_argument("--site-spacing", type=number_in(0.002, 0.1, unit="m"), default=0.010,
+                        help="arc length between compression sites, m (default 0.010)")
+    parser.add_argument("--mode", choices=("autonomous", "assisted"), default="autonomous",
+                        help="who does each compression (assisted: the simulated clinician)")
+    parser.add_argument("--jobs", type=integer_in(1, 8), default=1,
+                        help="exams at a time, each in its own process and LCM network")
+    parser.add_argument("--keep", type=output_directory,
+                        help="keep every exam (phantom, log, report) in this directory")
+    parser.add_argument("--json", type=Path, required=True)
+    parser.set_defaults(run=_exam)
+
+    parser = bench.add_parser("plan", help="robdvt plan --evaluate on the default and on "
+                              "randomised phantoms: deviation, path to vein, time, late ticks")
+    parser.add_argument("--phantoms", type=integer_in(0, 500), default=10,
+                        help="randomised phantoms (default 10)")
+    parser.add_argument("--no-default", action="store_true", help="skip the default phantom")
+    parser.add_argument("--keep", type=output_directory,
+                        help="keep every run (phantom, paths, pictures, metrics) in this directory")
+    parser.add_argument("--json", type=Path, required=True)
+    parser.set_defaults(run=_plan)
+
+    parser = bench.add_parser("path", help="path model accuracy on reference paths and timing")
+    parser.add_argument("--json", required=True, type=Path, help="JSON to write")
+    parser.add_argument("--seeds", type=int, default=10, help="noise realisations per path")
+    parser.set_defaults(run=_path)
+
+    parser = bench.add_parser(
+        "segmentation", help="shipped UNet vs its predecessor on unseen random phantoms")
+    parser.add_argument("--json", type=Path, required=True, help="JSON to write")
+    parser.add_argument("--model", type=Path, default=SHIPPED_MODEL)
+    parser.add_argument("--predecessor", type=Path, default=PREDECESSOR)
+    parser.add_argument("--phantoms", type=int, default=20, help="unseen random phantoms")
+    parser.add_argument("--n", type=int, default=60, help="oracle frames per phantom")
+    parser.add_argument("--ramps", type=int, default=2, help="compression ramps per phantom")
+    parser.add_argument("--out-of-view", type=int, default=4,
+                              help="frames per phantom with the vein out of view")
+    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--tables", type=Path, help="also write the docs/results.md tables here")
+    parser.set_defaults(run=_segmentation)

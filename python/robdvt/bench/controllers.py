@@ -3,10 +3,9 @@ default phantom and on randomised phantoms, each with repeated sensor seeds, wit
 intervals.
 
 The grid: CONTROLLERS × FORCES × SPEEDS on the default phantom and `--random` phantoms drawn by
-robdvt.sim.randomize (stiffness curve, bumps, friction, payload error, anatomy) from
-RANDOM_PHANTOM_SEED — their spec seeds disjoint from the UNet's training phantoms
-(models/segmentation/unet.json), and a draw whose oracle path the controller would refuse is
-skipped (and listed) — each run with every one of `--seeds` sensor seeds: a variant of the
+robdvt.sim.randomize (stiffness curve, bumps, friction, payload error, anatomy) from the stream
+bench/phantoms.py keeps for it (unseen by the UNet, reachable; skipped draws listed) — each run
+with every one of `--seeds` sensor seeds: a variant of the
 phantom file that differs only in sensors.noise_seed (the simulated robot's noise and F/T drift
 stream; the patient is the same), written beside it, so a run's phantom file describes it
 fully; plus TARGET_SEEDS seeds of the target cell (proposed, 6 N, 15 mm/s,
@@ -45,15 +44,17 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy import stats
 from tqdm import tqdm
 
 from robdvt import _core
-from robdvt.exam.sweep import SweepSettings, run_sweep
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.bench import phantoms as draws
+from robdvt.bench.stats import holm_significant, mean_ci, paired_p_value
+from robdvt.exam.sweep import run_sweep
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.runtime.netns import enter_network
-from robdvt.sim.randomize import random_phantom
+from robdvt.runtime.phases import SweepSettings
+from robdvt.runtime.recovery import lapse_in_record
+from robdvt.sim.oracle import oracle_path_model
 
 CONTROLLERS = (
     ("proposed", "proposed", 0.0),
@@ -65,7 +66,6 @@ CONTROLLERS = (
 PROPOSED = CONTROLLERS[0][0]
 FORCES = (3.0, 6.0, 12.0)            # N
 SPEEDS = (0.005, 0.015, 0.030)       # m/s
-RANDOM_PHANTOM_SEED = 20_240_611     # the generator of the randomised phantoms
 NOISE_SEED_BASE = 70_000             # + sensor seed k: the variant's sensors.noise_seed (0 = none)
 TARGET = (PROPOSED, 6.0, 0.015)      # the paper's real-robot figures: max |e_f| ≤ 0.6 N,
 TARGET_SEEDS = 10                    # overshoot ≤ 0.5 N, settling ≤ 0.35 s
@@ -74,12 +74,10 @@ CONFIG = REPO_ROOT / "config" / "controller.yaml"
 LANDING_LAWS = ("spring_lead", "paper")   # the shipped config's first
 DEFAULT_LANDING_LAW = LANDING_LAWS[0]
 LANDING_SPEED = 0.015                # m/s: the cells in which the proposed law lands both ways
-UNET_RECORD = REPO_ROOT / "models" / "segmentation" / "unet.json"
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 LCM_BASE_PORT = 7700                 # run k of the pool talks on udpm port LCM_BASE_PORT + k
 RUN_ATTEMPTS = 3                     # a run whose commander lapsed is tried this often in all
 VIOLIN_SAMPLES = 300                 # |true e_f| samples kept per run
-CONFIDENCE = 0.95
 METRICS = ("force_error_mean_n", "force_error_max_n", "true_force_error_mean_n",
            "true_force_error_max_n")
 TRACKING_METRICS = ("along_path_error_mean_mm", "along_path_error_max_mm", "position_error_max_mm",
@@ -111,42 +109,18 @@ def landing_law_of(record: dict) -> str:
 # ------------------------------------------------------------------ phantoms
 
 
-def unet_training_seeds() -> set[int]:
-    return set(json.loads(UNET_RECORD.read_text())["training_phantom_seeds"])
-
-
-def oracle_path_refusal(phantom_path: Path) -> str | None:
-    """The controller's reason for refusing the phantom's oracle path, None if it is reachable."""
-    try:
-        _core.plan_path_reachability(oracle_path_model(phantom_path), str(URDF),
-                                     _core.panda_limits()["ready_pose"])
-    except ValueError as error:
-        return str(error)
-    return None
-
-
 def bench_phantoms(work: Path, count: int) -> tuple[list[tuple[str, Path]], list[dict]]:
-    """[(name, spec path)]: the default phantom and `count` randomised ones written to
-    WORK/phantoms; and the draws skipped (name, why)."""
+    """[(name, spec path)]: the default phantom and `count` randomised ones (bench/phantoms.py)
+    written to WORK/phantoms; and the draws skipped (name, why)."""
     directory = work / "phantoms"
     directory.mkdir(parents=True, exist_ok=True)
-    phantoms = [("default", DEFAULT_PHANTOM)]
-    skipped = []
-    excluded = unet_training_seeds()
-    base = _core.load_phantom_spec(str(DEFAULT_PHANTOM))
-    rng = np.random.default_rng(RANDOM_PHANTOM_SEED)
-    while len(phantoms) < count + 1:
-        _, spec, _ = random_phantom(base, rng)
-        if spec["seed"] in excluded:
-            skipped.append({"name": spec["name"], "why": "a UNet training phantom seed"})
-            continue
-        path = directory / f"{spec['name']}.yaml"
-        path.write_text(yaml.safe_dump(spec, sort_keys=False))
-        if (refusal := oracle_path_refusal(path)) is not None:
-            skipped.append({"name": spec["name"], "why": f"oracle path refused: {refusal}"})
-            continue
-        phantoms.append((spec["name"], path))
-    return phantoms, skipped
+    drawn, skipped = draws.bench_phantoms(draws.STREAMS["controllers"], count)
+    paths = [("default", DEFAULT_PHANTOM)]
+    for phantom in drawn:
+        path = directory / f"{phantom.name}.yaml"
+        path.write_text(phantom.yaml())
+        paths.append((phantom.name, path))
+    return paths, [{"draw": k, "why": why} for k, why in skipped.items()]
 
 
 def noise_variant(phantom_path: Path, name: str, seed: int, directory: Path) -> Path:
@@ -201,13 +175,9 @@ def _init_worker(ports: multiprocessing.Queue) -> None:
 
 
 def commander_lapsed(record: dict) -> bool:
-    """The run failed because the controller dropped its commander for silence: a heartbeat
-    refused as not the owner's, or the watchdog's commander_silent."""
-    fault = record.get("fault")
-    if record["outcome"] == "completed" or fault is None:
-        return False
-    return ((fault["kind"] == "CommandRejected" and "does not own the controller" in fault["message"])
-            or "commander_silent" in fault.get("names", []))
+    """The run failed because the controller dropped its commander for silence
+    (runtime/recovery.py's rule on its failure record)."""
+    return record["outcome"] != "completed" and lapse_in_record(record.get("fault"))
 
 
 def run_one(run: Run, results: Path) -> dict:
@@ -273,29 +243,6 @@ def run_all(runs: list[Run], results: Path, jobs: int) -> list[dict]:
 # ------------------------------------------------------------------ statistics
 
 
-def mean_ci(values: list[float]) -> dict:
-    """Mean and half-width of its CONFIDENCE interval (Student t; None below two values)."""
-    array = np.asarray(values, dtype=float)
-    if array.size == 0:
-        return {"mean": None, "ci": None, "n": 0}
-    half = None
-    if array.size > 1:
-        half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, array.size - 1) * array.std(ddof=1)
-                     / np.sqrt(array.size))
-    return {"mean": float(array.mean()), "ci": half, "n": int(array.size)}
-
-
-def holm_significant(p_values: list[float], alpha: float = 1 - CONFIDENCE) -> list[bool]:
-    """Holm–Bonferroni: which of the hypotheses are rejected at family-wise level `alpha`."""
-    order = np.argsort(p_values)
-    significant = [False] * len(p_values)
-    for rank, index in enumerate(order):
-        if p_values[index] > alpha / (len(p_values) - rank):
-            break
-        significant[index] = True
-    return significant
-
-
 def completed(records: list[dict]) -> list[dict]:
     return [r for r in records if r["outcome"] == "completed" and r["sweep"] is not None]
 
@@ -322,13 +269,9 @@ def paired_differences(records: list[dict], metric: str, seeds: int) -> list[dic
                           for r in completed(cell_records(records, label, force, speed, seeds=seeds))}
                 pairs = sorted(set(mine) & set(theirs))
                 difference = np.array([theirs[k] - mine[k] for k in pairs])
-                p_value = 1.0
-                if difference.size > 1:
-                    # Identical differences (to rounding, 1e-12 N): certain (p = 0) unless zero.
-                    p_value = (float(stats.ttest_1samp(difference, 0.0).pvalue)
-                               if np.ptp(difference) > 1e-12 else float(abs(difference[0]) < 1e-12))
                 comparisons.append({"baseline": label, "f_d": force, "v": speed,
-                                    "difference": mean_ci(difference.tolist()), "p": p_value})
+                                    "difference": mean_ci(difference.tolist()),
+                                    "p": paired_p_value(difference)})
     for comparison, significant in zip(comparisons, holm_significant([c["p"] for c in comparisons]),
                                        strict=True):
         comparison["significant"] = significant

@@ -1,10 +1,9 @@
 """`robdvt bench exam`: the exam on randomised phantoms against their ground truth.
 
 Phantoms: robdvt.sim.randomize draws (anatomy, arm placement, tissue, thrombi: 0–2 segments,
-residual_open 0.4–1.0) from the generator SeedSequence([BENCH_STREAM, k]), a stream of its own:
-the UNet was trained on default_rng(1), default_rng(2) and SeedSequence([seed, kind]) draws.
-A draw whose oracle path the controller would refuse from the ready pose is skipped and listed
-(a clinician places the arm within reach). Each exam is `robdvt exam` along that oracle path (the
+residual_open 0.4–1.0) of the exam's stream of bench/phantoms.py (unseen by the UNet; a draw
+whose oracle path the controller would refuse from the ready pose is skipped and listed: a
+clinician places the arm within reach). Each exam is `robdvt exam` along that oracle path (the
 benchmark scores the compression test and its verdicts; `robdvt bench plan` scores the planner),
 as its own process in its own network namespace, `jobs` at a time.
 
@@ -31,89 +30,25 @@ from pathlib import Path
 import numpy as np
 
 from robdvt import _core
+from robdvt.bench.phantoms import STREAMS, bench_phantoms
+from robdvt.bench.stats import confusion, rates
 from robdvt.exam.exam import ExamSettings
-from robdvt.exam.sites import site_is_thrombosed
 from robdvt.exam.verdict import INCONCLUSIVE, NON_COMPRESSIBLE
 from robdvt.path.io import save_model
-from robdvt.planning.oracle import oracle_path_model
-from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.runtime.failures import Terminated
 from robdvt.runtime.machine import cpu_model_name
 from robdvt.runtime.netns import private_network_argv, private_network_env
 from robdvt.runtime.processes import ChildProcess
-from robdvt.sim import randomize
+from robdvt.sim.oracle import oracle_path_model
+from robdvt.sim.truth import site_is_thrombosed
 
-BENCH_STREAM = 2026
 REPEAT_NOISE_SEED = 90_000  # + k: the repeat exam's sensor-noise seed
-PANDA_URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
-
-
-def bench_phantom_yaml(k: int, noise_seed: int = 0) -> str:
-    """The k-th benchmark phantom (YAML), with sensors.noise_seed if given."""
-    rng = np.random.default_rng([BENCH_STREAM, k])
-    base = _core.load_phantom_spec(str(DEFAULT_PHANTOM))
-    _, spec, _ = randomize.random_phantom(base, rng)
-    if noise_seed:
-        spec["sensors"] = {**spec["sensors"], "noise_seed": noise_seed}
-    return randomize.phantom_from_spec(spec).to_yaml()
-
-
-def unreachable_reason(yaml_text: str) -> str | None:
-    """None when the controller would take the phantom's oracle path from the ready pose, else
-    its reason: a clinician places the arm within the robot's reach, so the benchmark draws
-    again (and counts it) rather than scoring an exam that cannot start."""
-    with tempfile.TemporaryDirectory() as scratch:
-        phantom_path = Path(scratch) / "phantom.yaml"
-        phantom_path.write_text(yaml_text)
-        model = oracle_path_model(phantom_path)
-    try:
-        _core.plan_path_reachability(model, str(PANDA_URDF), _core.panda_limits()["ready_pose"],
-                                     None)
-    except ValueError as error:
-        return str(error)
-    return None
-
-
-def examinable_draws(n: int, limit: int = 10) -> tuple[list[int], dict[int, str]]:
-    """The first n draws k whose arm the robot reaches, and the reasons of those skipped (at
-    most `limit`·n draws)."""
-    draws, skipped = [], {}
-    k = 0
-    while len(draws) < n:
-        if k >= limit * n:
-            raise RuntimeError(f"bench exam: only {len(draws)} of {k} phantom draws are reachable")
-        reason = unreachable_reason(bench_phantom_yaml(k))
-        if reason is None:
-            draws.append(k)
-        else:
-            skipped[k] = reason
-        k += 1
-    return draws, skipped
 
 
 def site_truth(phantom: _core.Phantom, sites: list[dict]) -> list[bool | None]:
     """Per site: thrombosed (None for a site without a probe position)."""
     return [None if site["position_b"] is None else site_is_thrombosed(phantom, site["position_b"])
             for site in sites]
-
-
-def confusion(truth: list[bool | None], verdicts: list[str]) -> dict:
-    """Counts over conclusive sites with a truth; non-compressible is positive."""
-    counts = Counter()
-    for thrombosed, verdict in zip(truth, verdicts, strict=True):
-        if thrombosed is None or verdict == INCONCLUSIVE:
-            counts["inconclusive"] += 1
-            continue
-        positive = verdict == NON_COMPRESSIBLE
-        counts[("tp" if positive else "fn") if thrombosed else ("fp" if positive else "tn")] += 1
-    return {key: counts[key] for key in ("tp", "fn", "tn", "fp", "inconclusive")}
-
-
-def rates(counts: dict) -> dict:
-    """Sensitivity tp/(tp+fn) and specificity tn/(tn+fp); None without cases."""
-    positives, negatives = counts["tp"] + counts["fn"], counts["tn"] + counts["fp"]
-    return {"sensitivity": counts["tp"] / positives if positives else None,
-            "specificity": counts["tn"] / negatives if negatives else None}
 
 
 def repeatability(first: list[dict], second: list[dict]) -> dict:
@@ -204,7 +139,9 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
     phantoms, totals, reasons = [], Counter(), Counter()
     detected = {"thrombosed": 0, "flagged": 0, "healthy": 0, "false_alarms": 0}
     repeat_records = []
-    draws, skipped = examinable_draws(n)
+    drawn, skipped = bench_phantoms(STREAMS["exam"], n)
+    draws = [phantom.k for phantom in drawn]
+    by_draw = {phantom.k: phantom for phantom in drawn}
     exams = [(k, 0, f"phantom_{k:02d}") for k in draws]
     exams += [(k, REPEAT_NOISE_SEED + k, f"phantom_{k:02d}_repeat") for k in draws[:repeats]]
     reports: dict[str, dict] = {}
@@ -212,7 +149,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
     try:
         with ThreadPoolExecutor(max_workers=jobs) as pool:
             try:
-                futures = {pool.submit(_examine, bench_phantom_yaml(k, noise), name, directory,
+                futures = {pool.submit(_examine, by_draw[k].yaml(noise), name, directory,
                                        settings, keep is not None, running): name
                            for k, noise, name in exams}
                 for done, future in enumerate(as_completed(futures), start=1):
@@ -227,7 +164,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
                 running.stop_all()
                 raise
         for index, k in enumerate(draws):
-            yaml_text = bench_phantom_yaml(k)
+            yaml_text = by_draw[k].yaml()
             report = reports[f"phantom_{k:02d}"]
             phantom = _core.Phantom.from_yaml(yaml_text, f"bench phantom {k}")
             truth = site_truth(phantom, report["sites"])
@@ -261,7 +198,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
     all_sites = sum(totals.values())
     result = {
         "phantoms": n,
-        "stream": f"SeedSequence([{BENCH_STREAM}, k])",
+        "stream": f"SeedSequence([{STREAMS['exam']}, k])",
         "draws": draws,
         "unreachable_draws": {str(k): reason[:200] for k, reason in skipped.items()},
         "settings": {"site_spacing": settings.site_spacing, "mode": settings.mode,

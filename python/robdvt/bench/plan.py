@@ -1,10 +1,8 @@
 """`robdvt bench plan`: `robdvt plan --evaluate` on the default phantom and on randomised ones,
-one row per phantom for the README's table, checked against the issue's targets.
+one row per phantom for the table of docs/results.md, checked against the issue's targets.
 
-Phantoms: robdvt.sim.randomize draws (anatomy, arm placement and yaw, tissue, thrombi) from the
-generator SeedSequence([PLAN_STREAM, k]), a stream of its own: the UNet was trained on phantoms
-drawn from default_rng(seed) for the integer seeds in models/segmentation/unet.json, the exam
-benchmark uses SeedSequence([2026, k]).
+Phantoms: robdvt.sim.randomize draws (anatomy, arm placement and yaw, tissue, thrombi) of the
+planning stream of bench/phantoms.py (unseen by the UNet, within the robot's reach).
 
 Per phantom: the deviation of the true vein centroid from the image centre line over the
 evaluation sweep of the coarse and of the fine path (deviation.*, mm), each path's distance to
@@ -21,28 +19,15 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
+from robdvt.bench.phantoms import STREAMS, bench_phantoms
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM
 
-from robdvt import _core
-from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
-from robdvt.sim import randomize
-
-PLAN_STREAM = 2012  # issue 12
-UNET_CARD = REPO_ROOT / "models" / "segmentation" / "unet.json"
 TARGETS = {  # mm, the issue's bounds on the fine path
     ("deviation", "fine", "mean_mm"): 0.8,
     ("deviation", "fine", "std_mm"): 0.4,
     ("deviation", "fine", "max_mm"): 1.7,
     ("path_to_vein", "fine", "max_mm"): 1.0,
 }
-
-
-def bench_phantom_yaml(k: int) -> str:
-    """The k-th randomised planning phantom (YAML)."""
-    rng = np.random.default_rng([PLAN_STREAM, k])
-    base = _core.load_phantom_spec(str(DEFAULT_PHANTOM))
-    _, spec, _ = randomize.random_phantom(base, rng)
-    return randomize.phantom_from_spec(spec).to_yaml()
 
 
 def _value(metrics: dict, key: tuple[str, ...]):
@@ -80,16 +65,14 @@ def run_bench(n: int, json_path: Path, keep: Path | None = None, default: bool =
     """The default phantom (if `default`) and the first `n` randomised ones; writes json_path."""
     from robdvt.planning.workflow import PlanRequest, run_planning
 
-    training_seeds = set(json.loads(UNET_CARD.read_text())["training_phantom_seeds"])
-    if PLAN_STREAM in training_seeds:
-        raise RuntimeError(f"PLAN_STREAM {PLAN_STREAM} is a UNet training seed ({UNET_CARD})")
     directory = Path(tempfile.mkdtemp(prefix="robdvt-bench-plan-")) if keep is None else keep
     directory.mkdir(parents=True, exist_ok=True)
     phantoms = [("default", DEFAULT_PHANTOM)] if default else []
-    for k in range(n):
-        path = directory / f"random_{k:02d}.yaml"
-        path.write_text(bench_phantom_yaml(k))
-        phantoms.append((f"random_{k:02d}", path))
+    drawn, _ = bench_phantoms(STREAMS["plan"], n)
+    for index, phantom in enumerate(drawn):
+        path = directory / f"random_{index:02d}.yaml"
+        path.write_text(phantom.yaml())
+        phantoms.append((f"random_{index:02d}", path))
     rows = []
     try:
         for name, phantom in phantoms:
@@ -114,7 +97,7 @@ def run_bench(n: int, json_path: Path, keep: Path | None = None, default: bool =
 def _write(json_path: Path, n: int, default: bool, rows: list[dict]) -> dict:
     result = {
         "phantoms": {"default": default, "randomised": n,
-                     "stream": f"SeedSequence([{PLAN_STREAM}, k]), k = 0..{n - 1}"},
+                     "stream": f"SeedSequence([{STREAMS['plan']}, k]), bench/phantoms.py"},
         "targets_mm": {".".join(key): bound for key, bound in TARGETS.items()},
         "completed": sum(row["outcome"] == "completed" for row in rows),
         "meet_targets": sum(row["meets_targets"] for row in rows),

@@ -237,7 +237,7 @@ def _fmt(value: float | None, digits: int) -> str:
 
 
 def readme_tables(result: dict) -> str:
-    """The markdown tables the README quotes: old vs new by segmenter, detection by open
+    """The markdown tables docs/results.md quotes: old vs new by segmenter, detection by open
     fraction, lumen states, and the architecture candidates."""
     unseen = result["unseen_random_phantoms"]
     lines = [(f"CPU: {result['cpu_model']}, one thread; load average "

@@ -35,19 +35,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 from robdvt import _core
-from robdvt.exam import phases
-from robdvt.exam.deviation import path_deviation
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.bench import phantoms as draws
+from robdvt.path.deviation import path_deviation
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient, PathRefused, WorkflowFailure
 from robdvt.runtime.machine import cpu_model_name
 from robdvt.runtime.netns import enter_network
 from robdvt.runtime.trace import load_trace, stack
-from robdvt.sim import randomize
 from robdvt.sim.operator import (
     Clinician,
     ClinicianStuck,
@@ -57,14 +55,13 @@ from robdvt.sim.operator import (
     load_scenario,
 )
 from robdvt.sim.operator_lcm import OperatorNode, phase_log_json
+from robdvt.sim.oracle import oracle_path_model
 
 CONTROLLERS = ("proposed", "constrained", "fundamental")
 DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "paper-phri.yaml"
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
-UNET_RECORD = REPO_ROOT / "models" / "segmentation" / "unet.json"
 RANDOM_PHANTOMS = 3
 SEEDS = 3
-PHANTOM_DRAW_SEED = 13013  # the random phantoms' generator (their own seeds are checked)
 RUN_TIMEOUT = 900.0        # s of wall clock for one run's scenario
 
 # The paper's Table I (mean ± std of |e_f|, N), its max errors and deviation (Sec. V-C).
@@ -82,34 +79,15 @@ class BenchPhantom:
     path: Path       # its spec file
 
 
-def training_phantom_seeds() -> set[int]:
-    """The phantom seeds the shipped vein UNet was trained on (models/segmentation/unet.json)."""
-    return set(json.loads(UNET_RECORD.read_text())["training_phantom_seeds"])
-
-
-def random_bench_phantoms(base: Path, count: int, out: Path) -> list[BenchPhantom]:
-    """`count` randomised phantoms around `base` whose seeds the UNet never saw in training and
-    whose oracle path the controller accepts from its start configuration; specs written to out."""
-    excluded = training_phantom_seeds()
-    rng = np.random.default_rng(PHANTOM_DRAW_SEED)
-    base_spec = _core.load_phantom_spec(str(base))
-    found: list[BenchPhantom] = []
+def random_bench_phantoms(count: int, out: Path) -> list[BenchPhantom]:
+    """`count` randomised phantoms of the vf stream (bench/phantoms.py: unseen by the UNet, their
+    oracle path reachable), specs written to `out`."""
     out.mkdir(parents=True, exist_ok=True)
-    for _ in range(50 * count):
-        if len(found) == count:
-            break
-        _, spec, _ = randomize.random_phantom(base_spec, rng)
-        if spec["seed"] in excluded:
-            continue
-        path = out / f"{spec['name']}.yaml"
-        path.write_text(yaml.safe_dump(spec, sort_keys=False))
-        try:
-            _core.plan_path_reachability(oracle_path_model(path), str(URDF), _core.READY_POSE)
-        except ValueError:
-            continue  # the controller would refuse its path
-        found.append(BenchPhantom(spec["name"], path))
-    if len(found) < count:
-        raise RuntimeError(f"only {len(found)} of {count} random phantoms have a reachable path")
+    found = []
+    for phantom in draws.bench_phantoms(draws.STREAMS["vf"], count)[0]:
+        path = out / f"{phantom.name}.yaml"
+        path.write_text(phantom.yaml())
+        found.append(BenchPhantom(phantom.name, path))
     return found
 
 
@@ -370,8 +348,7 @@ def run_bench(phantoms: list[Path], random_phantoms: int, controllers: list[str]
     bench_phantoms = [BenchPhantom("default" if p.resolve() == DEFAULT_PHANTOM.resolve() else p.stem, p)
                       for p in phantoms or [DEFAULT_PHANTOM]]
     if random_phantoms:
-        bench_phantoms += random_bench_phantoms(DEFAULT_PHANTOM, random_phantoms,
-                                                scratch / "phantoms")
+        bench_phantoms += random_bench_phantoms(random_phantoms, scratch / "phantoms")
     models = {p.label: oracle_path_model(p.path) for p in bench_phantoms}
     grid = [(c, p, k) for c in controllers for p in bench_phantoms for k in range(seeds)]
     records, series = [], []

@@ -38,41 +38,7 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench_exam(args: argparse.Namespace) -> int:
-    import json
-
-    from robdvt.exam.bench import run_bench
-    from robdvt.exam.exam import ExamSettings
-
-    result = run_bench(args.phantoms, args.json, repeats=args.repeats, keep=args.keep,
-                       settings=ExamSettings(mode=args.mode, site_spacing=args.site_spacing,
-                                             max_sites=args.max_sites),
-                       jobs=args.jobs)
-    print(json.dumps({key: result[key] for key in ("sites", "phantom_detection",
-                                                    "repeatability", "failed_exams")}, indent=2))
-    print(f"bench exam: wrote {args.json}")
-    return 0
-
-
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
-    parser = bench.add_parser("exam", help="the exam on randomised phantoms: site sensitivity "
-                              "and specificity, DVT detection, repeatability")
-    parser.add_argument("--phantoms", type=integer_in(1, 500), default=20)
-    parser.add_argument("--repeats", type=integer_in(0, 500), default=3,
-                        help="examine the first N phantoms again with other sensor noise")
-    parser.add_argument("--max-sites", type=integer_in(1, 1000),
-                        help="test only the first N sites of each exam")
-    parser.add_argument("--site-spacing", type=number_in(0.002, 0.1, unit="m"), default=0.010,
-                        help="arc length between compression sites, m (default 0.010)")
-    parser.add_argument("--mode", choices=("autonomous", "assisted"), default="autonomous",
-                        help="who does each compression (assisted: the simulated clinician)")
-    parser.add_argument("--jobs", type=integer_in(1, 8), default=1,
-                        help="exams at a time, each in its own process and LCM network")
-    parser.add_argument("--keep", type=output_directory,
-                        help="keep every exam (phantom, log, report) in this directory")
-    parser.add_argument("--json", type=Path, required=True)
-    parser.set_defaults(run=_bench_exam)
-
     parser = commands.add_parser("exam", help="the DVT compression exam: plan, test sites, "
                                  "record (exam.lcmlog), report (report.html)")
     parser.add_argument("--phantom", type=input_file, default=DEFAULT_PHANTOM)

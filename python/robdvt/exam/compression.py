@@ -15,11 +15,11 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 from robdvt_lcm import exam_event_t, vessel_obs_t
 
 from robdvt import _core
-from robdvt.exam import phases
 from robdvt.exam.recording import (
     ExamEvent,
     SiteObservation,
@@ -28,6 +28,8 @@ from robdvt.exam.recording import (
 )
 from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import SiteVerdict, closing_observation, site_verdict
+from robdvt.runtime import phases
+from robdvt.runtime.arguments import refuse_what_the_controller_would
 from robdvt.runtime.lcm_client import ControllerClient, ControllerFault, ControllerTimeout
 
 EXAM_EVENT = _core.channels.EXAM_EVENT
@@ -48,16 +50,17 @@ class CompressionSettings:
     rest_time: float = 0.8       # s at rest before and after the compression
     scan_speed: float = 0.015    # m/s from site to site
 
-    def validate(self, limits: _core.ControllerLimits, min_contact_force: float) -> None:
-        if not min_contact_force <= self.rest_force < self.max_force:
-            raise ValueError(f"rest force {self.rest_force:g} N: expected {min_contact_force:g} N "
-                             f"(contact_filter.f_high) ≤ rest < max force ({self.max_force:g} N)")
-        if self.max_force >= limits.max_contact_force:
-            raise ValueError(f"--max-force {self.max_force:g}: must be below "
-                             f"safety.max_contact_force ({limits.max_contact_force:g} N)")
-        if not 0 < self.scan_speed <= limits.max_scan_speed:
-            raise ValueError(f"scan speed {self.scan_speed:g} m/s: expected (0, "
-                             f"{limits.max_scan_speed:g}]")
+    def validate(self, config: Path | None = None) -> None:
+        """ValueError naming the setting when the controller (with `config`) would refuse the
+        test's commands — its own rule, before anything starts — or rest ≥ max force."""
+        if not self.rest_force < self.max_force:
+            raise ValueError(f"rest force {self.rest_force:g} N: expected below the maximum "
+                             f"force ({self.max_force:g} N)")
+        refuse_what_the_controller_would(f"rest force {self.rest_force:g} N, scan speed "
+                                         f"{self.scan_speed:g} m/s", "SWEEP", config,
+                                         f_d=self.rest_force, v_s=self.scan_speed)
+        refuse_what_the_controller_would(f"--max-force {self.max_force:g}", "SWEEP", config,
+                                         f_d=self.max_force, v_s=self.scan_speed)
 
 
 class LiveExam:

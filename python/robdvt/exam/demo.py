@@ -19,13 +19,13 @@ import numpy as np
 from robdvt_lcm import us_frame_t, vessel_obs_t
 
 from robdvt import _core
-from robdvt.exam import phases
 from robdvt.geometry import matrix_to_quaternion
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
 from robdvt.runtime.trace import load_trace, stack
+from robdvt.sim.oracle import oracle_path_model
 
 HOVER_HEIGHT = 0.03  # m above the skin
 HOLD_SECONDS = 3.0

@@ -11,7 +11,6 @@ finish (the report then covers the sites done and says why it stopped).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from robdvt import _core
-from robdvt.exam import phases
 from robdvt.exam.assisted import assisted_test
 from robdvt.exam.compression import CompressionSettings, LiveExam, compression_test, settings_record
 from robdvt.exam.recording import ExamLogger, read_exam_log
@@ -27,16 +25,16 @@ from robdvt.exam.report import build_report
 from robdvt.exam.sites import site_parameters
 from robdvt.exam.verdict import SiteVerdict
 from robdvt.path.io import load_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import ControllerProcess
 from robdvt.runtime.failures import WorkflowFailure
-from robdvt.runtime.lcm_client import CommandRejected, ControllerClient, ControllerFault
+from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
-from robdvt.runtime.processes import ChildProcess, set_niceness
+from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness
+from robdvt.runtime.recovery import repeat_after_lapse, retract
+from robdvt.runtime.seg_serve import SegServe
 
 SEGMENTER_READY_TIMEOUT = 60.0  # s for seg serve to load its model and answer a frame
-COMMANDER_SILENT = next(f.flag for f in _core.FAULTS if f.name == "commander_silent")
-SITE_ATTEMPTS = 3      # a site is tried this often when the workflow falls silent
-WORKFLOW_NICENESS = -5  # the commanding workflow's loop (clinician, keeper records) before the rest
 
 
 @dataclass
@@ -51,11 +49,6 @@ class ExamFailed(WorkflowFailure):
     """The exam could not finish (the report covers the sites done)."""
 
 
-def _segmenter() -> ChildProcess:
-    return ChildProcess([sys.executable, "-m", "robdvt.cli", "seg", "serve", "--quiet"],
-                        "robdvt seg serve")
-
-
 def _wait_for_segmenter(live: LiveExam) -> None:
     client = live.client
     client.wait_for(lambda c: bool(live.observations), SEGMENTER_READY_TIMEOUT,
@@ -68,20 +61,12 @@ def exam_path(phantom: Path, path_file: Path | None, out: Path,
     plan (coarse from the survey RGBD frame, fine from its ultrasound sweep) under out/plan/."""
     if path_file is not None:
         return load_model(path_file), f"file {path_file}"
-    from robdvt.planning.workflow import ExamPlanFailed, plan_exam_path
+    from robdvt.planning.exam_path import ExamPlanFailed, plan_exam_path
 
     try:
         return plan_exam_path(phantom, out, say)
     except ExamPlanFailed as error:
         raise ExamFailed(str(error)) from error
-
-
-def _commander_lapsed(client: ControllerClient) -> bool:
-    """The controller dropped this client for silence: its watchdog fired (commander_silent) or
-    it refused a heartbeat that came too late."""
-    status = client.status
-    return bool(status.fault_flags & COMMANDER_SILENT) or (
-        status.rejected_owner_id == client.owner_id and "does not own" in status.command_rejection)
 
 
 def _site_test(live: LiveExam, index: int, s: float, plan: ExamPlan, first: bool) -> SiteVerdict:
@@ -95,24 +80,17 @@ def _site_test(live: LiveExam, index: int, s: float, plan: ExamPlan, first: bool
 
 def _test_site(live: LiveExam, index: int, s: float, plan: ExamPlan, say,
                first: bool) -> SiteVerdict:
-    """_site_test, tried again (landing anew) up to SITE_ATTEMPTS times in all if the
-    controller retracted because this process fell silent (a starved workflow on a busy
-    machine); any other failure ends the exam."""
-    client = live.client
-    for attempt in range(1, SITE_ATTEMPTS):
-        try:
-            return _site_test(live, index, s, plan, first=first or attempt > 1)
-        except (ControllerFault, CommandRejected) as error:
-            client.handle(1.0)  # the watchdog's RETRACT follows a refused heartbeat
-            if not _commander_lapsed(client):
-                raise
-            say(f"exam: site {index}: the controller retracted, this process fell silent "
-                f"({error}); landing again")
-            client.wait_for(lambda c: c.status.mode != "RETRACT" or c.status.motion_done,
-                            phases.PHASE_TIMEOUT, "the watchdog's retract to end")
-            client.command_and_wait("HOLD", phases.PHASE_TIMEOUT)  # clears the fault flags
-            live.publish("retry", index, s, detail={"after": str(error), "attempt": attempt + 1})
-    return _site_test(live, index, s, plan, first=True)
+    """_site_test, tried again from its landing after a commander lapse (runtime/recovery.py:
+    the controller stopped listening to this starved or stopped process), each lapse a `retry`
+    event in the log; any other failure ends the exam."""
+    def on_lapse(attempt: int, error: BaseException) -> None:
+        say(f"exam: site {index}: the controller stopped listening to this process ({error}); "
+            "landing again")
+        live.publish("retry", index, s, detail={"after": str(error), "attempt": attempt + 1})
+
+    return repeat_after_lapse(
+        live.client, lambda attempt: _site_test(live, index, s, plan, first=first or attempt > 1),
+        on_lapse)
 
 
 @dataclass
@@ -177,7 +155,7 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
     started = time.monotonic()
     set_niceness(WORKFLOW_NICENESS)
     with ExamLogger(log_path, append=resume) as logger, ControllerProcess(plan.phantom) as controller, \
-            _segmenter() as segmenter:
+            SegServe() as segmenter:
         client = ControllerClient(keep_alive=True)
         client.watch(logger, controller, segmenter)
         live = LiveExam(client)
@@ -204,7 +182,7 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
         except WorkflowFailure as error:
             failure = error
             say(f"exam: stopped at site {plan.first_site + len(live_verdicts)}: {error}")
-        if (retract_failure := phases.retract(client)) is not None:
+        if (retract_failure := retract(client)) is not None:
             failure = failure or retract_failure
         live.publish("exam_end", detail={
             "outcome": "completed" if failure is None else "stopped",
@@ -233,7 +211,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.resume and args.path is not None:
         raise ValueError("--resume continues along the path of the recorded exam: drop --path")
     compression = CompressionSettings(max_force=args.max_force)
-    compression.validate(_core.controller_limits(), _core.min_contact_force())
+    compression.validate()
     settings = ExamSettings(mode=args.mode, site_spacing=args.site_spacing,
                             max_sites=args.max_sites, compression=compression)
     enter_network(owns_run=True)

@@ -1,4 +1,4 @@
-"""Compression-test sites along the exam path, their observation series, and their truth.
+"""Compression-test sites along the exam path and their observation series.
 
     site_parameters(path_length, spacing)   s of the sites: every `spacing` m of arc length,
                                             centred on the path, half a spacing from each end
@@ -6,9 +6,6 @@
                                             split by the exam's own events (robot time of the
                                             frames): the one split the live exam and
                                             `robdvt report` share
-    site_is_thrombosed(phantom, position)   ground truth (benchmarks only): the vein crossing of
-                                            the image plane at this probe position lies in a
-                                            thrombus segment
 """
 
 from __future__ import annotations
@@ -17,7 +14,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from robdvt import _core
 from robdvt.exam.verdict import Observation
 
 PHASES = ("rest", "compress", "release")
@@ -52,11 +48,3 @@ def site_series(observations: Sequence[Observation], events: Sequence, site: int
         series.append([o for o in observations
                        if getattr(o, "run", 0) == run and start <= o.t < end])
     return series[0], series[1], series[2]
-
-
-def site_is_thrombosed(phantom: _core.Phantom, position_b: Sequence[float]) -> bool:
-    """The vein crossing of the image plane of a probe at `position_b` (B, m) lies inside a
-    thrombus segment. The image plane is transverse to the vein under a probe on the path, so
-    the crossing is at the arm fraction of the probe's position."""
-    t = float(phantom.t_of_point(np.asarray(position_b, dtype=float)))
-    return bool(phantom.thrombus_residual_open(t) < 1.0)

@@ -22,39 +22,32 @@ import argparse
 import json
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
 from robdvt import _core
-from robdvt.exam import phases
-from robdvt.exam.deviation import path_deviation
+from robdvt.path.deviation import path_deviation
 from robdvt.path.io import load_model
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
+from robdvt.runtime.arguments import refuse_what_the_controller_would
 from robdvt.runtime.controller_process import ControllerProcess
-from robdvt.runtime.failures import ProcessEnded
+from robdvt.runtime.failures import ProcessEnded, failure_record
 from robdvt.runtime.lcm_client import (
     ControllerClient,
-    ControllerFault,
     PathRefused,
     WorkflowFailure,
 )
 from robdvt.runtime.netns import enter_network
+from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.trace import load_trace, stack, write_trace
+from robdvt.sim.oracle import oracle_path_model
 
 F_LOW = 1.0              # N, contact sensed (paper f_low)
 SETTLE_ERROR = 0.3       # N
 SETTLE_WINDOW = 0.5      # s
 ERROR_SAMPLES = 2000     # |e_f| samples kept per run for distribution plots
-
-
-@dataclass
-class SweepSettings:
-    force: float = 6.0        # N
-    speed: float = 0.015      # m/s
-    controller: str = "proposed"
-    gain: float = 0.0         # fundamental k, m/s per N (0: configured default)
 
 
 def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, out: Path,
@@ -99,7 +92,7 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
     metrics["outcome"] = outcome
     metrics["fault"] = failure_record(failure)
     metrics["probe_flipped"] = bool(trace["probe_flipped"].any())
-    metrics["settings"] = settings.__dict__
+    metrics["settings"] = asdict(settings)
     metrics["controller_summary"] = None if summary is None else {
         k: summary[k] for k in ("tick_compute_us", "late_ticks", "realtime_factor", "ticks")}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
@@ -136,16 +129,6 @@ def _hover_tare_land_sweep_retract(client: ControllerClient, model: _core.PathMo
         outcome = "faulted"
         say(f"sweep: {retract_failure}")
     return outcome, failure
-
-
-def failure_record(failure: WorkflowFailure | None) -> dict | None:
-    """What metrics.json says of a failure: its kind, message and the controller's fault names."""
-    if failure is None:
-        return None
-    record = {"kind": type(failure).__name__, "message": str(failure)}
-    if isinstance(failure, ControllerFault):
-        record.update(during=failure.commanded, mode=failure.mode, names=failure.names)
-    return record
 
 
 def settling_time(t: np.ndarray, f: np.ndarray, e_f: np.ndarray) -> float | None:
@@ -287,27 +270,13 @@ def plot_force(trace: dict, settings: SweepSettings, path: Path) -> None:
     plt.close(figure)
 
 
-def check_against_limits(force: float, speed: float, config: Path | None) -> None:
-    """The controller would reject these (exit 3 after starting it): refuse them first (exit 2)."""
-    limits = _core.controller_limits(str(config) if config else None)
-    min_force = _core.min_contact_force(str(config) if config else None)
-    if force < min_force:
-        raise ValueError(f"--force {force:g}: must be at least contact_filter.f_high "
-                         f"({min_force:g} N), where contact is established")
-    if force >= limits.max_contact_force:
-        raise ValueError(f"--force {force:g}: must be below safety.max_contact_force "
-                         f"({limits.max_contact_force:g} N)")
-    if speed > limits.max_scan_speed:
-        raise ValueError(f"--speed {speed:g}: must be at most safety.max_scan_speed "
-                         f"({limits.max_scan_speed:g} m/s)")
-
-
 def run_command(args: argparse.Namespace) -> int:
     """The command line's entry (robdvt.*.commands registers the arguments)."""
     if args.attach and args.config is not None:
         raise ValueError("sweep --attach: --config belongs to the running controller "
                          "(pass it to `robdvt controller`)")
-    check_against_limits(args.force, args.speed, args.config)
+    refuse_what_the_controller_would(f"--force {args.force:g}, --speed {args.speed:g}", "SWEEP",
+                                     args.config, f_d=args.force, v_s=args.speed)
     enter_network(owns_run=not args.attach)
     model = load_model(args.path) if args.path else oracle_path_model(args.phantom)
     settings = SweepSettings(args.force, args.speed, args.controller, args.gain)

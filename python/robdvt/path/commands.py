@@ -1,4 +1,4 @@
-"""`robdvt path fit|eval` and `robdvt bench path`."""
+"""`robdvt path fit|eval`."""
 
 from __future__ import annotations
 
@@ -41,10 +41,6 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     _add_workspace_argument(evaluate)
     evaluate.set_defaults(run=run_eval)
 
-    bench_path = bench.add_parser("path", help="path model accuracy on reference paths and timing")
-    bench_path.add_argument("--json", required=True, type=Path, help="JSON to write")
-    bench_path.add_argument("--seeds", type=int, default=10, help="noise realisations per path")
-    bench_path.set_defaults(run=run_bench)
 
 
 def _add_workspace_argument(parser: argparse.ArgumentParser) -> None:
@@ -96,13 +92,6 @@ def run_eval(args: argparse.Namespace) -> int:
     model = load_model(args.model, args.workspace)
     write_evaluation_csv(args.csv, model, args.n)
     print(f"{args.csv}: {args.n} samples of {args.model} (s_N = {model.path_length:.4f} m)")
-    return 0
-
-
-def run_bench(args: argparse.Namespace) -> int:
-    from robdvt.path.bench import run_benchmark
-
-    run_benchmark(args.json, seeds=args.seeds)
     return 0
 
 

@@ -7,8 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from robdvt import _core
-from robdvt.exam.phases import HALF_TURN_ABOUT_Z
-from robdvt.geometry import probe_axis, quaternion_multiply
+from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_multiply
 
 
 def path_deviation(positions: np.ndarray, quaternions: np.ndarray, model: _core.PathModel,

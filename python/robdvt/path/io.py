@@ -7,9 +7,7 @@ Every reader validates what it reads and raises ValueError naming the file and t
 from __future__ import annotations
 
 import csv
-import struct
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
@@ -73,83 +71,16 @@ def load_model(
 
 
 # ------------------------------------------------------------------------------------------- LCM
-def _lcm_types() -> ModuleType:
-    try:
-        import robdvt_lcm
-    except ImportError as error:
-        raise RuntimeError(
-            "the generated LCM types (robdvt_lcm) are not importable: build the project "
-            "(make build) or put <build>/lcmgen/python on PYTHONPATH"
-        ) from error
-    return robdvt_lcm
-
-
-def to_lcm(model: ModelLike, utime: int):
-    """robdvt_lcm.path_model_t of a model (ValueError if its structure is malformed)."""
-    data = _data(model)
-    if (reason := _core.check_path_model_structure(data)) is not None:
-        raise ValueError(reason)
-    message = _lcm_types().path_model_t()
-    message.utime = int(utime)
-    message.model_id = int(data.id)
-    message.source = data.source
-    message.path_length = data.path_length
-    message.modulation_a = data.modulation_a
-    message.n_position_kernels = data.position_kernels.count
-    message.position_kernel_h = data.position_kernels.h
-    message.position_kernel_theta = data.position_kernels.theta
-    message.weights_position = np.asarray(data.weights_position).tolist()
-    message.n_orientation_kernels = data.orientation_kernels.count
-    message.orientation_kernel_h = data.orientation_kernels.h
-    message.orientation_kernel_theta = data.orientation_kernels.theta
-    message.weights_orientation = np.asarray(data.weights_orientation).tolist()
-    message.x0 = list(data.x0)
-    message.xg = list(data.xg)
-    message.eq0 = list(data.eq0)
-    message.eqg = list(data.eqg)
-    message.qg = list(data.qg)
-    return message
-
-
-def from_lcm(message) -> _core.PathModelData:
-    """PathModelData of a decoded path_model_t (not validated)."""
-    data = _core.PathModelData()
-    data.id = message.model_id
-    data.source = message.source
-    data.path_length = message.path_length
-    data.modulation_a = message.modulation_a
-    data.position_kernels = _core.PathKernelLayout(
-        message.n_position_kernels, message.position_kernel_h, message.position_kernel_theta
-    )
-    data.orientation_kernels = _core.PathKernelLayout(
-        message.n_orientation_kernels,
-        message.orientation_kernel_h,
-        message.orientation_kernel_theta,
-    )
-    data.weights_position = np.concatenate(
-        [np.asarray(row, dtype=float) for row in message.weights_position]
-    )
-    data.weights_orientation = np.concatenate(
-        [np.asarray(row, dtype=float) for row in message.weights_orientation]
-    )
-    data.x0 = np.asarray(message.x0, dtype=float)
-    data.xg = np.asarray(message.xg, dtype=float)
-    data.eq0 = np.asarray(message.eq0, dtype=float)
-    data.eqg = np.asarray(message.eqg, dtype=float)
-    data.qg = np.asarray(message.qg, dtype=float)
-    return data
-
-
 def encode_lcm(model: ModelLike, utime: int) -> bytes:
-    return to_lcm(model, utime).encode()
+    """An encoded path_model_t (the C++ codec, lcm/path_model_lcm.h); ValueError if the model's
+    structure is malformed."""
+    return _core.path_model_data_to_lcm(_data(model), utime)
 
 
 def decode_lcm(buffer: bytes) -> _core.PathModelData:
-    """Decodes a PATH_MODEL message; ValueError if it is not a path_model_t."""
-    try:
-        return from_lcm(_lcm_types().path_model_t.decode(buffer))
-    except (ValueError, struct.error) as error:
-        raise ValueError(f"path_model_t: cannot decode {len(buffer)} bytes ({error})") from error
+    """Decodes a PATH_MODEL message with the controller's own decoder (not validated); ValueError
+    naming what is wrong if it is not a path_model_t."""
+    return _core.path_model_data_from_lcm(buffer)
 
 
 def receive_model(buffer: bytes, workspace: _core.WorkspaceBox | None = None) -> _core.PathModel:

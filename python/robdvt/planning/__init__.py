@@ -1,1 +1,2 @@
-"""Scan-path planning: from sensor data (or, for benchmarks, ground truth) to a path model."""
+"""Scan-path planning from sensor data (`robdvt plan`): the survey RGBD frame, the coarse skeleton
+path, the sweeps beside seg serve and the fine path over the vein's centre line."""

@@ -1,4 +1,4 @@
-"""`robdvt plan [coarse|fine]` and `robdvt phantom path`: argument parsing only, the work (and
+"""`robdvt plan [coarse|fine]`: argument parsing only, the work (and
 open3d, scikit-image, OpenCV, matplotlib) is imported when run.
 
     robdvt plan coarse --phantom P --out DIR
@@ -7,8 +7,6 @@ open3d, scikit-image, OpenCV, matplotlib) is imported when run.
         sweep the coarse path with seg serve → fine path: DIR/fine.json, fine.png, metrics.json
     robdvt plan --phantom P --out DIR [--evaluate]
         both; --evaluate sweeps each path once more: deviation.png, deviation.csv, deviation.*
-    robdvt bench plan --phantoms N --json FILE [--keep DIR]
-        `robdvt plan --evaluate` on the default phantom and N randomised ones (planning/bench.py)
 """
 
 from __future__ import annotations
@@ -16,34 +14,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from robdvt.runtime.arguments import integer_in, output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
-
-
-def _oracle_path(args: argparse.Namespace) -> int:
-    from robdvt.planning.oracle import run_command
-
-    return run_command(args)
 
 
 def _plan(args: argparse.Namespace) -> int:
     from robdvt.planning.run import run_command
 
     return run_command(args)
-
-
-def _bench_plan(args: argparse.Namespace) -> int:
-    import json
-
-    from robdvt.planning.bench import run_bench
-    from robdvt.runtime.netns import enter_network
-
-    enter_network(owns_run=True)
-    result = run_bench(args.phantoms, args.json, keep=args.keep, default=not args.no_default)
-    print(json.dumps({key: result[key] for key in ("phantoms", "completed", "meet_targets")},
-                     indent=2))
-    print(f"bench plan: wrote {args.json}")
-    return 0
 
 
 def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
@@ -57,23 +34,6 @@ def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
-    phantom = commands.add_parser("phantom", help="ground truth of a phantom (benchmarks, tests)")
-    actions = phantom.add_subparsers(dest="phantom_command", required=True, metavar="ACTION")
-    parser = actions.add_parser("path", help="fit the oracle path above the true vein")
-    parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
-    parser.add_argument("--out", type=Path, required=True, help="model JSON to write")
-    parser.set_defaults(run=_oracle_path)
-
-    parser = bench.add_parser("plan", help="robdvt plan --evaluate on the default and on "
-                              "randomised phantoms: deviation, path to vein, time, late ticks")
-    parser.add_argument("--phantoms", type=integer_in(0, 500), default=10,
-                        help="randomised phantoms (default 10)")
-    parser.add_argument("--no-default", action="store_true", help="skip the default phantom")
-    parser.add_argument("--keep", type=output_directory,
-                        help="keep every run (phantom, paths, pictures, metrics) in this directory")
-    parser.add_argument("--json", type=Path, required=True)
-    parser.set_defaults(run=_bench_plan)
-
     plan = commands.add_parser(
         "plan", help="plan the scan path: RGBD skeleton (coarse), then the vein (fine)",
         description="Without a stage: coarse then fine path in one controller run.")

@@ -9,7 +9,7 @@
                           the UNet's VESSEL_OBS centroid
     path_to_vein          horizontal (B xy-plane) distance of a path, between the stickers, to
                           the skin line right above the vein centre line — the oracle path of
-                          DESIGN.md, whose skin points lie on the vein's normal line, where the
+                          docs/design.md, whose skin points lie on the vein's normal line, where the
                           probe sees the vein on its centre line; and ("vertical") to the vein
                           centre line itself, which differs from it by depth · sin(slope) where
                           the skin slopes; and ("axis") the distance of the vein centre line

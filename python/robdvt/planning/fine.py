@@ -31,14 +31,13 @@ functions of the vein observations and the arm point cloud:
    15° of slope 4 mm off the centre line).
 5. recentred_centres: where the vein was lost, or seen more than `recentre_offset` off the
    image's centre line (largest_offset), because the sweep did not hold it near that line (on
-   the randomised phantoms the coarse path runs up to 14 mm beside the vein), the UNet, trained
-   on frames centred near the vein, is not to be trusted: it misses a vein that is 90 % open
-   9–13 mm off the image centre (half of the 37.5 mm footprint being 18.75 mm), and 6.5–8 mm off
-   it its centroid was off the true one by 1.24 mm p95, against 0.19 mm with the vein centred
-   (random_09 of `robdvt bench plan`). The vein's
-   centre under the whole path is then estimated from the chain: its offset across the path and its height
-   relative to it are interpolated linearly over the lost stretches and held at the nearest
-   chained value beyond the chain's ends (the vein followed from its last centroid). Those
+   the randomised phantoms the coarse path can run well beside the vein), the UNet, trained on
+   frames centred near the vein, is not to be trusted: far off the image centre it misses open
+   veins and its centroids err several times more than with the vein centred
+   (docs/known-gaps.md). The vein's centre under the whole path is then estimated from the chain:
+   its offset across the path and its height relative to it are interpolated linearly over the
+   lost stretches and held at the nearest chained value beyond the chain's ends (the vein
+   followed from its last centroid). Those
    centres, projected as in step 4, give the path of the next sweep, which sees the vein near
    its image centre.
 

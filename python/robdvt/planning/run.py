@@ -15,16 +15,16 @@ SUMMARY_KEYS = ("outcome", "deviation", "deviation_obs", "path_to_vein", "timing
 
 def request_of(args: argparse.Namespace):
     """The PlanRequest of the command line; ValueError/FileNotFoundError naming the argument."""
-    from robdvt.exam.sweep import check_against_limits
-    from robdvt.planning.workflow import PlanRequest, SweepSettings
+    from robdvt.planning.workflow import PlanRequest
+    from robdvt.runtime.arguments import refuse_what_the_controller_would
+    from robdvt.runtime.phases import SweepSettings
 
     if args.out is None:
         raise ValueError("--out: required (the directory to write)")
     if not Path(args.phantom).is_file():
         raise FileNotFoundError(f"{args.phantom}: phantom spec not found")
-    if not args.speed > 0.0:
-        raise ValueError(f"--speed {args.speed:g}: must be above 0 m/s")
-    check_against_limits(args.force, args.speed, None)
+    refuse_what_the_controller_would(f"--force {args.force:g}, --speed {args.speed:g}", "SWEEP",
+                                     f_d=args.force, v_s=args.speed)
     stage = args.plan_stage or "both"
     coarse_path = getattr(args, "coarse", None)
     if stage == "fine" and not Path(coarse_path).is_file():
@@ -45,7 +45,7 @@ def run_command(args: argparse.Namespace) -> int:
     request = request_of(args)
     if request.coarse_path is not None:  # fail on a bad file before the controller starts
         from robdvt.path.io import load_model
-        from robdvt.planning.workflow import load_cloud
+        from robdvt.planning.survey import load_cloud
 
         load_model(request.coarse_path)
         load_cloud(request.cloud_path or request.coarse_path.parent / "arm_cloud.npz")

@@ -1,1 +1,3 @@
-"""Running the controller process and talking to it over LCM."""
+"""What every workflow runs on, below every feature package: child processes and the controller
+process, the LCM client (one commander), the command phases, commander-lapse recovery, the
+heartbeat keeper, network namespaces, argument types, failures and exit codes."""

@@ -84,3 +84,14 @@ def refuse_overwrite(path: Path, overwrite: bool, option: str) -> None:
     """A ValueError if `path` exists and the user did not pass --overwrite."""
     if path.exists() and not overwrite:
         raise ValueError(f"{option} {path}: exists (pass --overwrite to replace it)")
+
+
+def refuse_what_the_controller_would(options: str, mode: str, config: Path | None = None,
+                                     **fields: object) -> None:
+    """A ValueError naming `options` (e.g. "--force 20, --speed 0.015") when the controller
+    (with `config`) would refuse the `mode` command they make — checked by the controller's own
+    rule before anything starts, so bad input is exit 2, not a refused command after start-up."""
+    from robdvt.runtime.lcm_client import command_refusal
+
+    if (reason := command_refusal(mode, config, **fields)) is not None:
+        raise ValueError(f"{options}: the controller would refuse this {mode}: {reason}")

@@ -23,5 +23,19 @@ class ProcessEnded(WorkflowFailure):
     stderr lines."""
 
 
+def failure_record(failure: BaseException | None) -> dict | None:
+    """What metrics.json says of a failure: its kind and message, and for the controller's own
+    failures what it reported — the command during which it faulted, its mode and fault names
+    (ControllerFault), the rejection kind (CommandRejected)."""
+    if failure is None:
+        return None
+    record = {"kind": type(failure).__name__, "message": str(failure)}
+    for attribute, key in (("commanded", "during"), ("mode", "mode"), ("names", "names"),
+                           ("rejection_kind", "rejection_kind")):
+        if hasattr(failure, attribute):
+            record[key] = getattr(failure, attribute)
+    return record
+
+
 class Terminated(BaseException):
     """SIGTERM arrived: unwinds like KeyboardInterrupt so that every child is stopped."""

@@ -63,8 +63,16 @@ class ControllerFault(WorkflowFailure):
                          f"(now in {mode})")
 
 
+REJECTION_KIND_NAMES = {kind.value: kind.name for kind in _core.REJECTION_KINDS}
+
+
 class CommandRejected(WorkflowFailure):
-    """The controller dropped a command (invalid field, not the owner, stale id)."""
+    """The controller dropped a command; `rejection_kind` names why (robdvt._core.REJECTION_KINDS:
+    invalid_field, owned_by_another, not_owner, unknown_heartbeat, ...)."""
+
+    def __init__(self, message: str, rejection_kind: str) -> None:
+        self.rejection_kind = rejection_kind
+        super().__init__(message)
 
 
 class PathRefused(WorkflowFailure):
@@ -86,6 +94,51 @@ def open_lcm(url: str | None = None) -> lcm.LCM:
 
 def new_owner_id() -> int:
     return random.SystemRandom().randrange(1, 2**62)
+
+
+def command_message(
+    owner_id: int,
+    command_id: int,
+    mode: str,
+    *,
+    position: Sequence[float] = (0.0, 0.0, 0.0),
+    orientation: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
+    max_speed: float = 0.0,
+    f_d: float = 0.0,
+    v_s: float = 0.0,
+    s_start: float = 0.0,
+    s_end: float = 1.0,
+    controller: str = "",
+    controller_gain: float = 0.0,
+    takeover: bool = False,
+) -> exam_command_t:
+    """An EXAM_COMMAND (not a heartbeat) of owner `owner_id`. Orientation is w, x, y, z."""
+    message = exam_command_t()
+    message.utime = int(time.time() * 1e6)
+    message.owner_id = owner_id
+    message.command_id = command_id
+    message.heartbeat = False
+    message.takeover = takeover
+    message.mode = mode
+    message.controller = controller
+    message.controller_gain = controller_gain
+    message.target_position = list(position)
+    message.target_orientation = list(orientation)
+    message.max_speed = max_speed
+    message.f_d = f_d
+    message.v_s = v_s
+    message.s_start = s_start
+    message.s_end = s_end
+    return message
+
+
+def command_refusal(mode: str, config: str | os.PathLike | None = None,
+                    **fields: object) -> str | None:
+    """Why a controller with `config` (default config/controller.yaml) would refuse this command
+    — its own decoding, validation and limits (robdvt._core.check_exam_command) — or None."""
+    refusal = _core.check_exam_command(command_message(1, 1, mode, **fields).encode(),
+                                       None if config is None else str(config))
+    return None if refusal is None else refusal.reason
 
 
 def heartbeat_message(owner_id: int, command_id: int) -> bytes:
@@ -306,39 +359,10 @@ class ControllerClient:
         self.wait_for(lambda c: c.state is not None and c.status is not None, timeout,
                       "ROBOT_STATE and CONTROLLER_STATUS")
 
-    def send(
-        self,
-        mode: str,
-        *,
-        position: Sequence[float] = (0.0, 0.0, 0.0),
-        orientation: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
-        max_speed: float = 0.0,
-        f_d: float = 0.0,
-        v_s: float = 0.0,
-        s_start: float = 0.0,
-        s_end: float = 1.0,
-        controller: str = "",
-        controller_gain: float = 0.0,
-        takeover: bool = False,
-    ) -> int:
-        """Publishes an EXAM_COMMAND; returns its command id. Orientation is w, x, y, z."""
-        message = exam_command_t()
-        message.utime = int(time.time() * 1e6)
-        message.owner_id = self.owner_id
+    def send(self, mode: str, **fields: object) -> int:
+        """Publishes an EXAM_COMMAND (fields of command_message); returns its command id."""
         self._next_command_id += 1
-        message.command_id = self._next_command_id
-        message.heartbeat = False
-        message.takeover = takeover
-        message.mode = mode
-        message.controller = controller
-        message.controller_gain = controller_gain
-        message.target_position = list(position)
-        message.target_orientation = list(orientation)
-        message.max_speed = max_speed
-        message.f_d = f_d
-        message.v_s = v_s
-        message.s_start = s_start
-        message.s_end = s_end
+        message = command_message(self.owner_id, self._next_command_id, mode, **fields)
         self.lcm.publish(EXAM_COMMAND, message.encode())
         self._last_command_id = message.command_id
         self._last_heartbeat_wall = time.monotonic()
@@ -372,9 +396,15 @@ class ControllerClient:
             return None
         if status.rejected_owner_id == self.owner_id and status.rejected_command_id == command_id:
             raise CommandRejected(f"controller rejected {mode} (command {command_id}): "
-                                  f"{status.command_rejection}")
+                                  f"{status.command_rejection}",
+                                  REJECTION_KIND_NAMES.get(status.command_rejection_kind, "unknown"))
         if status.last_command_id != command_id:
-            if status.mode == "FAULT" and mode != "HOLD" and status.owner_id == self.owner_id:
+            # The controller holds a fault reaction until a HOLD acknowledges it (FAULT; RETRACT
+            # with its flags, where a RETRACT is still taken): any other command is ignored.
+            unacknowledged = status.mode == "FAULT" or (status.mode == "RETRACT"
+                                                        and status.fault_flags != 0)
+            if (unacknowledged and mode != "HOLD" and not (mode == "RETRACT" == status.mode)
+                    and status.owner_id == self.owner_id):
                 raise ControllerFault(mode, status.mode, status.fault_flags)
             return None
         return status

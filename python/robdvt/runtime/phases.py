@@ -21,6 +21,9 @@ for the command sequence and its fault handling, on a ControllerClient.
                                    acknowledged with HOLD; a RETRACT that has arrived is left
                                    as it is); never raises, returns the failure
 
+SweepSettings is a sweep's contact force, scan speed and force law (`robdvt sweep`, planning's
+sweeps, the benchmarks).
+
 Each raises a WorkflowFailure (runtime/lcm_client.py) naming why when the controller does not
 do what was asked, so that no workflow reports success with the probe elsewhere.
 """
@@ -29,22 +32,30 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from robdvt import _core
-from robdvt.geometry import probe_axis, quaternion_multiply
-from robdvt.path.io import encode_lcm
+from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_multiply
 from robdvt.runtime.lcm_client import ControllerClient, ControllerFault, WorkflowFailure
 
 PHASE_TIMEOUT = 180.0  # s of wall clock for one phase
 HOVER_HEIGHT = 0.01    # m above the skin
-HALF_TURN_ABOUT_Z = np.array([0.0, 0.0, 0.0, 1.0])  # the probe turned 180° about z_P
 CONTACT_MODES = ("LAND", "SWEEP", "INTERACT")  # the controller holds the probe on the skin
 
 
+@dataclass(frozen=True)
+class SweepSettings:
+    force: float = 6.0            # N, f_d
+    speed: float = 0.015          # m/s, v_s
+    controller: str = "proposed"  # robdvt._core.FORCE_CONTROLLERS
+    gain: float = 0.0             # fundamental k, m/s per N (0: the configured default)
+
+
 def path(client: ControllerClient, model: _core.PathModel) -> None:
-    client.publish_path(encode_lcm(model, int(time.time() * 1e6)), model.id)
+    client.publish_path(_core.path_model_data_to_lcm(model.data(), int(time.time() * 1e6)),
+                        model.id)
 
 
 def hover(client: ControllerClient, model: _core.PathModel, s: float,

@@ -21,6 +21,9 @@ from typing import Self
 
 PR_SET_PDEATHSIG = 1
 STDERR_LINES = 20
+# The nice value of a workflow that commands the controller (exam, plan, demo): its loop (the
+# simulated clinician, the heartbeat keeper's records) runs before seg serve's work and the rest.
+WORKFLOW_NICENESS = -5
 
 
 _PRCTL = ctypes.CDLL(None, use_errno=True).prctl  # resolved before any fork

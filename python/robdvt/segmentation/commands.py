@@ -1,4 +1,4 @@
-"""`robdvt seg train|eval|serve` and `robdvt bench segmentation`.
+"""`robdvt seg train|eval|serve`.
 
     robdvt seg train --out models/segmentation/unet.pt [--epochs E] [--train-n N] ...
         trains the vein UNet on randomised simulator frames (robdvt.segmentation.train);
@@ -11,8 +11,6 @@
     robdvt seg serve [--lcm-url URL] [--duration S] [--rate K]
         US_FRAME → VESSEL_OBS on the newest frame, dropping stale ones (robdvt.segmentation.serve);
         runs in a private network namespace (as every robdvt command that speaks LCM)
-    robdvt bench segmentation --json OUT
-        the shipped model against its predecessor and inference paths (robdvt.segmentation.bench)
 """
 
 from __future__ import annotations
@@ -127,33 +125,3 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     serve.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0])
     serve.add_argument("--quiet", action="store_true", help="no progress bar")
     serve.set_defaults(run=_serve)
-
-    bench_parser = bench.add_parser(
-        "segmentation", help="shipped UNet vs its predecessor on unseen random phantoms")
-    bench_parser.add_argument("--json", type=Path, required=True, help="JSON to write")
-    bench_parser.add_argument("--model", type=Path, default=SHIPPED_MODEL)
-    bench_parser.add_argument("--predecessor", type=Path, default=PREDECESSOR)
-    bench_parser.add_argument("--phantoms", type=int, default=20, help="unseen random phantoms")
-    bench_parser.add_argument("--n", type=int, default=60, help="oracle frames per phantom")
-    bench_parser.add_argument("--ramps", type=int, default=2, help="compression ramps per phantom")
-    bench_parser.add_argument("--out-of-view", type=int, default=4,
-                              help="frames per phantom with the vein out of view")
-    bench_parser.add_argument("--seed", type=int, default=1000)
-    bench_parser.add_argument("--tables", type=Path, help="also write the README tables here")
-    bench_parser.set_defaults(run=_bench)
-
-
-def _bench(args: argparse.Namespace) -> int:
-    from robdvt.segmentation.bench import readme_tables, run_bench
-    from robdvt.segmentation.evaluate import write_report
-
-    result = run_bench(args.model, args.predecessor, args.phantoms, args.n, args.seed,
-                       args.ramps, args.out_of_view)
-    write_report(result, args.json)
-    tables = readme_tables(result)
-    print(tables)
-    if args.tables is not None:
-        args.tables.parent.mkdir(parents=True, exist_ok=True)
-        args.tables.write_text(tables + "\n")
-    print(f"bench segmentation: wrote {args.json}")
-    return 0

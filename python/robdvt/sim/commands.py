@@ -1,4 +1,7 @@
-"""`robdvt sim ...`: the simulated sensors from the command line.
+"""`robdvt sim ...` and `robdvt phantom ...`: the simulated world from the command line.
+
+    robdvt phantom path --phantom P --out MODEL.json
+        the oracle path above the true vein (benchmarks and tests only; robdvt.sim.oracle)
 
     robdvt sim probe --phantom P --s S --force F --out DIR [--lateral M]
         probe over the oracle path at s with contact force F (quasi-static): us.png, mask.png,
@@ -8,7 +11,7 @@
     robdvt sim us-dataset --phantom P --n N --out DIR [--randomize] [--seed K]
         segmentation training data (robdvt.sim.dataset)
     robdvt sim pictures --phantom P --out DIR
-        the README pictures: arm RGB and depth, B-mode beside its mask at rest and compressed,
+        the pictures of docs/images: arm RGB and depth, B-mode beside its mask at rest and compressed,
         healthy and thrombosed
     robdvt sim operator --scenario FILE.yaml [--phantom P | --path MODEL.json] [--seed K]
         the simulated clinician on the probe handle and the foot pedal, while the controller is
@@ -174,7 +177,20 @@ def _operator(args: argparse.Namespace) -> int:
     return run_command(args)
 
 
+def _oracle_path(args: argparse.Namespace) -> int:
+    from robdvt.sim.oracle import run_command
+
+    return run_command(args)
+
+
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+    phantom = commands.add_parser("phantom", help="ground truth of a phantom (benchmarks, tests)")
+    actions = phantom.add_subparsers(dest="phantom_command", required=True, metavar="ACTION")
+    parser = actions.add_parser("path", help="fit the oracle path above the true vein")
+    parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
+    parser.add_argument("--out", type=Path, required=True, help="model JSON to write")
+    parser.set_defaults(run=_oracle_path)
+
     parser = commands.add_parser("sim", help="simulated sensors: US frames, RGBD snapshots, datasets")
     sim = parser.add_subparsers(dest="sim_command", required=True, metavar="SIM_COMMAND")
 
@@ -203,7 +219,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     dataset.add_argument("--seed", type=int, default=0, help="seed of the sampling")
     dataset.set_defaults(run=_dataset)
 
-    pictures = sim.add_parser("pictures", help="the README pictures of the simulated sensors")
+    pictures = sim.add_parser("pictures", help="the pictures of docs/images of the simulated sensors")
     pictures.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     pictures.add_argument("--out", type=Path, default=Path("docs/images"))
     pictures.set_defaults(run=_pictures)

@@ -44,7 +44,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from robdvt import _core
-from robdvt.exam import phases
+from robdvt.runtime import phases
 from robdvt.runtime.lcm_client import ControllerClient, ControllerFault, WorkflowFailure
 from robdvt.sim.operator import Clinician, ClinicianStuck, HandModel, parse_scenario
 from robdvt.sim.operator_lcm import OperatorNode

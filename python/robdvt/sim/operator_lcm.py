@@ -181,8 +181,8 @@ def run_operator(scenario_path: Path, path: _core.PathModel, seed: int, lcm_url:
 def run_command(args: argparse.Namespace) -> int:
     """The command line's entry (robdvt.sim.commands registers the arguments)."""
     from robdvt.path.io import load_model
-    from robdvt.planning.oracle import oracle_path_model
     from robdvt.runtime.netns import enter_network
+    from robdvt.sim.oracle import oracle_path_model
 
     load_scenario(args.scenario)  # a bad scenario fails here, before any namespace
     enter_network(owns_run=False, lcm_url=args.lcm_url)  # the controller's run

@@ -19,12 +19,13 @@ from robdvt.path.io import save_model
 ORACLE_WAYPOINTS = 300  # waypoints between the stickers before the fit's 1 mm resampling
 
 
-def oracle_path_model(phantom_path: Path, waypoints: int = ORACLE_WAYPOINTS,
+def oracle_path_model(phantom: Path | _core.Phantom, waypoints: int = ORACLE_WAYPOINTS,
                       lateral: float = 0.0, model_id: int = 0) -> _core.PathModel:
-    """Fits the path model to the oracle waypoints of the phantom (between the stickers),
-    optionally shifted `lateral` m across the path (along y_P = z_P × tangent, on the skin
-    beside the vein: for images of an off-centre vein)."""
-    phantom = _core.Phantom.from_file(str(phantom_path))
+    """Fits the path model to the oracle waypoints of the phantom (a spec file, or loaded),
+    between the stickers, optionally shifted `lateral` m across the path (along y_P = z_P ×
+    tangent, on the skin beside the vein: for images of an off-centre vein)."""
+    if not isinstance(phantom, _core.Phantom):
+        phantom = _core.Phantom.from_file(str(phantom))
     points, axes, _ = phantom.oracle_path(waypoints)
     if lateral:
         tangents = np.gradient(points, axis=0)

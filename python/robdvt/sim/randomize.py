@@ -8,8 +8,7 @@ table, clear of the bone and of each other, inside the arm's cross-section.
 
 PLANT_RANGES (tissue mechanics and the simulated robot's errors, phantom spec `tissue:` and
 `plant:`) are drawn from a generator of their own, seeded from the drawn phantom's seed, so the
-draws of PHANTOM_RANGES and ULTRASOUND_RANGES for a given generator are the ones they were before
-those fields existed.
+anatomy and appearance drawn for a given generator do not depend on which plant fields exist.
 """
 
 from __future__ import annotations
@@ -19,7 +18,7 @@ import yaml
 
 from robdvt import _core
 
-# Phantom spec fields (DESIGN.md "Phantom spec"; SI units).
+# Phantom spec fields (docs/design.md "Phantom spec"; SI units).
 PHANTOM_RANGES: dict[str, tuple[float, float]] = {
     "arm.length": (0.28, 0.38),              # m
     "arm.radius.proximal": (0.038, 0.052),   # m

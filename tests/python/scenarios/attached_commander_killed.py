@@ -1,6 +1,6 @@
-"""Scenario (private network namespace): the README's terminals, as processes. A controller runs
-on its own (real time, simulated sensors on, as `robdvt controller` starts it), `robdvt seg serve`
-beside it answers its US frames, and `robdvt sweep --attach` commands it and is killed (SIGKILL)
+"""Scenario (private network namespace): README.md's several terminals, as processes. A
+controller runs on its own (real time, simulated sensors on, as `robdvt controller` starts it),
+`robdvt seg serve` beside it answers its US frames, and `robdvt sweep --attach` commands it and is killed (SIGKILL)
 mid-sweep. An observer (a client that never commands) counts VESSEL_OBS answers, measures how
 long the controller takes to notice the silent commander and what it does, and reads the
 controller's late ticks from its summary. Prints one JSON object."""

@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from robdvt import _core
-from robdvt.exam import phases
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
 from robdvt.runtime.heartbeat_keeper import LIVENESS_WINDOW
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.processes import set_fifo
 from robdvt.runtime.trace import load_trace
+from robdvt.sim.oracle import oracle_path_model
 
 STARVED_FOR = 1.2  # s of wall clock, more than twice the watchdog's 0.5 s
 SCAN_SPEED = 0.01  # m/s

@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from robdvt.exam import phases
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient, ControllerFault
 from robdvt.runtime.trace import load_trace
 from robdvt.sim.operator import ScenarioError
 from robdvt.sim.operator_assist import AssistedSite, assist_site
+from robdvt.sim.oracle import oracle_path_model
 
 
 def as_json(result: AssistedSite) -> dict:

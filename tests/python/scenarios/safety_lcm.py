@@ -18,9 +18,8 @@ import numpy as np
 from robdvt._core import channels
 from robdvt_lcm import exam_command_t
 
-from robdvt.exam import phases
 from robdvt.path.io import encode_lcm
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, ControllerProcess
 from robdvt.runtime.lcm_client import (
     EXAM_COMMAND,
@@ -30,6 +29,7 @@ from robdvt.runtime.lcm_client import (
     ControllerTakenOver,
 )
 from robdvt.runtime.trace import load_trace, stack
+from robdvt.sim.oracle import oracle_path_model
 
 RANDOM_MESSAGES = 3000
 MODE_LENGTH_AT = 8 + 8 + 8 + 8 + 1 + 1  # fingerprint, utime, owner_id, command_id, two booleans

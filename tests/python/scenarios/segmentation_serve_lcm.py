@@ -22,10 +22,10 @@ from robdvt._core import channels
 from robdvt_lcm import us_frame_t, vessel_obs_t
 
 from robdvt import _core
-from robdvt.exam import phases
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.sim.oracle import oracle_path_model
 
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 HOLDS = ((0.0, 2.0), (0.004, 3.0), (-0.004, 2.25), (0.0, 5.0))  # (lateral m, force N)

@@ -17,11 +17,11 @@ from robdvt._core import channels
 from robdvt_lcm import camera_request_t, rgbd_frame_t, robot_state_t, us_frame_t
 
 from robdvt import _core
-from robdvt.exam import phases
 from robdvt.geometry import quaternion_to_matrix
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.sim.oracle import oracle_path_model
 
 WINDOW_S = 4.0
 PRESS_FORCE = 3.0  # N: 2 mm into the default arm's 1500 N/m

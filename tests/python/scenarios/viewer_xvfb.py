@@ -22,8 +22,7 @@ import numpy as np
 from robdvt_lcm import vessel_obs_t
 
 from robdvt import _core
-from robdvt.exam import phases
-from robdvt.planning.oracle import oracle_path_model
+from robdvt.runtime import phases
 from robdvt.runtime.controller_process import (
     DEFAULT_PHANTOM,
     REPO_ROOT,
@@ -31,6 +30,7 @@ from robdvt.runtime.controller_process import (
     controller_binary,
 )
 from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.sim.oracle import oracle_path_model
 
 CONFIG = REPO_ROOT / "config" / "controller.yaml"
 WIDTH, HEIGHT = 800, 600

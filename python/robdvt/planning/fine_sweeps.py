@@ -1,0 +1,156 @@
+"""The fine path from ultrasound sweeps (paper Sec. III-B, Eq. 10): sweep the coarse path beside
+`seg serve`, chain the vein centres it saw, sweep a path re-centred over the vein where the
+chain lost it or saw it far off the image centre, and publish the path over the last sweep's
+vein centres, projected onto the arm surface.
+
+    planned_fine(client, recorder, coarse, surface, sweep, settings, first_centroid_px, ...)
+                                        the sweeps and the fine path (FinePlan)
+    publish_projected(client, centres, surface, source, first_id)
+                                        the path over vein centres, perpendicular to the skin if
+                                        the controller can follow it so, else less tilted
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robdvt import _core
+from robdvt.path.fit import fit_path
+from robdvt.planning.coarse import PlanningError
+from robdvt.planning.fine import (
+    ArmSurface,
+    Centreline,
+    FineSettings,
+    Observations,
+    largest_offset,
+    lost_message,
+    project_to_surface,
+    recentred_centres,
+    trace_centroids,
+)
+from robdvt.planning.recorded_sweep import SweepRecord, SweepRecorder, lift_off, recorded_sweep
+from robdvt.runtime import phases
+from robdvt.runtime.lcm_client import ControllerClient, PathRefused
+from robdvt.runtime.phases import SweepSettings
+
+FINE_MODEL_ID = 102
+RECENTRED_MODEL_ID = 110  # + 10 · (sweep − 1) + tilt attempt: the re-centred paths
+TILT_SCALES = (1.0, 0.85, 0.7, 0.55)  # of the skin normal's tilt, tried in turn (publish_projected)
+
+
+def sweep_observations(record: SweepRecord, path: _core.PathModel) -> Observations:
+    found = [o for o in record.observations if o.found]
+    return Observations.on_path([o.frame_index for o in found], [o.centroid_px for o in found],
+                                [o.centroid_b for o in found], path)
+
+
+def fine_centreline(record: SweepRecord, swept: _core.PathModel, image_width: int,
+                    settings: FineSettings, first_centroid_px: tuple[float, float] | None = None,
+                    ) -> tuple[Centreline, Observations]:
+    """(centre line with its lost stretches, all observations) of a sweep of `swept`."""
+    observations = sweep_observations(record, swept)
+    centreline = trace_centroids(observations, image_width, swept.path_length, settings,
+                                 first_centroid_px)
+    return centreline, observations
+
+
+def centre_points(centreline: Centreline) -> np.ndarray:
+    """The chained vein centres (K×3, B) in order along the swept path."""
+    order = np.argsort(centreline.observations.along, kind="stable")
+    return centreline.observations.centroid_b[order]
+
+
+def projected_model(centres: np.ndarray, surface: ArmSurface, tilt_scale: float, source: str,
+                    model_id: int) -> _core.PathModel:
+    """A path over vein centres (K×3, in order): projected onto the arm surface (Eq. 10), fitted."""
+    points, axes = project_to_surface(centres, surface, tilt_scale)
+    return fit_path(points, axes, source=source, model_id=model_id)
+
+
+def publish_projected(client: ControllerClient, centres: np.ndarray, surface: ArmSurface,
+                      source: str, first_id: int, say=print,
+                      ) -> tuple[_core.PathModel, float, list[str]]:
+    """Publishes the path over `centres` (projected_model), perpendicular to the skin if the
+    controller can follow it so, else with the probe tilt from vertical scaled down by
+    TILT_SCALES in turn (the vein stays on the image's centre line: the skin point moves along
+    with the axis), as ids first_id, first_id + 1, ... Returns (model, tilt scale, the refusals
+    on the way); PathRefused if even the last is refused."""
+    refusals = []
+    lift_off(client)
+    for attempt, scale in enumerate(TILT_SCALES):
+        model = projected_model(centres, surface, scale, source, first_id + attempt)
+        try:
+            phases.path(client, model)
+            return model, scale, refusals
+        except PathRefused as refused:
+            if "unreachable" not in str(refused) or attempt == len(TILT_SCALES) - 1:
+                raise
+            refusals.append(str(refused))
+            say(f"plan: {source} path with tilt × {scale:g} refused as unreachable; "
+                f"tilt × {TILT_SCALES[attempt + 1]:g}")
+    raise AssertionError("unreachable")
+
+
+@dataclass
+class FinePlan:
+    model: _core.PathModel
+    tilt_scale: float
+    refusals: list[str]
+    swept: _core.PathModel       # the path of the last sweep, on which the centre line lies
+    record: SweepRecord          # the last sweep
+    observations: Observations
+    centreline: Centreline
+
+
+def sweep_summary(path: _core.PathModel, observations: Observations,
+                  centreline: Centreline) -> dict:
+    """One sweep's entry of metrics.json's planning_sweeps."""
+    return {"path_id": int(path.id), "path_length_mm": path.path_length * 1e3,
+            "vein_found": len(observations), "centres": len(centreline.observations),
+            "bridged_gaps": len(centreline.gaps),
+            "longest_bridged_mm": max(((hi - lo) * 1e3 for lo, hi in centreline.gaps),
+                                      default=0.0),
+            "lost_mm": [[lo * 1e3, hi * 1e3] for lo, hi in centreline.lost]}
+
+
+def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _core.PathModel,
+                 surface: ArmSurface, sweep: SweepSettings, settings: FineSettings,
+                 first_centroid_px: tuple[float, float] | None, records: dict, sweeps: list[dict],
+                 say=print) -> FinePlan:
+    """Sweeps the coarse path and chains the vein centres; while the chain has lost the vein or
+    has a centre more than recentre_offset off the image's centre line (and fewer than
+    max_sweeps sweeps were made), sweeps the path re-centred over the vein the chain gives
+    (fine.recentred_centres) and chains that sweep's centres. The fine path comes
+    from the last sweep; PlanningError naming the stretch if it still lost the vein. Each
+    sweep's record goes into `records`, its sweep_summary onto `sweeps` (also when one fails)."""
+    swept = coarse
+    for number in range(1, settings.max_sweeps + 1):
+        say(f"plan: sweep {number}: path {swept.id} at {sweep.force:g} N, "
+            f"{sweep.speed * 1e3:g} mm/s with seg serve")
+        record = recorded_sweep(client, recorder, swept, sweep)
+        records["planning_sweep" if number == 1 else f"planning_sweep_{number}"] = record
+        centreline, observations = fine_centreline(record, swept, recorder.geometry.width,
+                                                   settings, first_centroid_px)
+        offset = largest_offset(centreline, recorder.geometry)
+        sweeps.append(sweep_summary(swept, observations, centreline) | {
+            "largest_offset_mm": offset * 1e3})
+        if number == settings.max_sweeps or not (centreline.lost
+                                                  or offset > settings.recentre_offset):
+            break
+        lost = ", ".join(f"{lo * 1e3:.0f}–{hi * 1e3:.0f}" for lo, hi in centreline.lost)
+        say(f"plan: sweep {number} " + (f"lost the vein over {lost} mm" if lost else
+                                        f"saw the vein {offset * 1e3:.1f} mm off the image "
+                                        "centre") + "; sweeping a re-centred path")
+        swept, _, _ = publish_projected(
+            client, recentred_centres(centreline, swept, settings.recentre_spacing), surface,
+            "recentred", RECENTRED_MODEL_ID + 10 * number, say)
+        first_centroid_px = None  # the manual pick was a pixel of the first sweep's frames
+    if centreline.lost:
+        path_name = "coarse path" if swept is coarse else f"re-centred path (sweep {len(sweeps)})"
+        raise PlanningError(lost_message(*centreline.lost[0], swept.path_length,
+                                         settings.max_gap, path_name))
+    fine, tilt_scale, refusals = publish_projected(client, centre_points(centreline), surface,
+                                                   "fine", FINE_MODEL_ID, say)
+    return FinePlan(fine, tilt_scale, refusals, swept, record, observations, centreline)
