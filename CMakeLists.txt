@@ -83,7 +83,7 @@ target_include_directories(robdvt_lcm INTERFACE $<BUILD_INTERFACE:${LCMGEN_DIR}/
 target_link_libraries(robdvt_lcm INTERFACE PkgConfig::LCM)
 add_dependencies(robdvt_lcm robdvt_lcmtypes)
 
-# ---------------------------------------------------------------- libraries (DESIGN.md "Layout")
+# ---------------------------------------------------------------- libraries (docs/design.md "Layout")
 # Each library builds from its own folders under cpp/src and may use only the libraries below it;
 # the linker checks it (robdvt_control has no MuJoCo, OSMesa or LCM symbol: ctest layering).
 #   robdvt_control   core/ control/ path/ robot/ loop/   Eigen, KDL, urdfdom, yaml-cpp, Threads

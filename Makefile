@@ -56,7 +56,7 @@ test-cpp:
 test-python:
 	$(VENV)/bin/pytest -q
 
-# Benchmarks (not tests): each writes out/bench/NAME.json and prints its README table line.
+# Benchmarks (not tests): each writes out/bench/NAME.json and prints its docs/results.md table line.
 bench: setup
 	$(PYTHON) bench/bench_loop.py --json $(OUT)/bench/loop.json
 	$(PYTHON) bench/bench_path.py --json $(OUT)/bench/path.json

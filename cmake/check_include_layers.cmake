@@ -1,5 +1,5 @@
 cmake_policy(SET CMP0057 NEW)  # IN_LIST
-# ctest: no header or source of a lower layer includes one of a higher layer (DESIGN.md "Layout").
+# ctest: no header or source of a lower layer includes one of a higher layer (docs/design.md "Layout").
 #   robdvt_control: core control path robot loop   may include only those
 #   robdvt_sim:     sim                             + control
 #   robdvt_lcm_nodes: lcm                           + control

@@ -1,4 +1,4 @@
-# ctest: LIBRARY must not need a MuJoCo, OSMesa or LCM symbol (the layering of DESIGN.md).
+# ctest: LIBRARY must not need a MuJoCo, OSMesa or LCM symbol (the layering of docs/design.md).
 execute_process(COMMAND nm -C --undefined-only ${LIBRARY} OUTPUT_VARIABLE undefined RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "nm failed on ${LIBRARY}")

@@ -151,7 +151,7 @@ void bindPath(py::module_& m) {
       .def_readwrite("eqg", &PathModelData::eqg)
       .def_readwrite("qg", &PathModelData::qg);
 
-  py::class_<WorkspaceBox>(m, "WorkspaceBox", "Axis-aligned box in B, m (default: DESIGN.md's workspace).")
+  py::class_<WorkspaceBox>(m, "WorkspaceBox", "Axis-aligned box in B, m (default: docs/design.md's workspace).")
       .def(py::init<>())
       .def(py::init([](const Eigen::Vector3d& min, const Eigen::Vector3d& max) { return WorkspaceBox{min, max}; }),
            py::arg("min"), py::arg("max"))

@@ -1,7 +1,7 @@
 // robdvt._core: the phantom spec and the phantom's analytic geometry (robdvt/sim/phantom.h).
 //   load_phantom_spec(path) -> dict, parse_phantom_spec(text, source="<string>") -> dict
 //   PhantomSpecError: subclass of ValueError, message names the source file and the field.
-//   Phantom(path=None) (None: the DESIGN.md defaults), Phantom.from_file(path),
+//   Phantom(path=None) (None: the docs/design.md defaults), Phantom.from_file(path),
 //   Phantom.from_yaml(text, source="<string>"):
 //     surface_height(x, y), surface_gradient(x, y) -> (..., 2), surface_normal(x, y) -> (..., 3),
 //     on_arm(x, y); x, y broadcast like numpy (m, B frame);
@@ -229,7 +229,7 @@ void bindPhantom(py::module_& m) {
       .def(py::init([](const std::optional<std::filesystem::path>& path) {
              return path ? Phantom::fromFile(path->string()) : Phantom(PhantomSpec{});
            }),
-           "path"_a = py::none(), "Phantom from a spec file, or the DESIGN.md default spec when path is None.")
+           "path"_a = py::none(), "Phantom from a spec file, or the docs/design.md default spec when path is None.")
       .def_static("from_file", [](const std::filesystem::path& path) { return Phantom::fromFile(path.string()); },
                   "path"_a)
       .def_static("from_yaml", &Phantom::fromYaml, "text"_a, "source"_a = "<string>")

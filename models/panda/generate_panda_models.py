@@ -8,7 +8,7 @@ Writes three files from the tables below:
 Run `python models/panda/generate_panda_models.py` to (re)write them, or with `--check` to exit
 non-zero when a committed file differs from what this script would write.
 
-Frames (DESIGN.md): B = panda_link0, F = panda_link8 (the flange, without the Franka hand's
+Frames (docs/design.md): B = panda_link0, F = panda_link8 (the flange, without the Franka hand's
 -45 degree rotation), S = ft_sensor (tool-side face of the F/T sensor), P = probe_tcp (centre of
 the transducer face, z_P into the tissue, x_P scan direction, y_P along the array), C =
 camera_optical (z forward, x right, y down). SI units, angles in rad.

@@ -1,4 +1,4 @@
-# The default arm phantom (DESIGN.md "Phantom spec"). Every field below equals its built-in default;
+# The default arm phantom (docs/design.md "Phantom spec"). Every field below equals its built-in default;
 # a spec file may give any subset. Units: SI (m, N, N/m, N·s/m, kg, kg·m², rad/s) unless the name
 # says otherwise. Positions along the arm (thrombi, stickers) are fractions of the arm length from
 # the proximal end. Beyond the patient, `sensors`, `tissue` and `plant` hold what the simulated

@@ -3,7 +3,7 @@
 // network), with the owner's heartbeats going on. Nothing may crash the controller, and every
 // tick keeps its torques finite and within the Panda's limits, the tissue force under the
 // ceiling and the probe within its speed limits, whatever the messages that decode and pass the
-// arbitration make it do. The counts are printed for the README.
+// arbitration make it do. The counts are printed for docs/safety.md.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,7 +1,7 @@
 // INTERACT, the 6D path virtual fixture, on the simulated world: a hand on the probe's handle
 // (MujocoWorld::setHandWrench: above the F/T sensor, felt by the joint torques) and the foot
 // pedal (ControlLoop::notePedal), on the realistic default plant unless a test says otherwise.
-// The figures each test prints are the README's.
+// The figures each test prints are docs/results.md's.
 #include <gtest/gtest.h>
 
 #include <algorithm>

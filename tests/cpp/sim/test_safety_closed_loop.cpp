@@ -1,6 +1,6 @@
 // The safety findings of issue 9, each reproduced on the simulated world: the controller never
 // drags the probe, never runs a joint into its limit, and stops safely (named fault) when a limit
-// is reached. Numbers are printed for the README's safety section.
+// is reached. Numbers are printed for docs/safety.md.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -12,7 +12,7 @@ struct Payload {
 };
 
 // Quasi-static: sensor wrench + payload weight = wrench on the environment, all in S.
-// R_B_S: sensor orientation in B; gravity along −z_B (9.81 m/s²). The contact force of DESIGN.md
+// R_B_S: sensor orientation in B; gravity along −z_B (9.81 m/s²). The contact force of docs/design.md
 // is the z component when S and P share axes (they do in models/panda).
 Vector6d environmentWrench(const Vector6d& ft_wrench_S, const Eigen::Matrix3d& R_B_S,
                            const Payload& payload);

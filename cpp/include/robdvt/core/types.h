@@ -1,5 +1,5 @@
 // Fixed-size Eigen types shared by the whole core (no heap allocation in the tick).
-// Units are SI; frames follow DESIGN.md (B base, F flange, S F/T sensor, P probe).
+// Units are SI; frames follow docs/design.md (B base, F flange, S F/T sensor, P probe).
 #pragma once
 
 #include <Eigen/Core>

@@ -1,4 +1,4 @@
-// The LCM channels of robdvt (DESIGN.md "LCM"), named once: the controller, the simulated
+// The LCM channels of robdvt (docs/design.md "LCM"), named once: the controller, the simulated
 // sensors and, through robdvt._core.channels, every Python process use these.
 #pragma once
 

@@ -17,7 +17,7 @@
 
 namespace robdvt {
 
-// Limits the state machine enforces whatever the commanded motion (ExamStateMachine, README's
+// Limits the state machine enforces whatever the commanded motion (ExamStateMachine, docs/safety.md's
 // safety section).
 struct SafetyParams {
   double max_contact_force = 15.0;       // N, norm of the payload-compensated F/T force: RETRACT

@@ -27,7 +27,7 @@ void computeTickKinematics(KdlModel& model, const RobotState& state, TickKinemat
 // The payload-compensated, tared F/T reading: what the probe exerts on its environment.
 struct ContactReading {
   Vector6d compensated = Vector6d::Zero();  // payload-compensated F/T wrench before the tare, S
-  double f = 0.0;           // N along +z_P (DESIGN.md's contact force), tared
+  double f = 0.0;           // N along +z_P (docs/design.md's contact force), tared
   double force_norm = 0.0;  // N, |force| in any direction, tared
   bool touching = false;    // force_norm above f_low: the probe is in or near contact
   Eigen::Vector3d force_P = Eigen::Vector3d::Zero();  // N, the whole force on the environment, P

@@ -11,7 +11,7 @@
 
 namespace robdvt {
 
-// Axis-aligned box in B that the whole path must stay inside, m. The default is DESIGN.md's
+// Axis-aligned box in B that the whole path must stay inside, m. The default is docs/design.md's
 // 400 × 500 × 300 mm workspace over the phantom table in front of the robot; the controller passes
 // its configured box.
 struct WorkspaceBox {

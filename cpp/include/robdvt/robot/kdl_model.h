@@ -1,7 +1,7 @@
 // Kinematics and rigid-body dynamics of the Panda + probe tool, from models/panda/panda.urdf
 // (urdfdom + kdl_parser + orocos KDL).
 //
-// Frames (DESIGN.md): B = panda_link0 (base), F = panda_link8 (flange), P = probe_tcp (centre of
+// Frames (docs/design.md): B = panda_link0 (base), F = panda_link8 (flange), P = probe_tcp (centre of
 // the transducer face, z_P into the tissue). Tool frames rigidly attached to the flange
 // (ft_sensor = S, probe, probe_tcp = P, camera_link, camera_optical = C, handle) are known by name.
 // Units: m, rad, kg, N, N·m; gravity 9.81 m/s² along −z_B.

@@ -1,6 +1,6 @@
 // The hardware seam: a torque-controlled 7-DOF arm shaped like libfranka's torque interface.
 // A backend (MujocoRobot here, a libfranka adapter on hardware) is the only code that knows
-// where the state comes from. Units SI; frames per DESIGN.md (B base, S F/T sensor, P probe).
+// where the state comes from. Units SI; frames per docs/design.md (B base, S F/T sensor, P probe).
 #pragma once
 
 #include <limits>

@@ -1,4 +1,4 @@
-// Phantom specification: the YAML file models/phantoms/*.yaml (DESIGN.md "Phantom spec"), parsed
+// Phantom specification: the YAML file models/phantoms/*.yaml (docs/design.md "Phantom spec"), parsed
 // and validated once at start-up.
 //
 // Units are SI (m, N, N/m, N·s/m, kg, kg·m², rad/s) except where the name says otherwise
@@ -9,7 +9,7 @@
 // not know (`plant:` robot, `sensors:` sensor errors, `tissue:` tissue mechanics), with realistic
 // defaults; `plant.ideal: true` turns all of them off (PhantomPlantSpec).
 //
-// Every field is optional: a default-constructed PhantomSpec holds the DESIGN.md values, and a field
+// Every field is optional: a default-constructed PhantomSpec holds the docs/design.md values, and a field
 // missing from the YAML keeps its default. Exception: each entry of `thrombi` must give `from` and
 // `to` (a clot without an extent is meaningless); its `residual_open` defaults to 0.8.
 //
@@ -155,9 +155,7 @@ inline constexpr double kMinRotorInertia = 0.01;
 // FR3 drives (0.6057, 0.4625, 0.2055 kg·m² for joints 1–2, 3–4, 5–7); its joint torque loop
 // feeds the link-side torque back, which divides the apparent motor inertia by 1 + K_T
 // (Albu-Schäffer, Ott, Hirzinger, IJRR 2007). Franka does not publish K_T: the default assumes
-// K_T = 3, a quarter of the reflected inertia. (With all of it, the 6 N / 15 mm/s sweep of
-// tests/cpp/test_hfmc_closed_loop.cpp strays 2.2 instead of 1.9 mm from the path and its max
-// |e_f| is 0.42 instead of 0.31 N.)
+// K_T = 3, a quarter of the reflected inertia.
 // ideal: true restores the plant the controller models: no friction, no payload error, the
 // MJCF's numerical armature and damping only (models/panda/generate_panda_models.py), exact
 // sensors (sensors.ft, sensors.joint_torque; the RGBD camera keeps its noise) and a linear,

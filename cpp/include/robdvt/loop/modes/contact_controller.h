@@ -6,9 +6,8 @@
 // origin) so that the probe's rotation along the path does not swing it: 0.5 m from the origin,
 // 1° of n_z would move an absolute n_z·x by 9 mm. The damping acts on ẋ − ẋ_d (ẋ_d = F_p'(s)·ṡ +
 // n_z v_f, the motion of x_d), not on ẋ as in Eq. 1, so that sweeping does not lag the path by
-// D·v_s/K (0.7 mm at 15 mm/s). Measured on the default phantom (land at 6 N, paper landing law): with the n_z
-// term, no overshoot and 0.42 s settling; damping ẋ along n_z as in Eq. 1 gave 0.25 N overshoot
-// and 0.47 s.
+// D·v_s/K (0.7 mm at 15 mm/s); along n_z it damps the probe's motion relative to the force
+// reference, so a landing does not overshoot by the spring's lag.
 //
 // Continuity: engage() takes the probe over where it is. z_f starts where the Cartesian spring
 // presses with the current force, the offsets δ_p (across n_z) and δ_q from the path start at the
@@ -17,9 +16,8 @@
 // is already pressing. A fresh landing from the hover pose is therefore exactly the paper's law.
 // While landing (setLanding) and until the force first reaches f_d, config contact.landing_law
 // decides whether the spring-lead correction (force_law.h, springLeadDepth) applies to z_f on
-// top of Eq. 5. Once: applied again whenever f dipped below f_d, it ratcheted the reference in
-// on stick-slip and the force limit-cycled 6.0–6.3 N at 6 N without settling for 8 s
-// (test_input_fuzz, an untared landing).
+// top of Eq. 5, once: re-applied on every dip of f below f_d it would ratchet the reference in
+// on stick-slip friction and the force would limit-cycle instead of settling.
 // The null space follows the plan's posture at s with the contact null-space stiffness, plus the
 // joint-limit avoidance. Real-time safe.
 #pragma once
