@@ -3,6 +3,7 @@ planning keeps from it.
 
     survey_frame(client, phantom)   MOVE the camera to its survey pose over the arm, CAMERA_REQUEST,
                                     the answering CAMERA_RGBD frame, MOVE back
+    requested_frame(client, id)     CAMERA_REQUEST, sent again until a CAMERA_RGBD frame answers
     save_cloud / load_cloud         DIR/arm_cloud.npz of `robdvt plan coarse`
 """
 
@@ -18,7 +19,7 @@ from robdvt import _core
 from robdvt.planning.coarse import CoarsePlan
 from robdvt.runtime import phases
 from robdvt.runtime.controller_process import REPO_ROOT
-from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.lcm_client import ControllerClient, ControllerTimeout
 from robdvt.runtime.recovery import repeat_after_lapse
 from robdvt.runtime.sensors import RgbdFrame
 
@@ -37,6 +38,16 @@ def survey_frame(client: ControllerClient, phantom: _core.Phantom, request_id: i
     home = np.array(client.state.position), np.array(client.state.orientation)
     repeat_after_lapse(client, lambda _: client.command_and_wait(
         "MOVE", phases.PHASE_TIMEOUT, position=position, orientation=orientation))
+    answer = requested_frame(client, request_id)
+    repeat_after_lapse(client, lambda _: client.command_and_wait(
+        "MOVE", phases.PHASE_TIMEOUT, position=home[0], orientation=home[1]))
+    return RgbdFrame.from_lcm(answer)
+
+
+def requested_frame(client: ControllerClient, request_id: int) -> rgbd_frame_t:
+    """The CAMERA_RGBD frame answering CAMERA_REQUEST `request_id`, the request sent again every
+    CAMERA_RETRY s (a request, or the 1.5 MB datagram train of its answer, can be lost);
+    ControllerTimeout after CAMERA_TIMEOUT s."""
     answers: list[rgbd_frame_t] = []
 
     def keep(channel: str, data: bytes) -> None:
@@ -49,21 +60,19 @@ def survey_frame(client: ControllerClient, phantom: _core.Phantom, request_id: i
     try:
         while not answers:
             if time.monotonic() > deadline:
-                raise TimeoutError(f"no CAMERA_RGBD frame answered CAMERA_REQUEST {request_id} "
-                                   f"within {CAMERA_TIMEOUT:g} s")
+                raise ControllerTimeout(f"no CAMERA_RGBD frame answered CAMERA_REQUEST "
+                                        f"{request_id} within {CAMERA_TIMEOUT:g} s")
             request = camera_request_t()
             request.utime = int(time.time() * 1e6)
             request.request_id = request_id
             client.lcm.publish(_core.channels.CAMERA_REQUEST, request.encode())
             try:
                 client.wait_for(lambda c: bool(answers), CAMERA_RETRY, "CAMERA_RGBD answer")
-            except TimeoutError:
-                continue
+            except ControllerTimeout:
+                continue  # the request or its answer was lost: ask again
     finally:
         client.lcm.unsubscribe(subscription)
-    repeat_after_lapse(client, lambda _: client.command_and_wait(
-        "MOVE", phases.PHASE_TIMEOUT, position=home[0], orientation=home[1]))
-    return RgbdFrame.from_lcm(answers[0])
+    return answers[0]
 
 
 def save_cloud(path: Path, plan: CoarsePlan, frame: RgbdFrame) -> None:

@@ -46,6 +46,8 @@ def starve(seconds: float) -> None:
 
 
 def land_and_start_sweeping(client: ControllerClient, model, s: float) -> None:
+    """HOLD (acknowledging a watchdog retract before it), then land at s and start sweeping."""
+    client.command_and_wait("HOLD", 10.0)
     phases.path(client, model)
     phases.land(client, s, 3.0)
     client.send("SWEEP", f_d=3.0, v_s=SCAN_SPEED, s_start=s, s_end=1.0)
