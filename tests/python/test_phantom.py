@@ -245,9 +245,28 @@ def test_ideal_plant_is_a_linear_uniform_spring() -> None:
 
 
 def test_plant_and_sensor_fields_are_validated_by_name() -> None:
-    with pytest.raises(ValueError, match=r"^p\.yaml: field 'plant\.friction\.coulomb\[2\]': must be non-negative"):
+    with pytest.raises(ValueError, match=r"^p\.yaml: field 'plant\.friction\.coulomb\[2\]': must be in \[0, 4\.35\]"):
         _core.parse_phantom_spec("plant: {friction: {coulomb: [0.3, 0.4, -1, 0.6, 0.4, 0.2, 0.3]}}", "p.yaml")
-    with pytest.raises(ValueError, match=r"field 'sensors\.ft\.bandwidth': must be positive"):
+    with pytest.raises(ValueError, match=r"field 'sensors\.ft\.bandwidth': must be in \[1, 500\] Hz"):
         _core.parse_phantom_spec("sensors: {ft: {bandwidth: -5}}")
     with pytest.raises(ValueError, match=r"field 'tissue\.growth': leaves no stiffness at zero indentation"):
         _core.parse_phantom_spec("arm: {stiffness: 500}\ntissue: {growth: 100}")
+
+
+# Issue 20.16: each of these passed validation (the first destabilised MuJoCo: "NaN, Inf or huge
+# value in QACC"); each is now refused naming its field and its plausible range.
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("plant: {friction: {coulomb: [0.273075, 0.43612, 0.32034, 0.6397, 0.41952, 151505, 0.282445]}}",
+         r"field 'plant\.friction\.coulomb\[5\]': must be in \[0, 0\.6\] N·m"),
+        ("arm: {length: 34}", r"field 'arm\.length': must be in \[0\.1, 0\.6\] m"),
+        ("plant: {friction: {viscous: [0, 0, 0, 0, -0.2, 0, 0]}}",
+         r"field 'plant\.friction\.viscous\[4\]': must be in \[0, 0\.6\] N·m·s/rad"),
+        ("arm: {stiffness: 0.0012}\ntissue: {growth: 0}", r"field 'arm\.stiffness': must be in \[100, 20000\] N/m"),
+        ("arm: {origin: [0.5, -0.18, -1.0]}", r"field 'arm\.origin\[2\]': must be in \[-0\.2, 0\.5\] m"),
+    ],
+)
+def test_physical_fields_have_plausible_ranges(text: str, message: str) -> None:
+    with pytest.raises(_core.PhantomSpecError, match=message):
+        _core.parse_phantom_spec(text, "mutant.yaml")

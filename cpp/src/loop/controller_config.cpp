@@ -1,6 +1,7 @@
 #include "robdvt/loop/controller_config.h"
 
 #include <algorithm>
+#include <sstream>
 
 #include "robdvt/core/yaml_fields.h"
 
@@ -8,6 +9,50 @@ namespace robdvt {
 namespace {
 
 constexpr double kDampingRatio = 0.8;  // paper Sec. III-A
+// Least Cartesian stiffness of the probe frame that holds the probe on its reference: weaker
+// springs let the arm's unmodelled friction (~1–2 N at the probe) move it centimetres off.
+constexpr double kMinTranslationalStiffness = 100.0;  // N/m
+constexpr double kMinRotationalStiffness = 5.0;       // N·m/rad
+// The safety box stays inside the Panda's reach (0.855 m) and above the table the robot stands on
+// (z = 0 in B), which it may undercut by kWorkspaceBelowTable (a probe pressed into a thin arm).
+constexpr double kWorkspaceReach = 0.9;       // m, |x|, |y|
+constexpr double kWorkspaceBelowTable = 0.05; // m
+constexpr double kWorkspaceTop = 1.2;         // m
+
+// A Cartesian stiffness (N/m ×3, N·m/rad ×3), each axis at least the least that holds a probe.
+Vector6d cartesianStiffness(YamlFields& fields, const std::string& key, const Vector6d& fallback,
+                            double max) {
+  const Vector6d stiffness = fields.numbers(key, fallback, 0.0, max);
+  for (int axis = 0; axis < 6; ++axis) {
+    const bool linear = axis < 3;
+    const double least = linear ? kMinTranslationalStiffness : kMinRotationalStiffness;
+    if (stiffness[axis] < least) {
+      std::ostringstream problem;
+      problem << "item " << axis << " is " << stiffness[axis] << (linear ? " N/m" : " N·m/rad")
+              << ": a probe held by a spring under " << least << (linear ? " N/m" : " N·m/rad")
+              << " is pushed off its reference by the arm's own friction";
+      fields.fail(key, problem.str());
+    }
+  }
+  return stiffness;
+}
+
+Eigen::Vector3d workspaceCorner(YamlFields& fields, const std::string& key, const Eigen::Vector3d& fallback) {
+  const Eigen::Vector3d corner = fields.numbers(key, fallback, -2.0, 2.0);
+  const double lo[3] = {-kWorkspaceReach, -kWorkspaceReach, -kWorkspaceBelowTable};
+  const double hi[3] = {kWorkspaceReach, kWorkspaceReach, kWorkspaceTop};
+  const char* axis_name[3] = {"x", "y", "z"};
+  for (int axis = 0; axis < 3; ++axis) {
+    if (corner[axis] < lo[axis] || corner[axis] > hi[axis]) {
+      std::ostringstream problem;
+      problem << axis_name[axis] << " = " << corner[axis] << " m is outside [" << lo[axis] << ", " << hi[axis]
+              << "] m: the workspace must lie within the Panda's reach and at most " << kWorkspaceBelowTable
+              << " m below the table (z = 0)";
+      fields.fail(key, problem.str());
+    }
+  }
+  return corner;
+}
 
 ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   ControllerConfig config;
@@ -26,7 +71,7 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   YamlFields move = fields.child("move");
   Vector6d move_stiffness;
   move_stiffness << 1200, 1200, 1200, 90, 90, 90;
-  config.move.stiffness = move.numbers("stiffness", move_stiffness, 0.0, 5000.0);
+  config.move.stiffness = cartesianStiffness(move, "stiffness", move_stiffness, 5000.0);
   const double damping_ratio = move.number("damping_ratio", kDampingRatio, 0.1, 2.0);
   config.move.damping = criticalDamping(Vector6d(config.move.stiffness), damping_ratio);
   const double nullspace_stiffness = move.number("nullspace_stiffness", 10.0, 0.0, 200.0);
@@ -51,7 +96,7 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   limits.rejectUnknown();
 
   YamlFields contact = fields.child("contact");
-  const Vector6d contact_stiffness = contact.numbers("stiffness", move_stiffness, 0.0, 5000.0);
+  const Vector6d contact_stiffness = cartesianStiffness(contact, "stiffness", move_stiffness, 5000.0);
   config.contact.stiffness = contact_stiffness;
   config.contact.damping = criticalDamping(
       contact_stiffness, contact.number("damping_ratio", kDampingRatio, 0.1, 2.0));
@@ -138,8 +183,8 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   if (s.max_contact_probe_speed <= s.max_scan_speed) {
     safety.fail("max_contact_probe_speed", "must be above max_scan_speed");
   }
-  s.workspace.min = safety.numbers("workspace_min", Eigen::Vector3d(0.30, -0.25, 0.0), -2, 2);
-  s.workspace.max = safety.numbers("workspace_max", Eigen::Vector3d(0.70, 0.25, 0.30), -2, 2);
+  s.workspace.min = workspaceCorner(safety, "workspace_min", Eigen::Vector3d(0.30, -0.25, 0.0));
+  s.workspace.max = workspaceCorner(safety, "workspace_max", Eigen::Vector3d(0.70, 0.25, 0.30));
   if ((s.workspace.max - s.workspace.min).minCoeff() <= 0.0) {
     safety.fail("workspace_max", "must be above workspace_min on every axis");
   }
@@ -194,7 +239,7 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   }
   Vector6d fixture_stiffness;
   fixture_stiffness << 15000, 15000, 1200, 150, 150, 150;
-  i.gains.stiffness = fixture.numbers("stiffness", fixture_stiffness, 0.0, 30000.0);
+  i.gains.stiffness = cartesianStiffness(fixture, "stiffness", fixture_stiffness, 30000.0);
   i.gains.damping = criticalDamping(Vector6d(i.gains.stiffness),
                                     fixture.number("damping_ratio", kDampingRatio, 0.1, 2.0));
   i.gains.nullspace_stiffness = config.contact.nullspace_stiffness;

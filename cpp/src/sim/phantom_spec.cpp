@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Core>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
@@ -11,6 +12,7 @@
 #include <sstream>
 
 #include "robdvt/core/yaml_fields.h"
+#include "robdvt/robot/panda_limits.h"
 
 namespace robdvt {
 namespace {
@@ -358,6 +360,15 @@ class SpecChecker {
     finite(value, path);
     if (!(value >= 0.0 && value <= 1.0)) fail(path, "must be a fraction in [0, 1], got " + formatNumber(value));
   }
+  // The physically plausible range of a field: [lo, hi] in `unit`, `why` says what bounds it.
+  void within(double value, double lo, double hi, const std::string& path, const std::string& unit,
+              const std::string& why) const {
+    finite(value, path);
+    if (!(value >= lo && value <= hi)) {
+      fail(path, "must be in [" + formatNumber(lo) + ", " + formatNumber(hi) + "] " + unit + " (" + why + "), got " +
+                     formatNumber(value));
+    }
+  }
 
  private:
   std::string source_;
@@ -376,39 +387,64 @@ void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name
   if (spec.name.empty()) check.fail("name", "must not be empty");
 
   const PhantomArmSpec& arm = spec.arm;
-  for (std::size_t i = 0; i < 3; ++i) check.finite(arm.origin[i], indexPath("arm.origin", i));
-  check.finite(arm.yaw_deg, "arm.yaw_deg");
-  check.positive(arm.length, "arm.length");
-  for (std::size_t i = 0; i < 2; ++i) check.positive(arm.radius[i], indexPath("arm.radius", i));
+  const char* origin_why[3] = {"in front of the robot base", "beside the robot base",
+                               "the table top near the robot base's height"};
+  for (std::size_t i = 0; i < 3; ++i) {
+    check.within(arm.origin[i], kArmOriginMin[i], kArmOriginMax[i], indexPath("arm.origin", i), "m", origin_why[i]);
+  }
+  check.within(arm.yaw_deg, -360.0, 360.0, "arm.yaw_deg", "deg", "one turn either way");
+  check.within(arm.length, kArmLengthMin, kArmLengthMax, "arm.length", "m", "a forearm to a whole upper limb");
+  for (std::size_t i = 0; i < 2; ++i) {
+    check.within(arm.radius[i], kArmRadiusMin, kArmRadiusMax, indexPath("arm.radius", i), "m",
+                 "a slim wrist to a large upper arm");
+  }
   check.finite(arm.flatten, "arm.flatten");
-  if (!(arm.flatten > 0.0 && arm.flatten <= 1.0)) {
-    check.fail("arm.flatten", "must be in (0, 1] (vertical / horizontal semi-axis), got " + formatNumber(arm.flatten));
+  if (!(arm.flatten >= kArmFlattenMin && arm.flatten <= 1.0)) {
+    check.fail("arm.flatten", "must be in (0, 1] (vertical / horizontal semi-axis) and at least " +
+                                  formatNumber(kArmFlattenMin) + " (a limb, not a slab), got " + formatNumber(arm.flatten));
   }
   const double taper = (arm.radius[1] - arm.radius[0]) / arm.length;
   if (!(std::abs(taper) < 0.5)) {
     check.fail("arm.radius", "taper (radius[1] - radius[0]) / length = " + formatNumber(taper) +
                                  " is too steep (|taper| must be below 0.5)");
   }
-  if (arm.bumps.count < 0) check.fail("arm.bumps.count", "must be >= 0, got " + std::to_string(arm.bumps.count));
-  check.nonNegative(arm.bumps.amplitude, "arm.bumps.amplitude");
-  check.positive(arm.bumps.width, "arm.bumps.width");
-  check.positive(arm.stiffness, "arm.stiffness");
-  check.nonNegative(arm.damping, "arm.damping");
+  const Eigen::Vector2d start(arm.origin[0], arm.origin[1]);
+  const double yaw = arm.yaw_deg * 3.14159265358979323846 / 180.0;
+  const Eigen::Vector2d end = start + arm.length * Eigen::Vector2d(std::cos(yaw), std::sin(yaw));
+  for (const auto& [point, where] : {std::pair{start, "proximal"}, std::pair{end, "distal"}}) {
+    if (!(point.norm() <= kRobotReach)) {
+      check.fail("arm.origin", std::string("puts the arm's ") + where + " end " + formatNumber(point.norm()) +
+                                   " m from the robot base, beyond the Panda's reach (" + formatNumber(kRobotReach) +
+                                   " m)");
+    }
+  }
+  if (arm.bumps.count < 0 || arm.bumps.count > kMaxBumps) {
+    check.fail("arm.bumps.count", "must be in [0, " + std::to_string(kMaxBumps) + "], got " +
+                                      std::to_string(arm.bumps.count));
+  }
+  check.within(arm.bumps.amplitude, 0.0, 0.01, "arm.bumps.amplitude", "m", "skin relief, not a second limb");
+  check.within(arm.bumps.width, 0.002, 0.1, "arm.bumps.width", "m", "1σ of a bump on the skin");
+  check.within(arm.stiffness, kTissueStiffnessMin, kTissueStiffnessMax, "arm.stiffness", "N/m",
+               "soft tissue under a probe face");
+  check.within(arm.damping, 0.0, 500.0, "arm.damping", "N·s/m", "soft tissue under a probe face");
 
   const PhantomVeinSpec& vein = spec.vein;
-  check.positive(vein.radius, "vein.radius");
+  check.within(vein.radius, kVeinRadiusMin, kVeinRadiusMax, "vein.radius", "m", "an upper-limb vein");
   if (vein.depth.empty()) check.fail("vein.depth", "must have at least one control point");
   if (vein.lateral.empty()) check.fail("vein.lateral", "must have at least one control point");
   if (vein.depth.size() != vein.lateral.size()) {
     check.fail("vein.depth", "must have the same number of points as 'vein.lateral' (" +
                                  std::to_string(vein.depth.size()) + " vs " + std::to_string(vein.lateral.size()) + ")");
   }
-  check.positive(vein.collapse_force, "vein.collapse_force");
+  check.within(vein.collapse_force, kCollapseForceMin, kCollapseForceMax, "vein.collapse_force", "N",
+               "a healthy vein closes below the exam's force ceiling");
 
   const PhantomArterySpec& artery = spec.artery;
-  check.positive(artery.radius, "artery.radius");
-  check.finite(artery.lateral_from_vein, "artery.lateral_from_vein");
-  check.finite(artery.depth_from_vein, "artery.depth_from_vein");
+  check.within(artery.radius, kArteryRadiusMin, kArteryRadiusMax, "artery.radius", "m", "an upper-limb artery");
+  check.within(artery.lateral_from_vein, -kArteryOffsetMax, kArteryOffsetMax, "artery.lateral_from_vein", "m",
+               "an artery beside its vein");
+  check.within(artery.depth_from_vein, -kArteryOffsetMax, kArteryOffsetMax, "artery.depth_from_vein", "m",
+               "an artery beside its vein");
   const double separation = std::hypot(artery.lateral_from_vein, artery.depth_from_vein);
   if (!(separation > vein.radius + artery.radius)) {
     check.fail("artery", "the artery overlaps the vein: centres " + formatNumber(separation) +
@@ -476,20 +512,28 @@ void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name
   }
 
   const PhantomSensorsSpec& sensors = spec.sensors;
-  check.nonNegative(sensors.depth_noise, "sensors.depth_noise");
-  check.nonNegative(sensors.ft.force_noise, "sensors.ft.noise.force");
-  check.nonNegative(sensors.ft.torque_noise, "sensors.ft.noise.torque");
-  check.nonNegative(sensors.ft.force_drift, "sensors.ft.drift.force");
-  check.nonNegative(sensors.ft.torque_drift, "sensors.ft.drift.torque");
-  for (int i = 0; i < 6; ++i) check.finite(sensors.ft.initial_bias[i], indexPath("sensors.ft.initial_bias", i));
-  check.positive(sensors.ft.bandwidth, "sensors.ft.bandwidth");
-  check.nonNegative(sensors.joint_torque.noise, "sensors.joint_torque.noise");
-  check.positive(sensors.joint_torque.estimate_bandwidth, "sensors.joint_torque.estimate_bandwidth");
-  check.nonNegative(sensors.hand_eye_error.translation, "sensors.hand_eye_error.translation");
-  check.nonNegative(sensors.hand_eye_error.rotation_deg, "sensors.hand_eye_error.rotation_deg");
+  const std::string sensor_why = "a working sensor";
+  check.within(sensors.depth_noise, 0.0, 0.01, "sensors.depth_noise", "m", sensor_why);
+  check.within(sensors.ft.force_noise, 0.0, 1.0, "sensors.ft.noise.force", "N", sensor_why);
+  check.within(sensors.ft.torque_noise, 0.0, 0.1, "sensors.ft.noise.torque", "N·m", sensor_why);
+  check.within(sensors.ft.force_drift, 0.0, 0.1, "sensors.ft.drift.force", "N/√s", sensor_why);
+  check.within(sensors.ft.torque_drift, 0.0, 0.01, "sensors.ft.drift.torque", "N·m/√s", sensor_why);
+  for (int i = 0; i < 6; ++i) {
+    const double limit = i < 3 ? 20.0 : 2.0;
+    check.within(sensors.ft.initial_bias[i], -limit, limit, indexPath("sensors.ft.initial_bias", i),
+                 i < 3 ? "N" : "N·m", "an F/T sensor's offset after remounting");
+  }
+  check.within(sensors.ft.bandwidth, 1.0, 500.0, "sensors.ft.bandwidth", "Hz", "up to the 1 kHz loop's Nyquist rate");
+  check.within(sensors.joint_torque.noise, 0.0, 1.0, "sensors.joint_torque.noise", "N·m", sensor_why);
+  check.within(sensors.joint_torque.estimate_bandwidth, 0.1, 500.0, "sensors.joint_torque.estimate_bandwidth", "Hz",
+               "up to the 1 kHz loop's Nyquist rate");
+  check.within(sensors.hand_eye_error.translation, 0.0, 0.02, "sensors.hand_eye_error.translation", "m",
+               "a hand-eye calibration that was done");
+  check.within(sensors.hand_eye_error.rotation_deg, 0.0, 5.0, "sensors.hand_eye_error.rotation_deg", "deg",
+               "a hand-eye calibration that was done");
 
   const PhantomTissueSpec& tissue = spec.tissue;
-  check.nonNegative(tissue.growth, "tissue.growth");
+  check.within(tissue.growth, 0.0, 300.0, "tissue.growth", "1/m", "soft tissue stiffening under indentation");
   if (!(arm.stiffness > tissue.growth * kStiffnessReferenceForce)) {
     check.fail("tissue.growth", "leaves no stiffness at zero indentation: arm.stiffness (" + formatNumber(arm.stiffness) +
                                     " N/m) must exceed growth × " + formatNumber(kStiffnessReferenceForce) + " N = " +
@@ -499,7 +543,8 @@ void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name
   if (!(tissue.relaxation.fraction >= 0.0 && tissue.relaxation.fraction <= 0.9)) {
     check.fail("tissue.relaxation.fraction", "must be in [0, 0.9], got " + formatNumber(tissue.relaxation.fraction));
   }
-  check.positive(tissue.relaxation.time_constant, "tissue.relaxation.time_constant");
+  check.within(tissue.relaxation.time_constant, 0.01, 100.0, "tissue.relaxation.time_constant", "s",
+               "soft tissue's stress relaxation");
   check.nonNegative(tissue.variation.along, "tissue.variation.along");
   check.nonNegative(tissue.variation.around, "tissue.variation.around");
   if (!(tissue.variation.along + tissue.variation.around <= 0.8)) {
@@ -513,16 +558,40 @@ void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name
                "must be a fraction in [0, 1], got " + formatNumber(plant.friction_compensation));
   }
   for (std::size_t j = 0; j < 7; ++j) {
-    check.nonNegative(plant.friction.coulomb[j], indexPath("plant.friction.coulomb", j));
-    check.positive(plant.friction.velocity[j], indexPath("plant.friction.velocity", j));
-    check.finite(plant.friction.offset[j], indexPath("plant.friction.offset", j));
-    check.nonNegative(plant.friction.viscous[j], indexPath("plant.friction.viscous", j));
     const std::string inertia_path = indexPath("plant.rotor_inertia", j);
     check.finite(plant.rotor_inertia[j], inertia_path);
     if (!(plant.rotor_inertia[j] >= kMinRotorInertia)) {
       check.fail(inertia_path, "must be at least " + formatNumber(kMinRotorInertia) +
                                    " kg·m² (below it the 1 ms integration of the controller's damping is unstable), got " +
                                    formatNumber(plant.rotor_inertia[j]));
+    }
+    check.within(plant.rotor_inertia[j], kMinRotorInertia, kMaxRotorInertia, inertia_path, "kg·m²",
+                 "a Panda drive's apparent rotor inertia");
+    const double torque_limit = kPandaTauMax[j];
+    check.within(plant.friction.coulomb[j], 0.0, kMaxFrictionShare * torque_limit,
+                 indexPath("plant.friction.coulomb", j), "N·m",
+                 "at most " + formatNumber(100.0 * kMaxFrictionShare) + " % of the joint's " + formatNumber(torque_limit) +
+                     " N·m torque limit");
+    check.within(plant.friction.velocity[j], 0.01, 2.0, indexPath("plant.friction.velocity", j), "rad/s",
+                 "a joint friction's smoothing velocity");
+    check.within(plant.friction.offset[j], -0.5, 0.5, indexPath("plant.friction.offset", j), "rad/s",
+                 "a joint friction's asymmetry");
+    check.within(plant.friction.viscous[j], 0.0, kMaxFrictionShare * torque_limit,
+                 indexPath("plant.friction.viscous", j), "N·m·s/rad",
+                 "a friction that loses at most " + formatNumber(100.0 * kMaxFrictionShare) +
+                     " % of the joint's torque limit at 1 rad/s; viscous friction only takes energy out");
+    // The world applies the friction explicitly from the previous step's velocity: with slope k at
+    // rest (N·m·s/rad) on an inertia of at least the rotor's, the step multiplies a velocity by
+    // 1 − k·dt/I, which must stay in [0, 1).
+    const double slope = plant.friction.coulomb[j] / plant.friction.velocity[j] + plant.friction.viscous[j];
+    const double step_ratio = slope * kSimulationStep / plant.rotor_inertia[j];
+    if (!(step_ratio < 1.0)) {
+      check.fail(indexPath("plant.friction.coulomb", j),
+                 "with velocity " + formatNumber(plant.friction.velocity[j]) + " rad/s and viscous " +
+                     formatNumber(plant.friction.viscous[j]) + " N·m·s/rad gives a friction slope of " +
+                     formatNumber(slope) + " N·m·s/rad at rest: over the joint's rotor inertia (" +
+                     formatNumber(plant.rotor_inertia[j]) + " kg·m²) the 1 ms simulation step would be unstable "
+                     "(slope × step / inertia = " + formatNumber(step_ratio) + ", must be below 1)");
     }
   }
   check.finite(plant.payload_error.mass, "plant.payload_error.mass");

@@ -76,5 +76,25 @@ TEST(ControllerConfig, ABadVirtualFixtureFieldNamesTheFileAndTheField) {
             std::string::npos);
 }
 
+// Issue 20.16: a workspace reaching a metre under the table and a contact spring of 1.2e-3 N/m
+// passed validation.
+TEST(ControllerConfig, TheWorkspaceAndTheProbeSpringsHavePlausibleRanges) {
+  const std::string below = loadError("safety: {workspace_min: [0.30, -0.25, -1.0]}");
+  EXPECT_NE(below.find("field 'safety.workspace_min': z = -1 m is outside [-0.05, 1.2] m"), std::string::npos)
+      << below;
+  const std::string far = loadError("safety: {workspace_max: [1.5, 0.25, 0.30]}");
+  EXPECT_NE(far.find("field 'safety.workspace_max': x = 1.5 m is outside [-0.9, 0.9] m"), std::string::npos) << far;
+  const std::string weak = loadError("contact: {stiffness: [0.0012, 1200, 1200, 90, 90, 90]}");
+  EXPECT_NE(weak.find("field 'contact.stiffness': item 0 is 0.0012 N/m: a probe held by a spring under 100 N/m"),
+            std::string::npos)
+      << weak;
+  const std::string limp = loadError("move: {stiffness: [1200, 1200, 1200, 90, 90, 0]}");
+  EXPECT_NE(limp.find("field 'move.stiffness': item 5 is 0 N·m/rad"), std::string::npos) << limp;
+  EXPECT_NE(loadError("virtual_fixture: {stiffness: [15000, 15000, 50, 150, 150, 150]}")
+                .find("field 'virtual_fixture.stiffness': item 2 is 50 N/m"),
+            std::string::npos);
+  EXPECT_EQ(loadError("safety: {workspace_min: [0.30, -0.25, -0.04]}"), "");
+}
+
 }  // namespace
 }  // namespace robdvt

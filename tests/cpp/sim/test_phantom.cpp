@@ -151,7 +151,7 @@ TEST(PhantomSpec, ToYamlRoundTrips) {
   spec.tissue.relaxation = {0.125, 2.5};
   spec.tissue.variation = {0.3, 0.05};
   spec.plant.ideal = true;
-  spec.plant.friction.viscous = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
+  spec.plant.friction.viscous = {0.1, 0.2, 0.3, 0.4, 0.5, 0.55, 0.45};
   spec.plant.rotor_inertia[3] = 0.2;
   spec.plant.payload_error = {-0.0125, {0.001, 0.0, -0.003}};
   EXPECT_EQ(parsePhantomSpec(toYaml(spec), "round.yaml"), spec);
@@ -189,7 +189,7 @@ TEST(PhantomSpec, ErrorsNameTheFieldAndWhatWasExpected) {
   expectSpecError("vein: {depth: [0.014, 0.012, 0.018, 0.015]}",
                   {"field 'vein.depth': must have the same number of points as 'vein.lateral' (4 vs 3)"});
   expectSpecError("vein: {depth: []}", {"field 'vein.depth': expected a non-empty list of numbers"});
-  expectSpecError("arm: {length: -0.3}", {"field 'arm.length': must be positive, got -0.3"});
+  expectSpecError("arm: {length: -0.3}", {"field 'arm.length': must be in [0.1, 0.6] m (a forearm to a whole upper limb), got -0.3"});
   expectSpecError("arm: {length: abc}", {"field 'arm.length': expected a number, got 'abc'"});
   expectSpecError("arm: {length: [1, 2]}", {"field 'arm.length': expected a number, got a list of 2 items"});
   expectSpecError("arm: {length: .inf}", {"field 'arm.length': expected a finite number"});
@@ -197,23 +197,23 @@ TEST(PhantomSpec, ErrorsNameTheFieldAndWhatWasExpected) {
                   {"field 'arm.length': expected a number, got the text \"0.3\""});
   expectSpecError("seed: '7'", {"field 'seed': expected a non-negative integer, got the text \"7\""});
   expectSpecError("arm: {length: 0.3, length: 0.4}", {"field 'arm.length': given more than once"});
-  expectSpecError("arm: {radius: [0.045, -0.01]}", {"field 'arm.radius[1]': must be positive, got -0.01"});
+  expectSpecError("arm: {radius: [0.045, -0.01]}", {"field 'arm.radius[1]': must be in [0.015, 0.1] m", "got -0.01"});
   expectSpecError("arm: {radius: [0.045, x]}", {"field 'arm.radius[1]': expected a number, got 'x'"});
   expectSpecError("arm: {radius: 0.04}", {"field 'arm.radius': expected a list of 2 positive numbers, got '0.04'"});
   expectSpecError("arm: {origin: [0.5, 0.1]}", {"field 'arm.origin': expected a list of 3 numbers, got 2 items"});
   expectSpecError("arm: {flatten: 1.2}", {"field 'arm.flatten': must be in (0, 1]"});
   expectSpecError("arm: {flatten: 0}", {"field 'arm.flatten': must be in (0, 1]"});
-  expectSpecError("arm: {stiffness: 0}", {"field 'arm.stiffness': must be positive"});
-  expectSpecError("arm: {damping: -1}", {"field 'arm.damping': must be non-negative"});
-  expectSpecError("arm: {length: 0.01}", {"field 'arm.radius': taper", "too steep"});
+  expectSpecError("arm: {stiffness: 0}", {"field 'arm.stiffness': must be in [100, 20000] N/m"});
+  expectSpecError("arm: {damping: -1}", {"field 'arm.damping': must be in [0, 500] N·s/m"});
+  expectSpecError("arm: {length: 0.1, radius: [0.1, 0.04]}", {"field 'arm.radius': taper", "too steep"});
   expectSpecError("arm: {bumps: {count: -1}}", {"field 'arm.bumps.count': must be in [0, 100000], got -1"});
   expectSpecError("arm: {bumps: {count: 2.5}}", {"field 'arm.bumps.count': expected an integer, got '2.5'"});
-  expectSpecError("arm: {bumps: {width: 0}}", {"field 'arm.bumps.width': must be positive"});
-  expectSpecError("arm: {bumps: {amplitude: -0.001}}", {"field 'arm.bumps.amplitude': must be non-negative"});
+  expectSpecError("arm: {bumps: {width: 0}}", {"field 'arm.bumps.width': must be in [0.002, 0.1] m"});
+  expectSpecError("arm: {bumps: {amplitude: -0.001}}", {"field 'arm.bumps.amplitude': must be in [0, 0.01] m"});
   expectSpecError("arm: [1, 2]", {"field 'arm': expected a mapping, got a list of 2 items"});
   expectSpecError("seed: -3", {"field 'seed': expected a non-negative integer, got '-3'"});
   expectSpecError("name: [a]", {"field 'name': expected a string"});
-  expectSpecError("vein: {radius: 0}", {"field 'vein.radius': must be positive"});
+  expectSpecError("vein: {radius: 0}", {"field 'vein.radius': must be in [0.0015, 0.005] m"});
   expectSpecError("vein: {depth: [0.014, 0.002, 0.018]}",
                   {"field 'vein.depth[1]': must be deeper than 'vein.radius' (0.003), got 0.002"});
   expectSpecError("vein: {depth: [0.040, 0.012, 0.018]}",
@@ -222,34 +222,34 @@ TEST(PhantomSpec, ErrorsNameTheFieldAndWhatWasExpected) {
                   {"field 'vein.depth[2]': puts the vein through the table"});
   expectSpecError("vein: {lateral: [-0.010, 0.006, 0.040]}",
                   {"field 'vein.lateral[2]': puts the vein outside the arm"});
-  expectSpecError("vein: {collapse_force: 0}", {"field 'vein.collapse_force': must be positive"});
+  expectSpecError("vein: {collapse_force: 0}", {"field 'vein.collapse_force': must be in [0.5, 14] N"});
   expectSpecError("artery: {lateral_from_vein: 0.002, depth_from_vein: 0.001}",
                   {"field 'artery': the artery overlaps the vein"});
   expectSpecError("artery: {lateral_from_vein: 0.04}", {"field 'artery': puts the artery outside the arm"});
   expectSpecError("stickers: {start: 0.9, end: 0.1}", {"field 'stickers.end': must be greater than 'start' (0.9)"});
   expectSpecError("stickers: {start: 1.1}", {"field 'stickers.start': must be a fraction in [0, 1]"});
   expectSpecError("sensors: {ft_noise: 0.02}", {"field 'sensors.ft_noise': unknown field (known: noise_seed, depth_noise, ft,"});
-  expectSpecError("sensors: {ft: {noise: {force: -0.1}}}", {"field 'sensors.ft.noise.force': must be non-negative"});
-  expectSpecError("sensors: {ft: {drift: {torque: -1}}}", {"field 'sensors.ft.drift.torque': must be non-negative"});
-  expectSpecError("sensors: {ft: {bandwidth: 0}}", {"field 'sensors.ft.bandwidth': must be positive"});
+  expectSpecError("sensors: {ft: {noise: {force: -0.1}}}", {"field 'sensors.ft.noise.force': must be in [0, 1] N"});
+  expectSpecError("sensors: {ft: {drift: {torque: -1}}}", {"field 'sensors.ft.drift.torque': must be in [0, 0.01]"});
+  expectSpecError("sensors: {ft: {bandwidth: 0}}", {"field 'sensors.ft.bandwidth': must be in [1, 500] Hz"});
   expectSpecError("sensors: {ft: {initial_bias: [0, 0, 0]}}",
                   {"field 'sensors.ft.initial_bias': expected a list of 6 numbers (N ×3, N·m ×3), got 3 items"});
   expectSpecError("sensors: {joint_torque: {estimate_bandwidth: -3}}",
-                  {"field 'sensors.joint_torque.estimate_bandwidth': must be positive"});
+                  {"field 'sensors.joint_torque.estimate_bandwidth': must be in [0.1, 500] Hz"});
   expectSpecError("sensors: {joint_torque: {nosie: 1}}", {"field 'sensors.joint_torque.nosie': unknown field"});
   expectSpecError("tissue: {growth: 300}", {"field 'tissue.growth': leaves no stiffness at zero indentation: "
                                             "arm.stiffness (1500 N/m) must exceed growth × 6 N = 1800 N/m"});
-  expectSpecError("tissue: {growth: -1}", {"field 'tissue.growth': must be non-negative"});
+  expectSpecError("tissue: {growth: -1}", {"field 'tissue.growth': must be in [0, 300] 1/m"});
   expectSpecError("tissue: {relaxation: {fraction: 0.95}}", {"field 'tissue.relaxation.fraction': must be in [0, 0.9]"});
   expectSpecError("tissue: {relaxation: {time_constant: 0}}",
-                  {"field 'tissue.relaxation.time_constant': must be positive"});
+                  {"field 'tissue.relaxation.time_constant': must be in [0.01, 100] s"});
   expectSpecError("tissue: {variation: {along: 0.5, around: 0.4}}",
                   {"field 'tissue.variation': along + around must be at most 0.8"});
   expectSpecError("plant: {ideal: maybe}", {"field 'plant.ideal': expected true or false, got 'maybe'"});
   expectSpecError("plant: {friction: {coulomb: [1, 2]}}",
                   {"field 'plant.friction.coulomb': expected a list of 7 N·m, one per joint, got 2 items"});
   expectSpecError("plant: {friction: {velocity: [0.4, 0.2, 0.2, 0.4, 0.2, 0, 0.2]}}",
-                  {"field 'plant.friction.velocity[5]': must be positive, got 0"});
+                  {"field 'plant.friction.velocity[5]': must be in [0.01, 2] rad/s", "got 0"});
   expectSpecError("plant: {rotor_inertia: [0.6, 0.6, 0.46, 0.46, 0.2, 0.2, 0.001]}",
                   {"field 'plant.rotor_inertia[6]': must be at least 0.01 kg·m²"});
   expectSpecError("plant: {payload_error: {mass: 0.5}}", {"field 'plant.payload_error.mass': must be within ±0.1 kg"});
@@ -257,10 +257,48 @@ TEST(PhantomSpec, ErrorsNameTheFieldAndWhatWasExpected) {
                   {"field 'plant.payload_error.com[1]': must be within ±0.05 m"});
   expectSpecError("plant: {stiction: 1}", {"field 'plant.stiction': unknown field (known: ideal, friction,"});
   expectSpecError("sensors: {hand_eye_error: {rotation_deg: -1}}",
-                  {"field 'sensors.hand_eye_error.rotation_deg': must be non-negative"});
+                  {"field 'sensors.hand_eye_error.rotation_deg': must be in [0, 5] deg"});
   expectSpecError("arm: {length: 0.3, length: 0.4}", {"field 'arm.length': given more than once"});
   expectSpecError("- 1\n- 2\n", {"test.yaml: expected a mapping of phantom fields at the top level"});
   expectSpecError("arm: {radius: [0.045, 0.038}\n", {"test.yaml: invalid YAML at line 1"});
+}
+
+// Issue 20.16: values that passed validation and broke the simulation or the anatomy (a
+// friction a million times Gaz et al.'s destabilised MuJoCo: "NaN, Inf or huge value in QACC").
+TEST(PhantomSpec, EveryPhysicalFieldHasAPlausibleRange) {
+  expectSpecError("plant: {friction: {coulomb: [0.273075, 0.43612, 0.32034, 0.6397, 0.41952, 151505, 0.282445]}}",
+                  {"field 'plant.friction.coulomb[5]': must be in [0, 0.6] N·m (at most 5 % of the joint's 12 N·m "
+                   "torque limit), got 151505"});
+  expectSpecError("arm: {length: 34}", {"field 'arm.length': must be in [0.1, 0.6] m", "got 34"});
+  expectSpecError("plant: {friction: {viscous: [0, 0, -0.5, 0, 0, 0, 0]}}",
+                  {"field 'plant.friction.viscous[2]': must be in [0, 4.35] N·m·s/rad", "only takes energy out"});
+  expectSpecError("arm: {stiffness: 0.0012}\ntissue: {growth: 0}",
+                  {"field 'arm.stiffness': must be in [100, 20000] N/m (soft tissue under a probe face), got 0.0012"});
+  expectSpecError("plant: {friction: {coulomb: [0.27, 0.44, 0.32, 0.64, 0.42, 0.6, 0.28], "
+                  "velocity: [0.39, 0.22, 0.2, 0.36, 0.24, 0.01, 0.19]}}",
+                  {"field 'plant.friction.coulomb[5]'", "friction slope of 60 N·m·s/rad at rest",
+                   "1 ms simulation step would be unstable"});
+  expectSpecError("arm: {origin: [0.5, -0.18, -1.0]}", {"field 'arm.origin[2]': must be in [-0.2, 0.5] m"});
+  expectSpecError("arm: {origin: [0.84, 0.0, 0.0], yaw_deg: 0}",
+                  {"field 'arm.origin': puts the arm's distal end 1.18 m from the robot base, beyond the Panda's reach"});
+  expectSpecError("vein: {radius: 0.008}", {"field 'vein.radius': must be in [0.0015, 0.005] m (an upper-limb vein)"});
+  expectSpecError("vein: {collapse_force: 40}", {"field 'vein.collapse_force': must be in [0.5, 14] N"});
+  expectSpecError("artery: {radius: 0.02}", {"field 'artery.radius': must be in [0.001, 0.006] m"});
+  expectSpecError("sensors: {ft: {initial_bias: [0, 0, 50, 0, 0, 0]}}",
+                  {"field 'sensors.ft.initial_bias[2]': must be in [-20, 20] N"});
+  expectSpecError("sensors: {ft: {bandwidth: 5000}}", {"field 'sensors.ft.bandwidth': must be in [1, 500] Hz"});
+  expectSpecError("sensors: {depth_noise: 0.5}", {"field 'sensors.depth_noise': must be in [0, 0.01] m"});
+  expectSpecError("sensors: {hand_eye_error: {translation: 0.3}}",
+                  {"field 'sensors.hand_eye_error.translation': must be in [0, 0.02] m"});
+  expectSpecError("tissue: {relaxation: {time_constant: 1e6}}",
+                  {"field 'tissue.relaxation.time_constant': must be in [0.01, 100] s"});
+  expectSpecError("plant: {rotor_inertia: [0.15, 0.15, 0.12, 0.12, 0.05, 0.05, 30]}",
+                  {"field 'plant.rotor_inertia[6]': must be in [0.01, 1] kg·m²"});
+  expectSpecError("plant: {friction: {offset: [0, 0, 0, 4, 0, 0, 0]}}",
+                  {"field 'plant.friction.offset[3]': must be in [-0.5, 0.5] rad/s"});
+  expectSpecError("arm: {bumps: {amplitude: 0.2}}", {"field 'arm.bumps.amplitude': must be in [0, 0.01] m"});
+  EXPECT_NO_THROW(loadPhantomSpec(std::string(ROBDVT_SOURCE_DIR) + "/models/phantoms/default.yaml"));
+  EXPECT_NO_THROW(loadPhantomSpec(std::string(ROBDVT_SOURCE_DIR) + "/models/phantoms/wrist-limit.yaml"));
 }
 
 TEST(PhantomSpec, FileErrorsNameTheFile) {

@@ -142,6 +142,33 @@ struct PhantomPayloadErrorSpec {
   std::array<double, 3> com{0.002, -0.002, 0.004};  // m in S, each |·| ≤ 0.05
 };
 
+// Physically plausible ranges of the spec's fields: validatePhantomSpec refuses a value outside
+// them with an error naming the field, the range and what bounds it. Beyond these: the arm's two
+// ends within kRobotReach of the base (horizontally), and each joint's friction slope at rest
+// (coulomb / velocity + viscous) below rotor_inertia / kSimulationStep (the world applies friction
+// explicitly from the previous step's velocity; a steeper slope makes the step unstable).
+inline constexpr std::array<double, 3> kArmOriginMin{0.2, -0.6, -0.2};  // m, B
+inline constexpr std::array<double, 3> kArmOriginMax{0.85, 0.6, 0.5};   // m, B
+inline constexpr double kRobotReach = 0.855;           // m, the Panda's maximum reach
+inline constexpr double kArmLengthMin = 0.1;           // m
+inline constexpr double kArmLengthMax = 0.6;           // m
+inline constexpr double kArmRadiusMin = 0.015;         // m
+inline constexpr double kArmRadiusMax = 0.1;           // m
+inline constexpr double kArmFlattenMin = 0.5;
+inline constexpr int kMaxBumps = 1000;
+inline constexpr double kTissueStiffnessMin = 100.0;   // N/m
+inline constexpr double kTissueStiffnessMax = 20000.0; // N/m
+inline constexpr double kVeinRadiusMin = 0.0015;       // m
+inline constexpr double kVeinRadiusMax = 0.005;        // m
+inline constexpr double kCollapseForceMin = 0.5;       // N
+inline constexpr double kCollapseForceMax = 14.0;      // N, below the exam's 15 N force ceiling
+inline constexpr double kArteryRadiusMin = 0.001;      // m
+inline constexpr double kArteryRadiusMax = 0.006;      // m
+inline constexpr double kArteryOffsetMax = 0.04;       // m, |lateral_from_vein|, |depth_from_vein|
+inline constexpr double kMaxFrictionShare = 0.05;      // joint friction ≤ 5 % of kPandaTauMax
+inline constexpr double kMaxRotorInertia = 1.0;        // kg·m²
+inline constexpr double kSimulationStep = 0.001;       // s, the world's step (models/panda/panda.xml)
+
 // Smallest rotor inertia per joint, kg·m²: the 1 ms semi-implicit Euler step integrates the
 // contact mode's damping about the probe axis (15 N·m·s/rad, on joint 7 alone, whose link inertia
 // is 0.005 kg·m²) stably for D·dt/(I + B) < 2; B ≥ 0.01 keeps the ratio below 1
