@@ -118,3 +118,9 @@ virtual_fixture:         # INTERACT: the 6D path virtual fixture (paper Sec. IV-
   damping_ratio: 0.8
   stiffness_ramp: 0.5              # s from the contact stiffness to these on entering INTERACT
   pedal_timeout: 0.3               # s of robot time without a PEDAL message: the pedal is released
+
+lockstep:                # robdvt_controller --lockstep (loop/lockstep_gate.h): robot time waits for answers
+  commander_lag: 0.020             # s of robot time the loop may run ahead of its owner's LOCKSTEP_ACK
+  segmenter_lag: 0.025             # s of robot time after a US frame's acquisition by which seg serve has
+                                   # answered it (below the 1/30 s frame period: one frame in flight)
+  participant_timeout: 5.0         # s of wall clock the loop waits for a silent participant, then drops it

@@ -1,5 +1,5 @@
 // robdvt_controller: the 1 kHz controller process on the simulated robot world.
-//   robdvt_controller --phantom FILE [--realtime|--fast] [--duration S] [--trace FILE.csv]
+//   robdvt_controller --phantom FILE [--realtime|--fast|--lockstep] [--duration S] [--trace FILE.csv]
 //                     [--lcm-url URL] [--config FILE] [--summary FILE.json]
 //                     [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ] [--rt-priority N]
 #include <algorithm>
@@ -35,7 +35,7 @@ std::atomic<bool> g_stop{false};
 void onSignal(int) { g_stop = true; }
 
 constexpr const char* kUsage =
-    "usage: robdvt_controller --phantom FILE [--realtime | --fast] [--duration S]\n"
+    "usage: robdvt_controller --phantom FILE [--realtime | --fast | --lockstep] [--duration S]\n"
     "                         [--trace FILE.csv] [--lcm-url URL] [--config FILE]\n"
     "                         [--summary FILE.json] [--no-lcm]\n"
     "                         [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ]\n"
@@ -46,6 +46,8 @@ constexpr const char* kUsage =
     "  --phantom FILE     phantom YAML (models/phantoms/default.yaml)\n"
     "  --realtime         pace ticks to the wall clock (default)\n"
     "  --fast             run the simulation in lockstep as fast as possible\n"
+    "  --lockstep         --fast, and robot time also waits for the answers the exam needs: its\n"
+    "                     owner's and seg serve's LOCKSTEP_ACK (config section lockstep)\n"
     "  --duration S       stop after S seconds of robot time (default: until SIGINT/SIGTERM)\n"
     "  --trace FILE.csv   record every tick (state, command, reference, timing)\n"
     "  --lcm-url URL      LCM provider (default: LCM_DEFAULT_URL or udpm multicast, TTL 0)\n"
@@ -73,6 +75,7 @@ struct Options {
   double us_rate = 30.0;
   double rgbd_rate = 0.2;
   robdvt::Pacing pacing = robdvt::Pacing::kRealtime;
+  bool lockstep = false;  // kFast with a LockstepGate
   double duration = 1e12;
   int rt_priority = 80;
 };
@@ -125,8 +128,13 @@ Options parseOptions(int argc, char** argv) {
       options.rt_priority = static_cast<int>(priority);
     } else if (arg == "--realtime") {
       options.pacing = robdvt::Pacing::kRealtime;
+      options.lockstep = false;
     } else if (arg == "--fast") {
       options.pacing = robdvt::Pacing::kFast;
+      options.lockstep = false;
+    } else if (arg == "--lockstep") {
+      options.pacing = robdvt::Pacing::kFast;
+      options.lockstep = true;
     } else if (arg == "--duration") {
       const std::string text = value("--duration");
       char* end = nullptr;
@@ -139,6 +147,7 @@ Options parseOptions(int argc, char** argv) {
     }
   }
   if (options.phantom.empty()) usageError("--phantom FILE is required");
+  if (options.lockstep && !options.use_lcm) usageError("--lockstep needs LCM (drop --no-lcm)");
   return options;
 }
 
@@ -153,7 +162,7 @@ std::string jsonString(const std::string& text) {
 
 std::string summaryJson(const robdvt::ControlLoop& loop, const robdvt::LcmBridge* bridge,
                         const robdvt::OperatorWrenchSubscriber* hand,
-                        const robdvt::RealtimeSetup& realtime) {
+                        const robdvt::RealtimeSetup& realtime, const robdvt::LockstepGate* lockstep) {
   const auto& compute = loop.tickComputeTimes();
   const auto& step = loop.robotStepTimes();
   const auto& counters = loop.counters();
@@ -181,7 +190,16 @@ std::string summaryJson(const robdvt::ControlLoop& loop, const robdvt::LcmBridge
        << ", \"priority\": " << realtime.priority
        << ", \"lcm_priority\": " << realtime.lcm_priority
        << ", \"memory_locked\": " << (realtime.memory_locked ? "true" : "false")
-       << ", \"problems\": " << jsonString(realtime.problems) << "}"
+       << ", \"problems\": " << jsonString(realtime.problems) << "}";
+  if (lockstep != nullptr) {
+    const robdvt::LockstepCounters c = lockstep->counters();
+    json << ", \"lockstep\": {\"waits\": " << c.waits << ", \"wait_wall_s\": " << c.wait_wall_s
+         << ", \"commander_acks\": " << c.commander_acks << ", \"segmenter_acks\": " << c.segmenter_acks
+         << ", \"commander_drops\": " << c.commander_drops << ", \"segmenter_drops\": " << c.segmenter_drops
+         << ", \"ultrasound_drops\": " << c.ultrasound_drops
+         << ", \"dropped_acks\": " << (bridge ? bridge->droppedLockstepAcks() : 0) << "}";
+  }
+  json
        << ", \"final_mode\": \""
        << robdvt::examModeName(loop.status().mode) << "\"}";
   return json.str();
@@ -205,19 +223,30 @@ int main(int argc, char** argv) {
     robdvt::KdlModel model(options.urdf);
     auto loop = std::make_unique<robdvt::ControlLoop>(robot, model, config);
     robdvt::HandWrenchInput hand_input;
+    std::unique_ptr<robdvt::LockstepGate> lockstep;
+    if (options.lockstep) {
+      if (options.sensors && options.us_rate > 0.0 &&
+          config.lockstep.segmenter_lag >= 1.0 / options.us_rate) {
+        usageError("--lockstep: lockstep.segmenter_lag (" + std::to_string(config.lockstep.segmenter_lag) +
+                   " s) must be below the US frame period (1/--us-rate = " +
+                   std::to_string(1.0 / options.us_rate) + " s)");
+      }
+      lockstep = std::make_unique<robdvt::LockstepGate>(config.lockstep, robot.period());
+      loop->addFastPacingGate(lockstep.get());
+    }
 
     std::unique_ptr<robdvt::LcmBridge> bridge;
     if (options.use_lcm) {
       constexpr double kFastPublishRate = 1000.0;  // per wall-clock second, see LcmBridge
       bridge = std::make_unique<robdvt::LcmBridge>(
           *loop, config, options.lcm_url, options.urdf,
-          options.pacing == robdvt::Pacing::kFast ? kFastPublishRate : 0.0);
+          options.pacing == robdvt::Pacing::kFast ? kFastPublishRate : 0.0, lockstep.get());
     }
     std::unique_ptr<robdvt::OperatorWrenchSubscriber> hand;
     if (options.use_lcm) {
       hand = std::make_unique<robdvt::OperatorWrenchSubscriber>(hand_input, *loop, options.lcm_url);
       robot.setHandWrenchInput(&hand_input);
-      loop->setFastPacingGate(&hand_input);
+      loop->addFastPacingGate(&hand_input);
     }
     std::unique_ptr<robdvt::SensorThread> sensors;
     if (options.use_lcm && options.sensors) {
@@ -225,6 +254,7 @@ int main(int argc, char** argv) {
       sensor_options.lcm_url = options.lcm_url;
       sensor_options.us_rate = options.us_rate;
       sensor_options.rgbd_rate = options.rgbd_rate;
+      sensor_options.lockstep = lockstep.get();
       sensors = std::make_unique<robdvt::SensorThread>(*loop, world.phantom(), sensor_options);
     }
     std::unique_ptr<robdvt::TraceWriter> trace;
@@ -252,7 +282,7 @@ int main(int argc, char** argv) {
       }
     }
     std::fprintf(stderr, "robdvt_controller: phantom '%s', %s, %s%s\n", spec.name.c_str(),
-                 options.pacing == robdvt::Pacing::kFast ? "fast" : "realtime",
+                 options.lockstep ? "lockstep" : options.pacing == robdvt::Pacing::kFast ? "fast" : "realtime",
                  options.use_lcm ? "LCM on" : "LCM off",
                  options.pacing == robdvt::Pacing::kRealtime ? (", " + realtime.describe()).c_str() : "");
     loop->run(options.duration, options.pacing, g_stop);
@@ -261,7 +291,7 @@ int main(int argc, char** argv) {
     if (sensors) sensors->stop();
     if (trace) trace->stop();
 
-    std::string summary = summaryJson(*loop, bridge.get(), hand.get(), realtime);
+    std::string summary = summaryJson(*loop, bridge.get(), hand.get(), realtime, lockstep.get());
     if (sensors) summary.insert(summary.size() - 1, ", \"sensors\": " + sensors->summaryJson());
     std::cout << summary << std::endl;
     if (!options.summary.empty()) {

@@ -97,6 +97,7 @@ void bindController(py::module_& m) {
   channels.attr("PEDAL") = kPedalChannel;
   channels.attr("SIM_OPERATOR_WRENCH") = kSimOperatorWrenchChannel;
   channels.attr("EXAM_EVENT") = kExamEventChannel;
+  channels.attr("LOCKSTEP_ACK") = kLockstepAckChannel;
   std::vector<std::string> controllers;
   for (ForceControllerType type : kForceControllerTypes) {
     controllers.emplace_back(forceControllerName(type));

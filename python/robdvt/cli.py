@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "robdvt.sim.commands",
     "robdvt.segmentation.commands",
     "robdvt.runtime.commands",
+    "robdvt.study.commands",
 ]
 
 

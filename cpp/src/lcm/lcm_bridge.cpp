@@ -13,6 +13,7 @@
 #include "robdvt/robot/panda_limits.h"
 #include "robdvt_lcm/controller_status_t.hpp"
 #include "robdvt_lcm/exam_command_t.hpp"
+#include "robdvt_lcm/lockstep_ack_t.hpp"
 #include "robdvt_lcm/pedal_t.hpp"
 #include "robdvt_lcm/robot_state_t.hpp"
 
@@ -170,13 +171,15 @@ std::variant<ExamCommand, CommandRejection> decodeExamCommand(const void* data, 
 }
 
 LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url,
-                     const std::string& urdf_path, double max_publish_rate)
+                     const std::string& urdf_path, double max_publish_rate,
+                     LockstepGate* lockstep)
     : loop_(loop),
       config_(config),
       planning_model_(urdf_path),
       samples_(loop.attachOutput()),
       lcm_(std::make_unique<lcm::LCM>(url)),
       arbiter_(config.safety.commander_timeout) {
+  lockstep_ = lockstep;
   if (!lcm_->good()) {
     throw std::runtime_error("LCM: cannot open provider '" + (url.empty() ? "default" : url) +
                              "' (is there a multicast route? see README)");
@@ -188,6 +191,7 @@ LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const st
   lcm_->subscribe(kExamCommandChannel, &LcmBridge::onMessage, this);
   lcm_->subscribe(kPathModelChannel, &LcmBridge::onMessage, this);
   lcm_->subscribe(kPedalChannel, &LcmBridge::onMessage, this);
+  if (lockstep_ != nullptr) lcm_->subscribe(kLockstepAckChannel, &LcmBridge::onMessage, this);
 }
 
 LcmBridge::~LcmBridge() { stop(); }
@@ -254,7 +258,45 @@ void LcmBridge::handleMessage(const std::string& channel, const void* data, std:
     onPathModel(data, size);
   } else if (channel == kPedalChannel) {
     onPedal(data, size);
+  } else if (channel == kLockstepAckChannel && lockstep_ != nullptr) {
+    onLockstepAck(data, size);
   }
+}
+
+void LcmBridge::onLockstepAck(const void* data, std::size_t size) {
+  constexpr const char* kType = "robdvt_lcm.lockstep_ack_t";
+  EncodedReader reader(data, size);
+  robdvt_lcm::lockstep_ack_t ack;
+  std::optional<std::string> problem;
+  if (!reader.skip(8 + 8)) {
+    problem = reader.truncated(kType);
+  } else if (!(problem = reader.string(kType, "participant"))) {
+    problem = decodeLcmMessage(data, size, ack, kType);
+  }
+  if (!problem && ack.participant == "commander") {
+    if (ack.owner_id == 0 || ack.owner_id != arbiter_.owner(loop_.robotTime())) {
+      ++dropped_lockstep_acks_;  // only the owner's answers pace the loop (no report: routine)
+      return;
+    }
+    if (ack.leaving) {
+      lockstep_->noteCommanderLeaving();
+    } else {
+      lockstep_->noteCommanderAck(static_cast<double>(ack.utime) * 1e-6);
+    }
+    return;
+  }
+  if (!problem && ack.participant == "segmenter") {
+    if (ack.leaving) {
+      lockstep_->noteSegmenterLeaving();
+    } else {
+      lockstep_->noteSegmenterAck(ack.frame_index);
+    }
+    return;
+  }
+  ++dropped_lockstep_acks_;
+  report(kLockstepAckChannel, problem ? *problem
+                                      : "field 'participant': expected 'commander' or 'segmenter', got '" +
+                                            ack.participant + "'");
 }
 
 void NamedRejection::record(const CommandRejection& rejection) {
@@ -393,6 +435,7 @@ void LcmBridge::publish(const TickSample& sample) {
   status.pedal_pressed = c.pedal_pressed;
   copyTo(status.interaction_force, Eigen::Vector3d(c.interaction_force));
   status.dropped_pedal_messages = dropped_pedal_.load();
+  status.lockstep = lockstep_ != nullptr;
   lcm_->publish(kControllerStatusChannel, &status);
   ++published_samples_;
 }

@@ -120,6 +120,21 @@ void ControlLoop::tick() {
   robot_time_.store(robot_.state().time, std::memory_order_relaxed);
 }
 
+void ControlLoop::addFastPacingGate(const FastPacingGate* gate) {
+  if (pacing_gate_count_ == kMaxPacingGates) {
+    throw std::logic_error("ControlLoop: more than " + std::to_string(kMaxPacingGates) + " pacing gates");
+  }
+  pacing_gates_[pacing_gate_count_++] = gate;
+}
+
+bool ControlLoop::gateHolds() const {
+  const double t = robot_.state().time;
+  bool holds = false;
+  // Every gate is asked (a gate times its own waits), not only up to the first that holds.
+  for (int i = 0; i < pacing_gate_count_; ++i) holds = pacing_gates_[i]->holds(t) || holds;
+  return holds;
+}
+
 ControlLoop::SampleQueue& ControlLoop::attachOutput() {
   if (output_count_ == kMaxOutputs) {
     throw std::logic_error("ControlLoop: more than " + std::to_string(kMaxOutputs) + " outputs");
@@ -163,9 +178,11 @@ void ControlLoop::run(double duration, Pacing pacing, const std::atomic<bool>& s
         }
         std::this_thread::sleep_for(std::chrono::microseconds(100));
       }
-      while (pacing_gate_ != nullptr && pacing_gate_->holds(robot_.state().time) &&
-             !stop.load(std::memory_order_relaxed)) {
-        std::this_thread::sleep_for(std::chrono::microseconds(20));
+      // A gate's answer comes from another thread or process: poll from 20 µs, backing off to
+      // 500 µs while the wait goes on (a long wait is a busy segmenter or workflow).
+      for (auto pause = std::chrono::microseconds(20); gateHolds() && !stop.load(std::memory_order_relaxed);
+           pause = std::min(2 * pause, std::chrono::microseconds(500))) {
+        std::this_thread::sleep_for(pause);
       }
     }
     tick();

@@ -203,6 +203,15 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   i.pedal_timeout = fixture.number("pedal_timeout", 0.3, 0.05, 10.0);
   fixture.rejectUnknown();
 
+  YamlFields lockstep = fields.child("lockstep");
+  LockstepParams& l = config.lockstep;
+  constexpr double kTwoTicks = 0.002;  // s: a lag below two control periods would stall the loop
+  constexpr double kUsFramePeriod = 1.0 / 30.0;  // s, the sensor thread's default frame period
+  l.commander_lag = lockstep.number("commander_lag", 0.020, kTwoTicks, s.commander_timeout / 2);
+  l.segmenter_lag = lockstep.number("segmenter_lag", 0.025, kTwoTicks, kUsFramePeriod);
+  l.participant_timeout = lockstep.number("participant_timeout", 5.0, 0.1, 60.0);
+  lockstep.rejectUnknown();
+
   fields.rejectUnknown();
   return config;
 }

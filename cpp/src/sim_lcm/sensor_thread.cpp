@@ -103,10 +103,12 @@ void SensorThread::start() {
       // Best effort, below the tick: SCHED_IDLE is preempted at once by any waking normal thread;
       // SCHED_BATCH + nice only loses weight (a running batch thread may keep the CPU for a
       // scheduler slice, ~1–3 ms, before the tick's thread gets it).
-      const sched_param param{};
-      pthread_setschedparam(pthread_self(), options_.idle_scheduling ? SCHED_IDLE : SCHED_BATCH, &param);
-      if (!options_.idle_scheduling && options_.nice != 0) {
-        setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice);
+      if (options_.lockstep == nullptr) {
+        const sched_param param{};
+        pthread_setschedparam(pthread_self(), options_.idle_scheduling ? SCHED_IDLE : SCHED_BATCH, &param);
+        if (!options_.idle_scheduling && options_.nice != 0) {
+          setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice);
+        }
       }
       state_->tissue = std::make_unique<TissueContact>(phantom_, probeContactParams(phantom_));
       state_->ultrasound = std::make_unique<UltrasoundSimulator>(
@@ -178,24 +180,37 @@ void SensorThread::run() {
   bool have_sample = false;
   double next_us = 0.0, next_rgbd = 0.0;
   bool scheduled = false;
+  LockstepGate* const lockstep = options_.lockstep;
+  // The US frame due at next_us, made from `tick` if its time has come.
+  const auto ultrasound = [&](const TickSample& tick) {
+    const double now = tick.state.time;
+    if (!scheduled) {
+      next_us = next_rgbd = now;
+      scheduled = true;
+      if (lockstep != nullptr) lockstep->noteUsFrameDue(0, next_us);
+    }
+    if (options_.us_rate <= 0.0 || now < next_us) return;
+    const std::int64_t index = publishUltrasound(tick);
+    {
+      std::lock_guard<std::mutex> lock(state_->counters_mutex);
+      advanceSchedule(now, 1.0 / options_.us_rate, &next_us, &state_->counters.us_skipped);
+    }
+    if (lockstep != nullptr) {
+      lockstep->noteUsFramePublished(index, now);
+      lockstep->noteUsFrameDue(index + 1, next_us);
+    }
+  };
   while (running_.load()) {
     bool fresh = false;
     while (samples_.tryPop(sample)) {
+      if (lockstep != nullptr) ultrasound(sample);  // every tick in order: frames on schedule
       newest = sample;
       fresh = true;
     }
     if (fresh) {
       const double now = newest.state.time;
-      if (!scheduled) {
-        next_us = next_rgbd = now;
-        scheduled = true;
-      }
       have_sample = true;
-      if (options_.us_rate > 0.0 && now >= next_us) {
-        publishUltrasound(newest);
-        std::lock_guard<std::mutex> lock(state_->counters_mutex);
-        advanceSchedule(now, 1.0 / options_.us_rate, &next_us, &state_->counters.us_skipped);
-      }
+      if (lockstep == nullptr) ultrasound(newest);  // the newest snapshot only
       const bool periodic = options_.rgbd_rate > 0.0 && now >= next_rgbd;
       if (state_->camera && (periodic || state_->pending_request >= 0)) {
         const std::int64_t request = state_->pending_request;
@@ -208,11 +223,16 @@ void SensorThread::run() {
         }
       }
     }
-    lcm_->handleTimeout(have_sample ? 1 : 5);
+    if (lockstep != nullptr && have_sample) {
+      // The loop may be waiting for this thread's next frame: poll closely.
+      if (lcm_->handleTimeout(0) == 0 && !fresh) std::this_thread::sleep_for(std::chrono::microseconds(100));
+    } else {
+      lcm_->handleTimeout(have_sample ? 1 : 5);
+    }
   }
 }
 
-void SensorThread::publishUltrasound(const TickSample& sample) {
+std::int64_t SensorThread::publishUltrasound(const TickSample& sample) {
   const Clock::time_point start = Clock::now();
   State& s = *state_;
   s.tissue->compute(sample.pose.position, sample.pose.orientation.toRotationMatrix(), sample.twist, s.contact);
@@ -234,12 +254,14 @@ void SensorThread::publishUltrasound(const TickSample& sample) {
   m.in_contact = s.us_frame.in_contact;
   m.image_size = static_cast<std::int32_t>(s.us_frame.image.size());
   m.image.assign(s.us_frame.image.begin(), s.us_frame.image.end());
+  m.answer_awaited = options_.lockstep != nullptr;
   lcm_->publish(kUsFrameChannel, &m);
 
   const double elapsed = millisecondsSince(start);
   std::lock_guard<std::mutex> lock(s.counters_mutex);
   SensorCounters& c = s.counters;
   countFrame(elapsed, c.us_compute_mean_ms, c.us_compute_max_ms, c.us_frames);
+  return m.index;
 }
 
 void SensorThread::publishRgbd(const TickSample& sample, std::int64_t request_id) {

@@ -14,6 +14,25 @@ REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_PHANTOM = REPO_ROOT / "models" / "phantoms" / "default.yaml"
 CONTROLLER_ENV = "ROBDVT_CONTROLLER"
 CONTROLLER_ENDED_IN_FAULT = 3  # robdvt_controller's exit status (its --help lists them)
+# How a run's controllers pace robot time, for every controller a command and its child processes
+# start (`robdvt exam --lockstep` sets it): realtime | fast | lockstep (robdvt_controller --help).
+PACING_ENV = "ROBDVT_PACING"
+PACINGS = ("realtime", "fast", "lockstep")
+
+
+def run_pacing() -> str:
+    """The run's pacing: $ROBDVT_PACING, else realtime. ValueError naming it if it is not one."""
+    pacing = os.environ.get(PACING_ENV, "realtime")
+    if pacing not in PACINGS:
+        raise ValueError(f"{PACING_ENV}={pacing!r}: expected one of {', '.join(PACINGS)}")
+    return pacing
+
+
+def set_run_pacing(pacing: str) -> None:
+    """The pacing of every controller this process and its children start from now on."""
+    if pacing not in PACINGS:
+        raise ValueError(f"pacing {pacing!r}: expected one of {', '.join(PACINGS)}")
+    os.environ[PACING_ENV] = pacing
 
 
 def controller_binary() -> Path:
@@ -26,13 +45,15 @@ def controller_binary() -> Path:
 
 class ControllerProcess:
     """The controller as a context manager. On leaving it is stopped gracefully (SIGINT: it
-    flushes trace and LCM; then SIGTERM, then SIGKILL) and its summary is collected."""
+    flushes trace and LCM; then SIGTERM, then SIGKILL) and its summary is collected. Pacing:
+    `fast` (--fast), else `pacing`, else the run's (run_pacing())."""
 
     def __init__(
         self,
         phantom: Path = DEFAULT_PHANTOM,
         *,
         fast: bool = False,
+        pacing: str | None = None,
         duration: float | None = None,
         trace: Path | None = None,
         lcm_url: str | None = None,
@@ -47,7 +68,10 @@ class ControllerProcess:
             raise FileNotFoundError(f"{phantom}: phantom spec not found"
                                     + (" (it is a directory)" if phantom.is_dir() else ""))
         argv = [str(controller_binary()), "--phantom", str(phantom)]
-        argv.append("--fast" if fast else "--realtime")
+        self.pacing = "fast" if fast else pacing or run_pacing()
+        if self.pacing not in PACINGS:
+            raise ValueError(f"pacing {self.pacing!r}: expected one of {', '.join(PACINGS)}")
+        argv.append(f"--{self.pacing}")
         if duration is not None:
             argv += ["--duration", f"{duration:g}"]
         if trace is not None:

@@ -10,6 +10,11 @@ sent by a heartbeat keeper (robdvt/runtime/heartbeat_keeper.py), a process of it
 real-time priority, while this one is starved of CPU. Every way a command can fail raises a
 WorkflowFailure naming why: the controller faulted, rejected the command, refused the path, or
 another commander took over.
+
+A controller in lockstep (CONTROLLER_STATUS.lockstep; robdvt_controller --lockstep) lets its
+robot time run only a little ahead of what its owner has handled: this client, once it owns it,
+acknowledges on LOCKSTEP_ACK the newest state it has handled whenever it has caught up with the
+messages waiting (handle()), and says it leaves when it is closed.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from collections.abc import Callable, Sequence
 
 import lcm
 import numpy as np
-from robdvt_lcm import controller_status_t, exam_command_t, robot_state_t
+from robdvt_lcm import controller_status_t, exam_command_t, lockstep_ack_t, robot_state_t
 
 from robdvt import _core
 from robdvt.runtime.failures import ProcessEnded, WorkflowFailure
@@ -35,6 +40,7 @@ ROBOT_STATE = _core.channels.ROBOT_STATE
 CONTROLLER_STATUS = _core.channels.CONTROLLER_STATUS
 EXAM_COMMAND = _core.channels.EXAM_COMMAND
 PATH_MODEL = _core.channels.PATH_MODEL
+LOCKSTEP_ACK = _core.channels.LOCKSTEP_ACK
 HEARTBEAT_PERIOD = 0.05        # s of wall clock
 HEARTBEAT_ROBOT_PERIOD = 0.05  # s of robot time (--fast runs tens of times faster than the wall)
 # What a client writes to its heartbeat keeper's stdin: the id of the command to keep alive, or
@@ -168,6 +174,7 @@ class ControllerClient:
         self._last_heartbeat_wall = 0.0
         self._last_heartbeat_robot = 0.0
         self._owned = False  # the controller has reported this client as its owner
+        self._acked_utime: int | None = None  # lockstep: the robot time this client last acked
         self._watched: list = []  # processes whose end fails every wait (exit_problem())
         self._recording: list[tuple] | None = None  # rows of RECORDED_COLUMNS (start_recording)
         self._subscriptions = [self.lcm.subscribe(ROBOT_STATE, self._on_state),
@@ -178,6 +185,9 @@ class ControllerClient:
         with the client: the handlers are bound methods, a reference cycle through the LCM object
         that Python's garbage collector cannot see, so without close() every client leaks its
         file descriptors (a benchmark of hundreds of runs ran out of them)."""
+        if self._acked_utime is not None:
+            self._publish_ack(self._acked_utime, leaving=True)
+            self._acked_utime = None
         for subscription in self._subscriptions:
             self.lcm.unsubscribe(subscription)
         self._subscriptions = []
@@ -238,9 +248,31 @@ class ControllerClient:
         deadline = time.monotonic() + timeout
         while (remaining := deadline - time.monotonic()) > 0:
             self.heartbeat_if_due()
-            ready, _, _ = select.select([self.lcm.fileno()], [], [], min(remaining, 0.005))
+            ready, _, _ = select.select([self.lcm.fileno()], [], [], 0.0)
+            if not ready:
+                self.acknowledge_if_lockstep()  # caught up: every message received is handled
+                ready, _, _ = select.select([self.lcm.fileno()], [], [], min(remaining, 0.005))
             if ready:
                 self.lcm.handle()
+
+    def acknowledge_if_lockstep(self) -> None:
+        """Lockstep: tells the controller this client (its owner) has handled every state up to
+        the newest one's robot time, unless it said so already."""
+        status, state = self.status, self.state
+        if status is None or state is None or not status.lockstep \
+                or status.owner_id != self.owner_id or state.utime == self._acked_utime:
+            return
+        self._publish_ack(state.utime, leaving=False)
+        self._acked_utime = state.utime
+
+    def _publish_ack(self, utime: int, leaving: bool) -> None:
+        message = lockstep_ack_t()
+        message.utime = utime
+        message.participant = "commander"
+        message.owner_id = self.owner_id
+        message.frame_index = -1
+        message.leaving = leaving
+        self.lcm.publish(LOCKSTEP_ACK, message.encode())
 
     def heartbeat_if_due(self) -> None:
         """Sends a heartbeat for the last command when one is due (none before any command, nor

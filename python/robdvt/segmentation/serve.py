@@ -15,6 +15,12 @@ Frames without contact (in_contact false: a black image) are answered with found
 lumen state "no_contact" without running the network. Frames whose geometry (width, height,
 footprint, depth) differs from the model's are rejected with a message naming the field, and
 counted.
+
+Lockstep (a controller run with --lockstep marks its frames answer_awaited): after a frame is
+answered (its VESSEL_OBS published first), skipped by rate or rejected, the service acknowledges
+it on LOCKSTEP_ACK (participant "segmenter", the frame's index), and says it leaves when it stops;
+the controller's robot time does not run on past a frame it has not yet acknowledged
+(cpp/include/robdvt/loop/lockstep_gate.h).
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ from pathlib import Path
 
 import lcm
 import numpy as np
-from robdvt_lcm import us_frame_t, vessel_obs_t
+from robdvt_lcm import lockstep_ack_t, us_frame_t, vessel_obs_t
 from tqdm import tqdm
 
 from robdvt import _core
@@ -40,6 +46,7 @@ from robdvt.segmentation.segmenter import Segmenter, check_geometry
 
 US_FRAME = _core.channels.US_FRAME
 VESSEL_OBS = _core.channels.VESSEL_OBS
+LOCKSTEP_ACK = _core.channels.LOCKSTEP_ACK
 CPU_WINDOW_S = 1.0
 
 
@@ -113,11 +120,31 @@ class VesselService:
         self._pending: tuple[us_frame_t, float] | None = None
         self._last_index: int | None = None
         self._warned: set[str] = set()
+        self._lockstep = False  # a frame asked for its answer to be acknowledged
         self._subscription = lc.subscribe(in_channel, self._on_frame)
 
     def close(self) -> None:
-        """Stops listening to `in_channel` (the LCM instance stays usable)."""
+        """Stops listening to `in_channel` (the LCM instance stays usable); a lockstep
+        controller is told that this service no longer answers."""
+        if self._lockstep:
+            self._acknowledge(-1, leaving=True)
+            self._lockstep = False
         self.lc.unsubscribe(self._subscription)
+
+    def _acknowledge(self, frame_index: int, leaving: bool = False) -> None:
+        message = lockstep_ack_t()
+        message.utime = 0
+        message.participant = "segmenter"
+        message.owner_id = 0
+        message.frame_index = frame_index
+        message.leaving = leaving
+        self.lc.publish(LOCKSTEP_ACK, message.encode())
+
+    def _handled(self, frame: us_frame_t) -> None:
+        """A frame needs no more work here: acknowledged if its controller awaits it."""
+        if frame.answer_awaited:
+            self._lockstep = True
+            self._acknowledge(frame.index)
 
     def _on_frame(self, channel: str, data: bytes) -> None:
         try:
@@ -132,6 +159,7 @@ class VesselService:
         self._last_index = frame.index
         if frame.index % self.rate:
             self.stats.skipped_by_rate += 1
+            self._handled(frame)
             return
         if self._pending is not None:
             self.stats.dropped += 1
@@ -163,6 +191,7 @@ class VesselService:
         except ValueError as error:
             self.stats.rejected += 1
             self._warn(str(error))
+            self._handled(message_in)
             return None
         message = vessel_obs_t()
         message.utime = frame.utime
@@ -199,6 +228,7 @@ class VesselService:
         message.latency_ms = (time.monotonic() - received_at) * 1e3
         self.stats.latency_ms.append(message.latency_ms)
         self.lc.publish(self.out_channel, message.encode())
+        self._handled(message_in)
         self.stats.processed += 1
         return message
 
@@ -249,6 +279,9 @@ def serve(checkpoint: Path, lcm_url: str | None = None, duration: float | None =
     service = VesselService(segmenter, lc, in_channel, out_channel, rate)
     print(f"seg serve: {checkpoint} ({backend}) on {in_channel} → {out_channel}, every "
           f"{'' if rate == 1 else f'{rate}-th '}frame", file=sys.stderr, flush=True)
-    summary = service.run(duration, max_frames, progress)
+    try:
+        summary = service.run(duration, max_frames, progress)
+    finally:
+        service.close()
     print(json.dumps({"seg_serve": summary}), flush=True)
     return summary

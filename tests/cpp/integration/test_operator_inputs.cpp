@@ -102,7 +102,7 @@ TEST(OperatorWrench, AFastLoopWaitsForTheClinicianAndRunsOnWhenItLetsGo) {
   ClosedLoop loop;
   HandWrenchInput input;
   loop.robot_->setHandWrenchInput(&input);
-  loop.loop_->setFastPacingGate(&input);
+  loop.loop_->addFastPacingGate(&input);
   std::atomic<bool> stop{false};
   const double start = loop.loop_->robotTime();
   constexpr double kHold = 0.01;  // s of robot time per answer

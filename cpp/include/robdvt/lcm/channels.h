@@ -15,5 +15,6 @@ inline constexpr const char* kVesselObsChannel = "VESSEL_OBS";                //
 inline constexpr const char* kPedalChannel = "PEDAL";                         // pedal_t, 10 Hz + on change
 inline constexpr const char* kSimOperatorWrenchChannel = "SIM_OPERATOR_WRENCH";  // wrench_t, >= 100 Hz
 inline constexpr const char* kExamEventChannel = "EXAM_EVENT";                // exam_event_t
+inline constexpr const char* kLockstepAckChannel = "LOCKSTEP_ACK";            // lockstep_ack_t
 
 }  // namespace robdvt

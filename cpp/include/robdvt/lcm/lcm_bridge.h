@@ -8,6 +8,8 @@
 //                 configuration) and handed to the loop as a PathPlan.
 //   PEDAL         the foot pedal: every message stamps the loop's pedal with the robot time now
 //                 (ControlLoop::notePedal; silent for virtual_fixture.pedal_timeout = released).
+//   LOCKSTEP_ACK  with a LockstepGate only (--lockstep): the owner's and the segmenter's acks
+//                 (loop/lockstep_gate.h); another commander's ack is ignored (counted).
 // A malformed, invalid or refused message is dropped, counted, reported on stderr (rate-limited)
 // and named in CONTROLLER_STATUS (command_rejection, path_rejection); nothing here can block or
 // crash the tick.
@@ -70,8 +72,10 @@ class LcmBridge {
   // tick is always published within one interval, even when the loop pauses (a --fast loop in
   // lockstep with a simulated clinician waits for the answer to the state it last published).
   // The trace still records every tick.
+  // `lockstep`: the gate of a --lockstep loop (nullptr: none; it must outlive the bridge).
   LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url,
-            const std::string& urdf_path, double max_publish_rate = 0.0);
+            const std::string& urdf_path, double max_publish_rate = 0.0,
+            LockstepGate* lockstep = nullptr);
   ~LcmBridge();
 
   void start();
@@ -95,6 +99,7 @@ class LcmBridge {
   std::int64_t skippedSamples() const { return skipped_samples_.load(); }
   std::int64_t droppedPedalMessages() const { return dropped_pedal_.load(); }
   std::int64_t pedalMessages() const { return pedal_messages_.load(); }
+  std::int64_t droppedLockstepAcks() const { return dropped_lockstep_acks_.load(); }
 
  private:
   void run();
@@ -103,6 +108,7 @@ class LcmBridge {
   void onExamCommand(const void* data, std::size_t size);
   void onPathModel(const void* data, std::size_t size);
   void onPedal(const void* data, std::size_t size);
+  void onLockstepAck(const void* data, std::size_t size);
   void rejectCommand(const CommandRejection& rejection);
   void report(const std::string& channel, const std::string& reason);
 
@@ -121,6 +127,8 @@ class LcmBridge {
   std::atomic<std::int64_t> accepted_paths_{0};
   std::atomic<std::int64_t> dropped_pedal_{0};
   std::atomic<std::int64_t> pedal_messages_{0};
+  std::atomic<std::int64_t> dropped_lockstep_acks_{0};  // malformed, or not from the owner
+  LockstepGate* lockstep_ = nullptr;
   std::chrono::steady_clock::duration min_publish_interval_{};
   std::chrono::steady_clock::time_point last_publish_;
   TickSample newest_;            // the newest sample popped ...

@@ -13,9 +13,9 @@
 // any mode, the watchdog's in the contact modes), so that both measure a silent commander, not a
 // fast simulation; that wait lasts at most kFastCommanderGrace of wall clock per silence, after
 // which the loop runs on until the commander is heard again (a dead commander is detected), and
-// while an attached
-// FastPacingGate holds (a simulated input, such as the simulated clinician's hand, that answers
-// the robot's state in lockstep).
+// while an attached FastPacingGate holds: a simulated input that answers the robot's state in
+// lockstep (the simulated clinician's hand), or the LockstepGate of robdvt_controller --lockstep
+// (loop/lockstep_gate.h: robot time waits for the commander's and the segmenter's answers).
 #pragma once
 
 #include <array>
@@ -92,8 +92,10 @@ class ControlLoop {
     pedal_heard_time_.store(robot_time, std::memory_order_relaxed);
     pedal_pressed_.store(pressed, std::memory_order_release);
   }
-  // A gate kFast waits for between ticks (nullptr: none). Call before run(); `gate` must outlive it.
-  void setFastPacingGate(const FastPacingGate* gate) { pacing_gate_ = gate; }
+  // One more gate kFast waits for between ticks (at most kMaxPacingGates). Call before run();
+  // `gate` must outlive it. Throws std::logic_error beyond kMaxPacingGates.
+  void addFastPacingGate(const FastPacingGate* gate);
+  static constexpr int kMaxPacingGates = 4;
   // Robot time of the latest tick, s (any thread).
   double robotTime() const { return robot_time_.load(std::memory_order_relaxed); }
   // A new output queue that receives every tick's sample from now on (LCM bridge, trace writer,
@@ -123,6 +125,7 @@ class ControlLoop {
   bool commanderSilent(double t) const;
   bool aheadOfCommander() const;
   bool pedalPressed(double t) const;
+  bool gateHolds() const;
 
   RobotInterface& robot_;
   KdlModel& model_;
@@ -143,7 +146,8 @@ class ControlLoop {
   // The commander heartbeat kFast waited kFastCommanderGrace for in vain (robot time, s; NaN:
   // none): the loop does not wait for that silence again.
   double abandoned_heartbeat_ = std::numeric_limits<double>::quiet_NaN();
-  const FastPacingGate* pacing_gate_ = nullptr;
+  std::array<const FastPacingGate*, kMaxPacingGates> pacing_gates_{};
+  int pacing_gate_count_ = 0;
   std::array<std::unique_ptr<SampleQueue>, kMaxOutputs> outputs_;
   int output_count_ = 0;
   TickKinematics kinematics_;

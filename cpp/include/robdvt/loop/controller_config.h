@@ -11,6 +11,7 @@
 #include "robdvt/control/motion_reference.h"
 #include "robdvt/control/payload_compensation.h"
 #include "robdvt/control/virtual_fixture.h"
+#include "robdvt/loop/lockstep_gate.h"
 #include "robdvt/path/path_model_validation.h"
 #include "robdvt/robot/joint_limits.h"
 #include "robdvt/robot/path_reachability.h"
@@ -95,6 +96,7 @@ struct ControllerConfig {
   ApproachParams approach;
   ReachabilityParams reachability;         // checked when a path model is accepted
   InteractParams interact;                 // INTERACT (config section virtual_fixture)
+  LockstepParams lockstep;                 // robdvt_controller --lockstep only
 
   SafetyParams safety;
 };

@@ -11,6 +11,11 @@
 //
 // Schedule: frame times follow robot time (state.time), so --fast runs get the same frame spacing
 // in robot time; a frame that falls behind by more than one period is skipped (counted).
+// Lockstep (options.lockstep, robdvt_controller --lockstep): every sample is looked at in order
+// and each US frame is made from the first tick at or after its due time, so frames are acquired
+// exactly on schedule; the thread tells the gate which frame is due and which it published, the
+// loop waits for it (loop/lockstep_gate.h), frames carry answer_awaited, and the thread keeps
+// ordinary scheduling (the loop waits for it: SCHED_IDLE would only slow the run down).
 // Scheduling: the thread runs SCHED_IDLE (default; it only gets CPU time nothing else wants and is
 // preempted at once when the tick's thread wakes) or SCHED_BATCH at nice +`nice`, set before it
 // creates the renderer so that OSMesa's worker threads inherit it. On a saturated machine the
@@ -27,6 +32,7 @@
 
 #include "robdvt/lcm/channels.h"
 #include "robdvt/loop/control_loop.h"
+#include "robdvt/loop/lockstep_gate.h"
 #include "robdvt/sim/phantom.h"
 #include "robdvt/sim/rgbd_camera.h"
 #include "robdvt/sim/ultrasound_simulator.h"
@@ -51,6 +57,7 @@ struct SensorThreadOptions {
   UltrasoundGeometry us_geometry;
   UltrasoundParams us_params;
   RgbdCameraOptions camera;
+  LockstepGate* lockstep = nullptr;  // lockstep: the gate the loop waits at (outlives the thread)
 };
 
 struct SensorCounters {
@@ -92,7 +99,8 @@ class SensorThread {
 
   void run();
   void onCameraRequest(const lcm::ReceiveBuffer* buffer, const std::string& channel);
-  void publishUltrasound(const TickSample& sample);
+  // Returns the published frame's index.
+  std::int64_t publishUltrasound(const TickSample& sample);
   void publishRgbd(const TickSample& sample, std::int64_t request_id);
 
   ControlLoop::SampleQueue& samples_;

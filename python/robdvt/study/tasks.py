@@ -1,0 +1,86 @@
+"""One task of a study = one run of a benchmark, in its own process and private network
+namespace (unshare -n, loopback only: LCM never leaves it and runs side by side never hear each
+other), with the CPUs it needs declared to Ray.
+
+The Ray worker runs `python -m robdvt.study.tasks TASK.json` under private_network_argv; that
+process runs the benchmark's run function and writes RESULT.json beside the task file; the
+worker returns it. The task's process dies with the worker (PR_SET_PDEATHSIG), so a worker that
+Ray kills or loses takes its run with it, and Ray runs the task again elsewhere.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import socket
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from robdvt.runtime.netns import private_network_argv, private_network_env
+from robdvt.runtime.processes import ChildProcess
+
+TASKS_DIR = "tasks"
+
+
+@dataclass(frozen=True)
+class Task:
+    key: str                 # unique in its study: names the run, its record and its directory
+    benchmark: str           # benchmarks.BENCHMARKS
+    params: dict = field(default_factory=dict)  # JSON: what the benchmark's run needs
+    cpus: float = 1.0        # CPUs the run needs (Ray num_cpus)
+
+    def directory(self, study: Path) -> Path:
+        return Path(study) / TASKS_DIR / re.sub(r"[^A-Za-z0-9_.=-]+", "_", self.key)
+
+
+def run_task_process(task: Task, study: Path, timeout: float | None = None) -> dict:
+    """Runs `task` as its own process in a private network namespace; its store record (without
+    the key's bookkeeping fields the runner adds). A run that fails is a record with `error`."""
+    directory = task.directory(study)
+    directory.mkdir(parents=True, exist_ok=True)
+    task_file, result_file = directory / "task.json", directory / "result.json"
+    result_file.unlink(missing_ok=True)
+    task_file.write_text(json.dumps(asdict(task), indent=1) + "\n")
+    argv = private_network_argv([sys.executable, "-m", "robdvt.study.tasks", str(task_file)])
+    started = time.monotonic()
+    child = ChildProcess(argv, f"study task {task.key}", env=private_network_env())
+    child.start()
+    try:
+        code = child.wait(timeout)
+    except BaseException:
+        child.stop(grace=5.0)
+        raise
+    (directory / "stderr.txt").write_text("\n".join(child.stderr_lines) + "\n")
+    error = None
+    result = None
+    if result_file.is_file():
+        result = json.loads(result_file.read_text())
+        error = result.pop("_error", None)
+    if code != 0 and error is None:
+        error = child.exit_problem()
+    return {"result": result, "error": error, "wall_s": time.monotonic() - started,
+            "node": socket.gethostname()}
+
+
+def main(task_file: str) -> int:
+    """The task's process: runs the benchmark's run and writes result.json beside the task."""
+    from robdvt.study.benchmarks import benchmark
+
+    path = Path(task_file)
+    task = Task(**json.loads(path.read_text()))
+    out = path.parent / "result.json"
+    try:
+        result = benchmark(task.benchmark).run(task.params, path.parent)
+    except BaseException as error:  # noqa: BLE001 (every failure is the task's record)
+        out.write_text(json.dumps({"_error": f"{type(error).__name__}: {error}",
+                                   "traceback": traceback.format_exc()[-4000:]}) + "\n")
+        return 3
+    out.write_text(json.dumps(result) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1]))
