@@ -123,6 +123,16 @@ bool LockstepGate::holds(double robot_time) const {
   const bool waiting_command = waitFor(commander_, command, "commander", commander_drops_);
   const bool hold = waiting_render || waiting_answer || waiting_command;
   const Clock::time_point now = Clock::now();
+  bool paced = false;  // no commander: no faster than the wall clock (not counted as a wait)
+  if (commander_.present.load(std::memory_order_acquire)) {
+    unattended_ = false;
+  } else if (!unattended_) {
+    unattended_ = true;
+    unattended_robot_ = robot_time;
+    unattended_wall_ = now;
+  } else {
+    paced = robot_time - unattended_robot_ > std::chrono::duration<double>(now - unattended_wall_).count();
+  }
   if (hold && !holding_) {
     holding_ = true;
     hold_start_ = now;
@@ -133,7 +143,7 @@ bool LockstepGate::holds(double robot_time) const {
                            std::chrono::duration<double>(now - hold_start_).count(),
                        std::memory_order_relaxed);
   }
-  return hold;
+  return hold || paced;
 }
 
 LockstepCounters LockstepGate::counters() const {

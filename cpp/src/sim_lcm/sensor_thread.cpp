@@ -200,6 +200,7 @@ void SensorThread::run() {
       lockstep->noteUsFrameDue(index + 1, next_us);
     }
   };
+  auto idle = std::chrono::microseconds(50);  // lockstep: the pause while no tick arrives
   while (running_.load()) {
     bool fresh = false;
     while (samples_.tryPop(sample)) {
@@ -224,8 +225,10 @@ void SensorThread::run() {
       }
     }
     if (lockstep != nullptr && have_sample) {
-      // The loop may be waiting for this thread's next frame: poll closely.
-      if (lcm_->handleTimeout(0) == 0 && !fresh) std::this_thread::sleep_for(std::chrono::microseconds(100));
+      // The loop may soon wait for this thread's next frame: poll closely while ticks come,
+      // backing off to 1 ms while the loop itself waits (for the segmenter or the commander).
+      idle = fresh ? std::chrono::microseconds(50) : std::min(2 * idle, std::chrono::microseconds(1000));
+      if (lcm_->handleTimeout(0) == 0 && !fresh) std::this_thread::sleep_for(idle);
     } else {
       lcm_->handleTimeout(have_sample ? 1 : 5);
     }

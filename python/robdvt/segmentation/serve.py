@@ -20,12 +20,15 @@ Lockstep (a controller run with --lockstep marks its frames answer_awaited): aft
 answered (its VESSEL_OBS published first), skipped by rate or rejected, the service acknowledges
 it on LOCKSTEP_ACK (participant "segmenter", the frame's index), and says it leaves when it stops;
 the controller's robot time does not run on past a frame it has not yet acknowledged
-(cpp/include/robdvt/loop/lockstep_gate.h).
+(cpp/include/robdvt/loop/lockstep_gate.h). The service is then on the run's critical path, not
+beside a real-time tick: from its first such frame it runs at its parent's (the workflow's) nice
+value instead of SERVE_NICENESS.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import select
 import signal
 import sys
@@ -143,6 +146,8 @@ class VesselService:
     def _handled(self, frame: us_frame_t) -> None:
         """A frame needs no more work here: acknowledged if its controller awaits it."""
         if frame.answer_awaited:
+            if not self._lockstep:
+                set_niceness(os.getpriority(os.PRIO_PROCESS, os.getppid()))
             self._lockstep = True
             self._acknowledge(frame.index)
 

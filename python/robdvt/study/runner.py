@@ -1,9 +1,11 @@
 """`robdvt study run`: a study's tasks through Ray, each finished task's record appended to the
 store as it arrives.
 
-Ray starts locally by default (on loopback, with `workers` CPUs: the machine's by default) and
-stops with the study; `address` joins a running cluster instead (`ray start --head
---node-ip-address 127.0.0.1` and `ray start --address ...` on other nodes). Each task declares
+Ray starts locally by default (one node listening on loopback only, with `workers` CPUs: the
+machine's by default) and stops with the study; `address` joins a running cluster instead (`ray
+start --head` on one node and `ray start --address HEAD:PORT` on the others; bench/
+bench_study_nodes.py runs two such nodes on this machine inside a private network namespace,
+where loopback is the only address). Each task declares
 the CPUs its run needs, so Ray runs as many side by side as the nodes hold. A node that dies takes
 its tasks' processes with it and Ray runs those tasks again on another (max_retries); a task is
 recorded once, by key, however often it ran. Started again on the same directory, a study runs
@@ -58,14 +60,17 @@ def prepare(spec: StudySpec, out: Path) -> list[Task]:
 
 def _start_ray(address: str | None, workers: int | None):
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # never report anywhere
+    if address is None:
+        # A single-node Ray on loopback: Ray replaces 127.0.0.1 by the machine's routable
+        # address unless clusters are off (read when ray is first imported).
+        os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
     import ray
 
     if address is not None:
         ray.init(address=address, log_to_driver=False)
     else:
-        ray.init(num_cpus=workers or os.cpu_count(), _node_ip_address="127.0.0.1",
-                 include_dashboard=False, log_to_driver=False,
-                 object_store_memory=LOCAL_OBJECT_STORE)
+        ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False,
+                 log_to_driver=False, object_store_memory=LOCAL_OBJECT_STORE)
     return ray
 
 

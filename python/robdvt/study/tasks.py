@@ -36,11 +36,29 @@ class Task:
         return Path(study) / TASKS_DIR / re.sub(r"[^A-Za-z0-9_.=-]+", "_", self.key)
 
 
+ATTEMPTS_FILE = "attempts.jsonl"  # in the task's directory: one line per start of its run
+
+
+def _ray_node() -> str | None:
+    """The Ray node this runs on (None outside a Ray worker)."""
+    try:
+        import ray
+
+        return ray.get_runtime_context().get_node_id() if ray.is_initialized() else None
+    except ImportError:
+        return None
+
+
 def run_task_process(task: Task, study: Path, timeout: float | None = None) -> dict:
     """Runs `task` as its own process in a private network namespace; its store record (without
-    the key's bookkeeping fields the runner adds). A run that fails is a record with `error`."""
+    the key's bookkeeping fields the runner adds). A run that fails is a record with `error`.
+    Every start is logged to the task's attempts.jsonl (a task Ray ran again has several)."""
     directory = task.directory(study)
     directory.mkdir(parents=True, exist_ok=True)
+    node = _ray_node()
+    with open(directory / ATTEMPTS_FILE, "a") as attempts:
+        attempts.write(json.dumps({"node": socket.gethostname(), "ray_node": node,
+                                   "started": time.time()}) + "\n")
     task_file, result_file = directory / "task.json", directory / "result.json"
     result_file.unlink(missing_ok=True)
     task_file.write_text(json.dumps(asdict(task), indent=1) + "\n")
@@ -62,7 +80,7 @@ def run_task_process(task: Task, study: Path, timeout: float | None = None) -> d
     if code != 0 and error is None:
         error = child.exit_problem()
     return {"result": result, "error": error, "wall_s": time.monotonic() - started,
-            "node": socket.gethostname()}
+            "node": socket.gethostname(), "ray_node": node}
 
 
 def main(task_file: str) -> int:

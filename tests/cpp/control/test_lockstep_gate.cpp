@@ -22,14 +22,23 @@ LockstepParams params(double timeout = 5.0) {
   return p;
 }
 
-TEST(LockstepGate, RunsFreeWithoutParticipants) {
+// A commander far ahead: the commander gate never holds (nor the wall-clock pacing).
+void attended(LockstepGate& gate) { gate.noteCommanderAck(1e9); }
+
+TEST(LockstepGate, WithoutACommanderRobotTimeRunsNoFasterThanTheWallClock) {
   LockstepGate gate(params(), kPeriod);
-  EXPECT_FALSE(gate.holds(0.0));
-  EXPECT_FALSE(gate.holds(100.0));
+  EXPECT_FALSE(gate.holds(0.0));   // from here on
+  EXPECT_TRUE(gate.holds(100.0));  // 100 s of robot time in no wall time
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_FALSE(gate.holds(0.010));
+  attended(gate);
+  EXPECT_FALSE(gate.holds(100.0));  // a commander takes part: as fast as it answers
+  EXPECT_EQ(gate.counters().waits, 0);  // pacing is not a wait for a participant
 }
 
 TEST(LockstepGate, WaitsForADueFrameToBeRendered) {
   LockstepGate gate(params(), kPeriod);
+  attended(gate);
   gate.noteUsFrameDue(0, 1.0);
   EXPECT_FALSE(gate.holds(1.025));  // the sensor thread has until 1.0 + segmenter_lag
   EXPECT_TRUE(gate.holds(1.026));
@@ -40,6 +49,7 @@ TEST(LockstepGate, WaitsForADueFrameToBeRendered) {
 
 TEST(LockstepGate, WaitsForTheSegmenterToAnswerEachFrameWithinItsLag) {
   LockstepGate gate(params(), kPeriod);
+  attended(gate);
   gate.noteSegmenterAck(-1);  // takes part
   gate.noteUsFrameDue(0, 1.0);
   gate.noteUsFramePublished(0, 1.0);
@@ -69,7 +79,7 @@ TEST(LockstepGate, KeepsRobotTimeWithinTheCommanderLagOfItsAck) {
   gate.noteCommanderAck(2.010);
   EXPECT_FALSE(gate.holds(2.021));
   gate.noteCommanderLeaving();
-  EXPECT_FALSE(gate.holds(10.0));
+  EXPECT_FALSE(gate.holds(2.030));  // left: paced by the wall clock from here
   const LockstepCounters counters = gate.counters();
   EXPECT_EQ(counters.commander_acks, 3);
   EXPECT_EQ(counters.waits, 1);
@@ -85,7 +95,7 @@ TEST(LockstepGate, DropsASilentParticipantAfterItsTimeoutAndTakesItBackOnItsNext
   }
   EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 0.05);
   EXPECT_EQ(gate.counters().commander_drops, 1);
-  EXPECT_FALSE(gate.holds(2.0));  // robot time runs on
+  EXPECT_FALSE(gate.holds(1.0));  // robot time runs on (at the wall clock's pace)
   gate.noteCommanderAck(2.0);     // alive again: it takes part again
   EXPECT_TRUE(gate.holds(2.5));
   EXPECT_GT(gate.counters().wait_wall_s, 0.04);

@@ -7,6 +7,9 @@
 //               with a segmenter taking part, not yet answered by it;
 //   commander   the controller's owner takes part and t > its newest acknowledged robot time +
 //               commander_lag (it has handled every state up to the time it acknowledged).
+// While no commander takes part (before a workflow's first command, after it left), robot time
+// runs no faster than the wall clock: a controller waiting for its workflow to start (seg serve
+// loading its model, say) then costs what it costs in real time, not a core spinning in HOLD.
 // Participants take part from their first LOCKSTEP_ACK (lockstep_ack_t) until they send one with
 // `leaving` set, or until the loop has waited participant_timeout of wall clock for one of them
 // in vain: then that participant is dropped (named on stderr, counted), and the loop runs on.
@@ -112,6 +115,10 @@ class LockstepGate final : public FastPacingGate {
   mutable std::atomic<std::int64_t> segmenter_drops_{0};
   std::atomic<std::int64_t> commander_acks_{0};
   std::atomic<std::int64_t> segmenter_acks_{0};
+  // Real-time pacing while no commander takes part: robot and wall time when that began.
+  mutable bool unattended_ = false;
+  mutable double unattended_robot_ = 0.0;
+  mutable Clock::time_point unattended_wall_{};
   mutable bool holding_ = false;
   mutable Clock::time_point hold_start_{};
   mutable std::atomic<std::int64_t> waits_{0};
