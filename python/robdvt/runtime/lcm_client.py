@@ -257,10 +257,14 @@ class ControllerClient:
 
     def acknowledge_if_lockstep(self) -> None:
         """Lockstep: tells the controller this client (its owner) has handled every state up to
-        the newest one's robot time, unless it said so already."""
-        status, state = self.status, self.state
-        if status is None or state is None or not status.lockstep \
-                or status.owner_id != self.owner_id or state.utime == self._acked_utime:
+        the newest one's robot time, unless it said so already. Judged from the status this
+        client last decoded (lockstep and the owner change rarely), so that a client of a
+        controller in real time decodes nothing more than it reads."""
+        status = self._status
+        if status is None or not status.lockstep or status.owner_id != self.owner_id:
+            return
+        state = self.state
+        if state is None or state.utime == self._acked_utime:
             return
         self._publish_ack(state.utime, leaving=False)
         self._acked_utime = state.utime

@@ -128,13 +128,35 @@ def _controllers_tables(summary: dict) -> list[tuple[str, str]]:
 
 
 def _controllers_plots(spec: StudySpec, records: list[dict], directory: Path) -> list:
-    from robdvt.bench import controllers as bench
+    """Violins of |true f − f_d| while sweeping, per cell the study ran, per controller."""
+    import matplotlib
 
-    results = _controllers_results(records)
-    if not results:
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    done = [r for r in _controllers_results(records)
+            if r["outcome"] == "completed" and r.get("true_errors_sample_n")]
+    cells = sorted({(r["run"]["force"], r["run"]["speed"]) for r in done})
+    if not cells:
         return []
+    labels = list(dict.fromkeys(r["run"]["label"] for r in done))
+    figure, axes = plt.subplots(1, len(cells), figsize=(3.2 * len(cells) + 1, 4), sharey=True,
+                                squeeze=False)
+    for axis, (force, speed) in zip(axes[0], cells, strict=True):
+        data = [np.concatenate([r["true_errors_sample_n"] for r in done
+                                if r["run"]["label"] == label and r["run"]["force"] == force
+                                and r["run"]["speed"] == speed] or [[np.nan]])
+                for label in labels]
+        present = [k for k, values in enumerate(data) if np.isfinite(values).any()]
+        axis.violinplot([data[k] for k in present], [k + 1 for k in present], showmedians=True)
+        axis.set_xticks(range(1, len(labels) + 1), labels, rotation=30, fontsize=8)
+        axis.set_title(f"f_d = {force:g} N, v = {speed * 1e3:g} mm/s", fontsize=9)
+    axes[0, 0].set_ylabel("|true f − f_d| while sweeping (N)")
+    figure.tight_layout()
     path = directory / "violins.png"
-    bench.plot_violins(results, spec.sensor_seeds, path)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
     return [("True force error per controller and cell", path)]
 
 
