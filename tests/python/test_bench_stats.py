@@ -1,5 +1,5 @@
 """bench/stats.py on cases with known answers: Student-t intervals, paired t-tests, Holm's
-correction, site confusion counts and rates, Wilson intervals."""
+correction, site confusion counts and rates (Wilson intervals: test_study.py)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from robdvt.bench.stats import (
     mean_ci,
     paired_p_value,
     rates,
-    wilson_interval,
 )
 from robdvt.exam.verdict import COMPRESSIBLE, INCONCLUSIVE, NON_COMPRESSIBLE
 
@@ -59,14 +58,3 @@ def test_rates_are_sensitivity_and_specificity():
     assert rates({"tp": 9, "fn": 1, "tn": 18, "fp": 2, "inconclusive": 4}) == \
         pytest.approx({"sensitivity": 0.9, "specificity": 0.9})
     assert rates({"tp": 0, "fn": 0, "tn": 3, "fp": 0, "inconclusive": 0})["sensitivity"] is None
-
-
-def test_wilson_interval_matches_published_values():
-    # Newcombe (1998), Statistics in Medicine 17:857, Table I: 81/263 → 0.2553–0.3662;
-    # 15/148 → 0.0624–0.1605; 0/10 → 0–0.2775; 10/10 → 0.7225–1.
-    for (successes, n), (low, high) in {(81, 263): (0.2553, 0.3662), (15, 148): (0.0624, 0.1605),
-                                         (0, 10): (0.0, 0.2775), (10, 10): (0.7225, 1.0)}.items():
-        assert wilson_interval(successes, n) == pytest.approx((low, high), abs=1e-4)
-    assert wilson_interval(0, 0) is None
-    low, high = wilson_interval(50, 51)
-    assert low < 50 / 51 < high and low > 0.89

@@ -2,11 +2,11 @@
 only from its own package or from packages below it, and no modules import each other in a
 circle. Imports inside functions (lazy ones, kept out of `--help`) count as much as any other.
 
-    geometry ← runtime ← path ← sim ← segmentation ← planning ← exam ← bench ← cli
+    geometry ← runtime ← path ← sim ← segmentation ← planning ← exam ← bench ← study ← cli
 
 runtime: processes, the LCM client, the command phases every workflow uses, lapse recovery,
 arguments; sim: the simulated world, the oracle path and every ground truth; bench: every
-benchmark, on top. robdvt._core (C++) and robdvt_lcm (generated) sit below them all."""
+benchmark; study: benchmarks as Ray studies of tasks, on top. robdvt._core (C++) and robdvt_lcm (generated) sit below them all."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).parents[2] / "python" / "robdvt"
-LAYERS = ("geometry", "runtime", "path", "sim", "segmentation", "planning", "exam", "bench", "cli")
+LAYERS = ("geometry", "runtime", "path", "sim", "segmentation", "planning", "exam", "bench",
+          "study", "cli")
 BELOW_ALL = ("_core", "__init__")
 
 

@@ -102,3 +102,9 @@ def test_a_failure_record_is_judged_by_the_same_rule():
                                                                        OTHER_FAULT)))
     assert not recovery.lapse_in_record(None)
     assert failure_record(BAD_FIELD)["rejection_kind"] == "invalid_field"
+
+
+def test_a_lapse_is_named_by_what_the_controller_said():
+    assert recovery.lapse_name(ControllerFault("SWEEP", "RETRACT", SILENT)) == "commander_silent"
+    assert recovery.lapse_name(SILENT_TOO_LONG) == "not_owner"
+    assert recovery.lapse_name(NEVER_RECEIVED) == "unknown_heartbeat"

@@ -9,8 +9,9 @@ benchmarks score exams on unseen patients the robot can examine.
 
     STREAMS                              stream of each benchmark
     phantom_spec(stream, k)              the k-th draw's spec (dict)
-    BenchPhantom.yaml(noise_seed)        a kept draw as canonical YAML; noise_seed sets
+    phantom_yaml(stream, k, noise_seed)  the k-th draw as canonical YAML; noise_seed sets
                                          sensors.noise_seed (another sensor-noise realisation)
+    canonical_yaml(spec, noise_seed)     any spec so (BenchPhantom.yaml: a kept draw's)
     unreachable_reason(spec)             why the controller would refuse its oracle path, or None
     bench_phantoms(stream, count)        the first `count` draws that are not skipped, and why
                                          each skipped one was
@@ -42,9 +43,7 @@ class BenchPhantom:
 
     def yaml(self, noise_seed: int = 0) -> str:
         """The spec as the controller's canonical YAML, with sensors.noise_seed if given."""
-        spec = self.spec if not noise_seed else {
-            **self.spec, "sensors": {**self.spec["sensors"], "noise_seed": noise_seed}}
-        return randomize.phantom_from_spec(spec).to_yaml()
+        return canonical_yaml(self.spec, noise_seed)
 
 
 def training_phantom_seeds() -> set[int]:
@@ -57,6 +56,19 @@ def phantom_spec(stream: int, k: int) -> dict:
     base = _core.load_phantom_spec(str(DEFAULT_PHANTOM))
     _, spec, _ = randomize.random_phantom(base, np.random.default_rng([stream, k]))
     return spec
+
+
+def canonical_yaml(spec: dict, noise_seed: int = 0) -> str:
+    """`spec` as the controller's canonical YAML, with sensors.noise_seed = noise_seed if given
+    (another realisation of the simulated sensors' noise; the patient is the same)."""
+    if noise_seed:
+        spec = {**spec, "sensors": {**spec["sensors"], "noise_seed": noise_seed}}
+    return randomize.phantom_from_spec(spec).to_yaml()
+
+
+def phantom_yaml(stream: int, k: int, noise_seed: int = 0) -> str:
+    """The k-th draw of `stream` as canonical YAML (canonical_yaml)."""
+    return canonical_yaml(phantom_spec(stream, k), noise_seed)
 
 
 def unreachable_reason(spec: dict) -> str | None:

@@ -6,11 +6,12 @@
     confusion(truth, verdicts)       site counts tp/fn/tn/fp/inconclusive (non-compressible is
                                      the positive finding)
     rates(counts)                    sensitivity and specificity of those counts
-    wilson_interval(successes, n)    the Wilson score 95 % interval of a proportion
+    wilson_interval(successes, n)    a proportion with its Wilson score 95 % interval
 """
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 
 import numpy as np
@@ -74,12 +75,21 @@ def rates(counts: dict) -> dict:
             "specificity": counts["tn"] / negatives if negatives else None}
 
 
-def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float] | None:
-    """The Wilson score interval (low, high) of the proportion successes/n; None for n = 0."""
-    if n == 0:
-        return None
-    z = float(stats.norm.ppf(0.5 + confidence / 2))
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+def wilson_interval(successes: int, trials: int, confidence: float = CONFIDENCE) -> dict:
+    """The proportion successes/trials with its Wilson score interval (Wilson 1927; the interval
+    of choice for a sensitivity near 1, where the normal one passes 1): {"estimate", "low",
+    "high", "successes", "trials"}; the bounds are None without trials."""
+    if successes < 0 or trials < 0 or successes > trials:
+        raise ValueError(f"wilson_interval: expected 0 ≤ successes ≤ trials, got {successes} of "
+                         f"{trials}")
+    if not 0 < confidence < 1:
+        raise ValueError(f"wilson_interval: confidence must be in (0, 1), got {confidence}")
+    record = {"successes": successes, "trials": trials, "confidence": confidence}
+    if trials == 0:
+        return {**record, "estimate": None, "low": None, "high": None}
+    z = stats.norm.ppf(0.5 + confidence / 2)
+    p = successes / trials
+    denominator = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    return {**record, "estimate": p, "low": max(0.0, centre - half), "high": min(1.0, centre + half)}

@@ -31,7 +31,7 @@ from robdvt.runtime.failures import WorkflowFailure
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
 from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness
-from robdvt.runtime.recovery import repeat_after_lapse, retract
+from robdvt.runtime.recovery import lapse_name, repeat_after_lapse, retract
 from robdvt.runtime.seg_serve import SegServe
 
 SEGMENTER_READY_TIMEOUT = 60.0  # s for seg serve to load its model and answer a frame
@@ -86,7 +86,8 @@ def _test_site(live: LiveExam, index: int, s: float, plan: ExamPlan, say,
     def on_lapse(attempt: int, error: BaseException) -> None:
         say(f"exam: site {index}: the controller stopped listening to this process ({error}); "
             "landing again")
-        live.publish("retry", index, s, detail={"after": str(error), "attempt": attempt + 1})
+        live.publish("retry", index, s, detail={"after": str(error), "lapse": lapse_name(error),
+                                                "attempt": attempt + 1})
 
     return repeat_after_lapse(
         live.client, lambda attempt: _site_test(live, index, s, plan, first=first or attempt > 1),

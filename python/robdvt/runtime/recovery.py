@@ -47,6 +47,13 @@ def is_lapse(error: BaseException) -> bool:
     return _lapse(getattr(error, "rejection_kind", None), getattr(error, "names", None))
 
 
+def lapse_name(error: BaseException) -> str:
+    """What the lapse was: "commander_silent" (the watchdog fired) or the rejection kind."""
+    if COMMANDER_SILENT in (getattr(error, "names", None) or ()):
+        return COMMANDER_SILENT
+    return getattr(error, "rejection_kind", "")
+
+
 def lapse_in_record(record: dict | None) -> bool:
     """A metrics.json failure record (runtime/failures.failure_record) of a lapse."""
     return record is not None and _lapse(record.get("rejection_kind"), record.get("names"))
