@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -74,6 +75,32 @@ def _start_ray(address: str | None, workers: int | None):
     return ray
 
 
+class _Signals:
+    """SIGTERM / SIGINT noted, not raised: Ray's driver would abort on its own SIGTERM handler
+    (exit 134), and an exception raised inside Ray's wait comes out as a SystemError. The loop
+    looks between waits and stops the study the command's way (exit 143 / 130)."""
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._previous = {sig: signal.signal(sig, self._note) for sig in (signal.SIGTERM,
+                                                                          signal.SIGINT)}
+
+    def _note(self, signum: int, frame: object) -> None:
+        self.received = signum
+
+    def raise_if_received(self) -> None:
+        from robdvt.runtime.failures import Terminated
+
+        if self.received == signal.SIGTERM:
+            raise Terminated
+        if self.received == signal.SIGINT:
+            raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
 def run_study(spec_path: Path, out: Path, address: str | None = None,
               workers: int | None = None, progress: bool = True, say=print) -> dict:
     """Runs the tasks of the study in `spec_path` that `out` has no record of; the session's
@@ -90,6 +117,7 @@ def run_study(spec_path: Path, out: Path, address: str | None = None,
         return session
     started = time.monotonic()
     ray = _start_ray(address, workers)
+    signals = _Signals()  # after ray.init, which installs its own
     session["ray_start_s"] = time.monotonic() - started
     session["nodes"] = len([n for n in ray.nodes() if n["Alive"]])
     session["cpus"] = ray.cluster_resources().get("CPU", 0.0)
@@ -101,6 +129,7 @@ def run_study(spec_path: Path, out: Path, address: str | None = None,
                desc=f"study {spec.benchmark}", disable=not progress, dynamic_ncols=True)
     try:
         while refs:
+            signals.raise_if_received()
             done, _ = ray.wait(list(refs), num_returns=1, timeout=1.0)
             for ref in done:
                 task = refs.pop(ref)
@@ -119,6 +148,7 @@ def run_study(spec_path: Path, out: Path, address: str | None = None,
             ray.cancel(ref, force=True)
         raise
     finally:
+        signals.restore()
         bar.close()
         session["wall_s"] = time.monotonic() - started
         session["ended_utc"] = _now()
