@@ -67,7 +67,11 @@ def test_fit_rejects_a_path_outside_the_workspace(tmp_path, capsys):
         "0.3,0,0,0.7,0.25,0.3",
     ]
     assert cli.main(argv) == 2
-    assert "the fitted model is rejected: path: leaves the workspace box" in capsys.readouterr().err
+    assert (
+        f"{waypoints}: line 2: waypoint at (0.5, -0.15, 0.095) m is outside the workspace box "
+        "[0.3, 0.7] × [0, 0.25] × [0, 0.3] m" in capsys.readouterr().err
+    )
+    assert not (tmp_path / "m.json").exists()
 
 
 def test_eval_reports_a_malformed_model(tmp_path, capsys):

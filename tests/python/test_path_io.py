@@ -65,12 +65,12 @@ def _write_golden_variant(tmp_path: Path, edit) -> Path:
         (lambda d: d.__setitem__("x0", [0.5, 0.1]), "field 'x0': expected 3 numbers, got 2"),
         (
             lambda d: d["weights_orientation"][0].__setitem__(5, float("nan")),
-            "field 'weights_orientation[0][5]': expected a number, got 'NaN'",
+            "not valid JSON: line 1, column"  # json.dumps writes NaN, not JSON,
         ),
         (lambda d: d.__setitem__("version", 2), "field 'version': unsupported version 2"),
         (
             lambda d: d["position_kernels"].__setitem__("count", 1),
-            "field 'weights_position': expected 3×1 numbers, got 41 in row 0",
+            "field 'position_kernels.count': 1 is outside [2, 256]",
         ),
         (lambda d: d.__setitem__("path_length", 1e-4), "field 'path_length': 0.0001 m is outside"),
         (lambda d: d.__setitem__("xg", [0.9, 0.1, 0.1]), "path: leaves the workspace box"),
@@ -196,7 +196,7 @@ def test_waypoint_csv_reads_points_and_axes(tmp_path):
         (
             "x,y,z,ax,ay,az",
             ["0.5,0,0.1,0,0,-1", "0.5,0,inf,0,0,-1"],
-            "w.csv: line 3, column 'z': not a finite number",
+            "w.csv: line 3, column 'z': 'inf' is not a number",
         ),
         ("x,y,z,ax,ay,az", ["0.5,0,0.1,0,0,-1"], "w.csv: expected at least 2 waypoints, got 1"),
     ],

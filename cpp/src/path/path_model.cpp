@@ -249,10 +249,12 @@ PathClosestPoint PathModel::closestPointIn(const Eigen::Vector3d& point, double 
       lo = s;
     }
     double next = gn > 0.0 ? s - g / gn : 0.5 * (lo + hi);
+    // A Newton step below the tolerance means s is the minimum (it may land on the bracket's end,
+    // which was just set to s, and must not be replaced by a bisection then).
+    if (std::abs(next - s) < tolerance) break;
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    const bool converged = std::abs(next - s) < tolerance || hi - lo < tolerance;
     s = next;
-    if (converged) break;
+    if (hi - lo < tolerance) break;
   }
   best.s = s;
   best.position = position(s);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 namespace robdvt {
 namespace {
@@ -12,17 +13,23 @@ std::string format(const char* fmt, double a, double b = 0.0, double c = 0.0, do
   return buffer;
 }
 
-std::optional<std::string> checkFinite(const char* field, const Eigen::Ref<const Eigen::VectorXd>& values) {
+std::optional<std::string> checkFinite(const char* field, const Eigen::Ref<const Eigen::VectorXd>& values,
+                                       double bound = std::numeric_limits<double>::infinity()) {
   for (Eigen::Index i = 0; i < values.size(); ++i) {
     if (!std::isfinite(values[i])) {
       return std::string("field '") + field + "': element " + std::to_string(i) + " is not a finite number";
+    }
+    if (std::abs(values[i]) > bound) {
+      return std::string("field '") + field + "': element " + std::to_string(i) + " is " +
+             format("%g, beyond ±%g", values[i], bound);
     }
   }
   return std::nullopt;
 }
 
 std::optional<std::string> checkGroup(const char* layout_field, const char* weights_field,
-                                      const PathKernelLayout& layout, const std::vector<double>& weights) {
+                                      const PathKernelLayout& layout, const std::vector<double>& weights,
+                                      double bound) {
   const std::string layout_name = std::string("field '") + layout_field;
   if (layout.count < 2 || layout.count > kPathMaxKernels) {
     return layout_name + ".count': " + std::to_string(layout.count) + " is outside [2, " +
@@ -43,10 +50,10 @@ std::optional<std::string> checkGroup(const char* layout_field, const char* weig
            " numbers, got " + std::to_string(weights.size());
   }
   for (std::size_t k = 0; k < weights.size(); ++k) {
-    if (!std::isfinite(weights[k])) {
-      return std::string("field '") + weights_field + "': element [" + std::to_string(k / layout.count) + "][" +
-             std::to_string(k % layout.count) + "] is not a finite number";
-    }
+    const std::string element = std::string("field '") + weights_field + "': element [" +
+                                std::to_string(k / layout.count) + "][" + std::to_string(k % layout.count) + "]";
+    if (!std::isfinite(weights[k])) return element + " is not a finite number";
+    if (std::abs(weights[k]) > bound) return element + " is " + format("%g, beyond ±%g", weights[k], bound);
   }
   return std::nullopt;
 }
@@ -65,17 +72,17 @@ std::optional<std::string> checkPathModelStructure(const PathModelData& data) {
     return "field 'modulation_a': " + format("%g is outside (0, %g]", data.modulation_a, kPathMaxModulationA);
   }
   if (auto problem = checkGroup("position_kernels", "weights_position", data.position_kernels,
-                                data.weights_position)) {
+                                data.weights_position, kPathMaxPositionWeight)) {
     return problem;
   }
   if (auto problem = checkGroup("orientation_kernels", "weights_orientation", data.orientation_kernels,
-                                data.weights_orientation)) {
+                                data.weights_orientation, kPathMaxOrientationWeight)) {
     return problem;
   }
-  if (auto problem = checkFinite("x0", data.x0)) return problem;
-  if (auto problem = checkFinite("xg", data.xg)) return problem;
-  if (auto problem = checkFinite("eq0", data.eq0)) return problem;
-  if (auto problem = checkFinite("eqg", data.eqg)) return problem;
+  if (auto problem = checkFinite("x0", data.x0, kPathMaxEndPosition)) return problem;
+  if (auto problem = checkFinite("xg", data.xg, kPathMaxEndPosition)) return problem;
+  if (auto problem = checkFinite("eq0", data.eq0, kPathMaxEndRotation)) return problem;
+  if (auto problem = checkFinite("eqg", data.eqg, kPathMaxEndRotation)) return problem;
   if (auto problem = checkFinite("qg", data.qg)) return problem;
   const double norm = data.qg.norm();
   if (std::abs(norm - 1.0) > kPathUnitQuaternionTolerance) {

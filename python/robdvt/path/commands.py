@@ -68,9 +68,11 @@ def _workspace(text: str) -> _core.WorkspaceBox:
 
 def run_fit(args: argparse.Namespace) -> int:
     refuse_overwrite(args.out, args.overwrite, "--out")
-    points, axes = read_waypoints_csv(args.waypoints)
+    points, axes = read_waypoints_csv(args.waypoints, args.workspace)
     try:
-        fit = fit_path_samples(points, axes, source=args.source, model_id=args.model_id)
+        fit = fit_path_samples(
+            points, axes, source=args.source, model_id=args.model_id, workspace=args.workspace
+        )
     except ValueError as error:
         raise ValueError(f"{args.waypoints}: {error}") from error
     reason = _core.validate_path_model(fit.model.data(), args.workspace)

@@ -49,6 +49,10 @@ from robdvt.geometry import (
 )
 
 DUPLICATE_DISTANCE = 1e-7  # m: consecutive waypoints closer than this are one waypoint
+MAX_WAYPOINTS = 100_000
+# The waypoint polyline may zigzag (noise), but not by more than this over the longest path: the
+# resampling holds one sample per delta_p of it.
+MAX_POLYLINE_RATIO = 10.0
 TANGENT_STENCILS = np.array([1.0, 2.0])  # half-widths of the tangent parabolas, kernel spacings
 
 
@@ -91,9 +95,13 @@ def fit_path(
     source: str = "coarse",
     model_id: int = 0,
     settings: FitSettings | None = None,
+    workspace: _core.WorkspaceBox | None = None,
 ) -> _core.PathModel:
-    """Fits the 6D path model to waypoints (N, 3) in B (m) and probe-axis vectors (N, 3)."""
-    return fit_path_samples(points, axes, source=source, model_id=model_id, settings=settings).model
+    """Fits the 6D path model to waypoints (N, 3) in B (m) and probe-axis vectors (N, 3); with a
+    `workspace`, every waypoint must lie inside it."""
+    return fit_path_samples(
+        points, axes, source=source, model_id=model_id, settings=settings, workspace=workspace
+    ).model
 
 
 def fit_path_samples(
@@ -103,13 +111,19 @@ def fit_path_samples(
     source: str = "coarse",
     model_id: int = 0,
     settings: FitSettings | None = None,
+    workspace: _core.WorkspaceBox | None = None,
 ) -> PathFit:
     """As fit_path, also returning the resampled samples and their target orientations."""
     cfg = settings or FitSettings()
     _check_settings(cfg)
-    waypoints, probe_axes = _checked_waypoints(points, axes)
+    waypoints, probe_axes = checked_waypoints(points, axes, workspace)
     gaps = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
     polyline_length = float(gaps.sum())
+    if polyline_length > MAX_POLYLINE_RATIO * _core.PATH_MAX_LENGTH:
+        raise ValueError(
+            f"waypoints span a polyline of {polyline_length:.4g} m, more than "
+            f"{MAX_POLYLINE_RATIO:g} × the longest path ({_core.PATH_MAX_LENGTH:g} m)"
+        )
     if polyline_length < _core.PATH_MIN_LENGTH:
         raise ValueError(
             f"waypoints span {polyline_length * 1e3:.2f} mm, less than the minimum path length"
@@ -192,17 +206,33 @@ def _check_settings(cfg: FitSettings) -> None:
         raise ValueError(f"discrepancy_factor: must be ≥ 0, got {cfg.discrepancy_factor}")
 
 
-def _checked_waypoints(points: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def checked_waypoints(
+    points: np.ndarray, axes: np.ndarray, workspace: _core.WorkspaceBox | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Waypoints (N, 3) with consecutive duplicates dropped and unit probe axes; ValueError naming
+    the first bad waypoint (its index in the input). Every waypoint must lie inside `workspace`
+    (when given) and within the longest path of the first."""
     p = np.asarray(points, dtype=float)
     a = np.asarray(axes, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3:
         raise ValueError(f"points: expected shape (N, 3), got {p.shape}")
     if a.shape != p.shape:
         raise ValueError(f"axes: expected shape {p.shape} like the points, got {a.shape}")
+    if len(p) > MAX_WAYPOINTS:
+        raise ValueError(f"points: {len(p)} waypoints, more than {MAX_WAYPOINTS}")
     for name, values in (("points", p), ("axes", a)):
         bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
         if bad.size:
             raise ValueError(f"{name}: waypoint {bad[0]} is not finite")
+    if workspace is not None and (outside := outside_workspace(p, workspace)).size:
+        k = outside[0]
+        raise ValueError(f"points: waypoint {k} {workspace_problem(p[k], workspace)}")
+    reach = np.linalg.norm(p - p[0], axis=1)
+    if (far := np.flatnonzero(reach > _core.PATH_MAX_LENGTH)).size:
+        raise ValueError(
+            f"points: waypoint {far[0]} is {reach[far[0]]:.4g} m from the first, farther than the "
+            f"longest path ({_core.PATH_MAX_LENGTH:g} m)"
+        )
     norms = np.linalg.norm(a, axis=1)
     if (bad := np.flatnonzero(norms < 1e-9)).size:
         raise ValueError(f"axes: waypoint {bad[0]} has a zero probe-axis vector")
@@ -211,6 +241,21 @@ def _checked_waypoints(points: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray
     if len(p) < 2:
         raise ValueError("points: need at least two distinct waypoints")
     return p, a / norms[:, None]
+
+
+def outside_workspace(points: np.ndarray, workspace: _core.WorkspaceBox) -> np.ndarray:
+    """Indices of the points (N, 3) outside the box."""
+    inside = (points >= np.asarray(workspace.min)) & (points <= np.asarray(workspace.max))
+    return np.flatnonzero(~inside.all(axis=1))
+
+
+def workspace_problem(point: np.ndarray, workspace: _core.WorkspaceBox) -> str:
+    """'at (x, y, z) m is outside the workspace box [..] × [..] × [..] m'."""
+    box = " × ".join(f"[{lo:g}, {hi:g}]" for lo, hi in zip(workspace.min, workspace.max))
+    return (
+        f"at ({point[0]:.4g}, {point[1]:.4g}, {point[2]:.4g}) m is outside the workspace box "
+        f"{box} m"
+    )
 
 
 def _resampling(pieces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -7,13 +7,18 @@ Every reader validates what it reads and raises ValueError naming the file and t
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
 
 import numpy as np
 
 from robdvt import _core
+from robdvt.path.fit import MAX_WAYPOINTS, outside_workspace, workspace_problem
 
 WAYPOINT_COLUMNS = ("x", "y", "z", "ax", "ay", "az")
+# A decimal number as written by numpy/CSV tools: no "nan", "inf", hex or "1_000" (which float()
+# would take).
+NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 EVALUATION_COLUMNS = ("s", "x", "y", "z", "qw", "qx", "qy", "qz")
 
 ModelLike = _core.PathModel | _core.PathModelData
@@ -94,38 +99,49 @@ def receive_model(buffer: bytes, workspace: _core.WorkspaceBox | None = None) ->
 
 
 # ------------------------------------------------------------------------------------------- CSV
-def read_waypoints_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Points (N, 3) and probe-axis vectors (N, 3), B, from a CSV with columns x,y,z,ax,ay,az."""
+def read_waypoints_csv(
+    path: str | Path, workspace: _core.WorkspaceBox | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points (N, 3) and probe-axis vectors (N, 3), B, from a CSV with columns x,y,z,ax,ay,az;
+    with a `workspace`, every point must lie inside it. ValueError names the line and column."""
     try:
         with open(path, newline="") as file:
             rows = list(csv.reader(file))
-    except OSError as error:
-        raise FileNotFoundError(f"{path}: cannot read ({error.strerror})") from error
+    except (OSError, UnicodeDecodeError) as error:
+        reason = error.strerror if isinstance(error, OSError) else "not UTF-8 text"
+        raise FileNotFoundError(f"{path}: cannot read ({reason})") from error
+    except csv.Error as error:
+        raise ValueError(f"{path}: not a CSV file ({error})") from error
     if not rows:
         raise ValueError(f"{path}: empty file, expected a header {','.join(WAYPOINT_COLUMNS)}")
     header = [name.strip() for name in rows[0]]
     for name in WAYPOINT_COLUMNS:
-        if name not in header:
-            raise ValueError(f"{path}: missing column '{name}'")
-    body = [row for row in rows[1:] if any(cell.strip() for cell in row)]
+        if header.count(name) != 1:
+            raise ValueError(f"{path}: {'missing' if name not in header else 'repeated'} column '{name}'")
+    body = [(line, row) for line, row in enumerate(rows[1:], start=2) if any(c.strip() for c in row)]
     if len(body) < 2:
         raise ValueError(f"{path}: expected at least 2 waypoints, got {len(body)}")
+    if len(body) > MAX_WAYPOINTS:
+        raise ValueError(f"{path}: {len(body)} waypoints, more than {MAX_WAYPOINTS}")
     columns = [header.index(name) for name in WAYPOINT_COLUMNS]
     values = np.empty((len(body), len(columns)))
-    for line, row in enumerate(body, start=2):
+    for k, (line, row) in enumerate(body):
         if len(row) != len(header):
             raise ValueError(f"{path}: line {line}: expected {len(header)} fields, got {len(row)}")
         for j, (name, column) in enumerate(zip(WAYPOINT_COLUMNS, columns)):
-            try:
-                values[line - 2, j] = float(row[column])
-            except ValueError:
-                raise ValueError(
-                    f"{path}: line {line}, column '{name}': '{row[column]}' is not a number"
-                ) from None
+            text = row[column].strip()
+            if not NUMBER.fullmatch(text):
+                raise ValueError(f"{path}: line {line}, column '{name}': '{row[column]}' is not a number")
+            values[k, j] = float(text)
     if (bad := np.argwhere(~np.isfinite(values))).size:
-        line, j = bad[0]
+        k, j = bad[0]
         raise ValueError(
-            f"{path}: line {line + 2}, column '{WAYPOINT_COLUMNS[j]}': not a finite number"
+            f"{path}: line {body[k][0]}, column '{WAYPOINT_COLUMNS[j]}': not a finite number"
+        )
+    if workspace is not None and (outside := outside_workspace(values[:, :3], workspace)).size:
+        k = outside[0]
+        raise ValueError(
+            f"{path}: line {body[k][0]}: waypoint {workspace_problem(values[k, :3], workspace)}"
         )
     return values[:, :3], values[:, 3:]
 

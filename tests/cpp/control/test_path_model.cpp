@@ -206,6 +206,23 @@ TEST(PathModel, ClosestPointMatchesBruteForce) {
   expectClosestMatchesBruteForce(smooth, 1e-9, 1e-6);
 }
 
+// A converged Newton step that lands on the bracket's end was replaced by a bisection, so queries
+// on a straight path stopped up to 1 µm along it from the foot point after all 16 iterations.
+TEST(PathModel, ClosestPointOnAStraightPathIsExact) {
+  PathModelData data = golden();
+  std::fill(data.weights_position.begin(), data.weights_position.end(), 0.0);
+  data.xg = data.x0 + Eigen::Vector3d(0.08, 0.30, 0.03);
+  data.path_length = (data.xg - data.x0).norm();
+  const PathModel model(data);
+  const Eigen::Vector3d across = (data.xg - data.x0).cross(Eigen::Vector3d::UnitZ()).normalized();
+  for (int k = 1; k < 200; ++k) {
+    const double s = k / 200.0 + 1e-4 * std::sin(k);
+    const PathClosestPoint found = model.closestPoint(model.position(s) + 0.002 * across);
+    EXPECT_NEAR(found.s, s, 1e-12) << k;
+    EXPECT_LT(found.evaluations, PathModel::kGlobalSamples + 5) << k;
+  }
+}
+
 TEST(PathModel, ClosestPointWithTruncatedKernelsIsWithinTheSteps) {
   // With the paper's θ = 3.5, F_p steps by micrometres at the truncation edges, which can move the
   // minimiser along a flat distance valley by ~0.1 mm; the distance is still right to the step.
@@ -294,6 +311,31 @@ TEST(PathModelValidation, RejectsCountsThatDisagreeWithTheArrays) {
   EXPECT_EQ(rejection(data), "field 'position_kernels.count': 300 is outside [2, 256]");
 }
 
+// Issue 20.15: a model with one orientation weight 1e308 passed and evaluated to NaN quaternions.
+TEST(PathModelValidation, RejectsAbsurdMagnitudesNamingTheField) {
+  PathModelData data = golden();
+  data.weights_orientation[5] = 1e308;
+  EXPECT_EQ(rejection(data), "field 'weights_orientation': element [0][5] is 1e+308, beyond ±100");
+  data = golden();
+  data.weights_position[3 * 41 - 1] = -11.0;
+  EXPECT_EQ(rejection(data), "field 'weights_position': element [2][40] is -11, beyond ±10");
+  data = golden();
+  data.xg.y() = 1e9;
+  EXPECT_EQ(rejection(data), "field 'xg': element 1 is 1e+09, beyond ±10");
+  data = golden();
+  data.eq0.z() = 200.0;
+  EXPECT_EQ(rejection(data), "field 'eq0': element 2 is 200, beyond ±100");
+  // Within the bounds the model evaluates to unit quaternions everywhere.
+  data = golden();
+  for (double& w : data.weights_orientation) w = 100.0;
+  const PathModel model(data);
+  for (int k = 0; k <= 100; ++k) {
+    const Eigen::Quaterniond q = model.orientation(k / 100.0);
+    ASSERT_TRUE(q.coeffs().allFinite());
+    EXPECT_NEAR(q.norm(), 1.0, 1e-12);
+  }
+}
+
 TEST(PathModelValidation, RejectsBadKernelAndModulationParameters) {
   PathModelData data = golden();
   data.position_kernels.theta = 0.5;  // θ/√h = 0.29: gaps between the kernels
@@ -364,16 +406,16 @@ std::string replaced(std::string text, const std::string& from, const std::strin
 
 TEST(PathModelJson, NamesTheBadField) {
   const std::string text = pathModelDataToJson(golden());
-  EXPECT_EQ(jsonError(replaced(text, "\"x0\"", "\"x_0\"")), "field 'x0': missing");
+  EXPECT_EQ(jsonError(replaced(text, "\"x0\"", "\"x_0\"")),
+            "field 'x_0': unknown field (known: format, version, id, source, path_length, modulation_a, "
+            "position_kernels, orientation_kernels, weights_position, weights_orientation, x0, xg, eq0, eqg, qg)");
+  EXPECT_EQ(jsonError(replaced(text, "  \"x0\": [", "  \"x0\": 0, \"unused\": [")).rfind("field 'unused'", 0), 0u);
   EXPECT_EQ(jsonError(replaced(text, "\"format\": \"robdvt.path_model\"", "\"format\": \"other\"")),
             "field 'format': expected \"robdvt.path_model\"");
   EXPECT_EQ(jsonError(replaced(text, "\"count\": 41", "\"count\": 40")),
             "field 'weights_position': expected 3×40 numbers, got 41 in row 0");
-  // A JSON NaN token (what Python's json writes for nan) is not a number.
-  const std::string nan_text = replaced(text, "\"path_length\": ", "\"path_length\": NaN, \"unused\": ");
-  EXPECT_EQ(jsonError(nan_text), "field 'path_length': expected a number, got 'NaN'");
   EXPECT_EQ(jsonError("[1, 2]"), "not a JSON object");
-  EXPECT_NE(jsonError("{\"format\": ").find("not valid JSON"), std::string::npos);
+  EXPECT_EQ(jsonError("{\"format\": "), "not valid JSON: line 1, column 12: unexpected end of text, expected a value");
   EXPECT_THROW(loadPathModelJson("tests/data/no_such_model.json"), std::runtime_error);
 }
 
@@ -384,8 +426,93 @@ TEST(PathModelJson, RejectsRepeatedKeysAndQuotedNumbers) {
             "field 'path_length': given twice (a JSON object takes each key once)");
   EXPECT_EQ(jsonError(replaced(text, "\"count\": 41", "\"count\": 41, \"count\": 41")),
             "field 'position_kernels.count': given twice (a JSON object takes each key once)");
-  EXPECT_EQ(jsonError(replaced(text, "\"id\": ", "\"id\": \"7\", \"unused\": ")),
-            "field 'id': expected an integer");
+  EXPECT_EQ(jsonError(replaced(text, "\"id\": 7", "\"id\": \"7\"")),
+            "field 'id': expected an integer, got the string \"7\"");
+}
+
+// Issue 20.15: the reader was yaml-cpp, so YAML forms, trailing text and unknown keys passed.
+TEST(PathModelJson, IsStrictJson) {
+  const std::string text = pathModelDataToJson(golden());
+  const auto error_with = [&](const std::string& from, const std::string& to) { return jsonError(replaced(text, from, to)); };
+  const std::string path_length = "\"path_length\": 0.30748625147625813";
+  const auto value_error = [&](const std::string& value) { return error_with(path_length, "\"path_length\": " + value); };
+  for (const char* token : {".inf", "~", "'3.0'", "0x10", "NaN", "Infinity", "+1", ".5", "01", "1.", "1e"}) {
+    EXPECT_NE(value_error(token).find("not valid JSON: line 6"), std::string::npos) << token << ": " << value_error(token);
+  }
+  EXPECT_EQ(value_error("null"), "field 'path_length': expected a number, got null");
+  EXPECT_EQ(value_error("\"0.3\""), "field 'path_length': expected a number, got the string \"0.3\"");
+  EXPECT_EQ(value_error("1e400"), "field 'path_length': expected a finite number, got 1e400");
+  EXPECT_EQ(value_error("[0.3]"), "field 'path_length': expected a number, got a list");
+  EXPECT_EQ(error_with("\"count\": 41", "\"count\": 41.0"), "field 'position_kernels.count': expected an integer, got 41.0");
+  EXPECT_EQ(error_with("\"version\": 1", "\"version\": true"), "field 'version': expected an integer, got a boolean");
+  EXPECT_EQ(error_with("\"id\": 7", "\"id\": 7, \"colour\": \"red\""),
+            "field 'colour': unknown field (known: format, version, id, source, path_length, modulation_a, "
+            "position_kernels, orientation_kernels, weights_position, weights_orientation, x0, xg, eq0, eqg, qg)");
+  EXPECT_EQ(error_with("\"count\": 41", "\"count\": 41, \"spacing\": 2"),
+            "field 'position_kernels.spacing': unknown field (known: count, h, theta)");
+  EXPECT_NE(jsonError(text + "garbage").find("unexpected text after the JSON object"), std::string::npos);
+  EXPECT_NE(jsonError(text + "{}").find("unexpected text after the JSON object"), std::string::npos);
+  EXPECT_EQ(jsonError(text + " \n\t"), "");  // trailing white space is JSON
+  EXPECT_NE(jsonError("// comment\n" + text).find("not valid JSON: line 1, column 1"), std::string::npos);
+  EXPECT_NE(jsonError(std::string(100, '[')).find("nested deeper than"), std::string::npos);
+  EXPECT_NE(jsonError("{\"format\": \"robdvt.path_model").find("unterminated string"), std::string::npos);
+  // Escapes are decoded (the source tag is free text).
+  const PathModelData escaped = pathModelDataFromJson(replaced(text, "\"source\": \"golden\"", "\"source\": \"g\\u00e9\\n\""));
+  EXPECT_EQ(escaped.source, "g\xc3\xa9\n");
+}
+
+// Random and mutated model files through the C++ loader: each one is refused with a
+// std::runtime_error or read; a read one that passes the structure check evaluates to finite unit
+// poses everywhere. Counts are printed for the closing note.
+TEST(PathModelJson, FuzzedFilesAreRefusedOrEvaluateFinite) {
+  const std::string base = pathModelDataToJson(golden());
+  const std::vector<std::string> tokens = {".inf", "~", "null", "'3.0'", "0x10", "NaN", "1e308", "-1e308",
+                                           "1e400", "[]", "{}", "[[", "\"", ",", ":", "true", "-0",
+                                           "\\u0000", "\\ud800", "\"x\": 1", "01", "3.", "+1", "\n"};
+  std::mt19937 rng(2015);
+  const auto pick = [&](std::size_t n) { return std::uniform_int_distribution<std::size_t>(0, n - 1)(rng); };
+  int refused = 0, read = 0, structured = 0;
+  constexpr int kFiles = 20000;
+  for (int k = 0; k < kFiles; ++k) {
+    std::string text = base;
+    const int edits = 1 + static_cast<int>(pick(3));
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t at = pick(text.size() + 1);
+      const std::size_t span = 1 + pick(12);
+      switch (pick(6)) {
+        case 0: if (at < text.size()) text[at] = static_cast<char>(pick(256)); break;
+        case 1: text.erase(at, span); break;
+        case 2: text.insert(at, text.substr(at, span)); break;
+        case 3: text.insert(at, tokens[pick(tokens.size())]); break;
+        case 4: text.resize(at); break;
+        default: {
+          std::string noise(pick(64), '\0');
+          for (char& c : noise) c = static_cast<char>(pick(256));
+          text.insert(at, noise);
+        }
+      }
+    }
+    PathModelData data;
+    try {
+      data = pathModelDataFromJson(text);
+    } catch (const std::runtime_error&) {
+      ++refused;
+      continue;
+    }
+    ++read;
+    if (checkPathModelStructure(data)) continue;
+    ++structured;
+    const PathModel model(data);
+    for (int i = 0; i <= 20; ++i) {
+      const PathSample sample = model.sample(i / 20.0);
+      ASSERT_TRUE(sample.position.allFinite() && sample.orientation.coeffs().allFinite()) << text;
+      ASSERT_NEAR(sample.orientation.norm(), 1.0, 1e-9) << text;
+    }
+  }
+  std::printf("path JSON fuzz: %d files, %d refused by the reader, %d read (%d pass the structure check)\n",
+              kFiles, refused, read, structured);
+  EXPECT_GT(refused, kFiles / 2);
+  EXPECT_GT(structured, 100);
 }
 
 }  // namespace

@@ -32,6 +32,13 @@ inline constexpr double kPathMaxKernelH = 100.0;
 inline constexpr double kPathMinTruncationRatio = 0.6;
 inline constexpr double kPathMaxTruncationRatio = 16.0;
 inline constexpr double kPathUnitQuaternionTolerance = 1e-6;
+// Magnitude bounds of every stored number: far beyond any path in reach of the robot (a position
+// weight is a deviation from the chord divided by M(s) ≤ 0.32, an orientation weight an angle),
+// so that the evaluation stays finite and an absurd file is refused by name.
+inline constexpr double kPathMaxPositionWeight = 10.0;      // m
+inline constexpr double kPathMaxOrientationWeight = 100.0;  // rad
+inline constexpr double kPathMaxEndPosition = 10.0;         // |x0|, |xg| per axis, m
+inline constexpr double kPathMaxEndRotation = 100.0;        // |e_Q0|, |e_Qg| per axis, rad
 // |dF_p/ds| / s_N is the probe speed per unit of commanded speed v (ds/dt = v/s_N): above this the
 // parameterisation is not arc length and a commanded scan speed would be exceeded.
 inline constexpr double kPathMaxSpeedRatio = 1.5;
@@ -39,12 +46,13 @@ inline constexpr double kPathMaxSpeedRatio = 1.5;
 inline constexpr double kPathLengthTolerance = 0.2;
 inline constexpr int kPathValidationSamples = 1001;
 
-// Counts, array sizes, finite numbers, kernel parameters, unit Q_g, s_N and a within bounds.
+// Counts, array sizes, finite numbers within the magnitude bounds, kernel parameters, unit Q_g, s_N
+// and a within bounds.
 // Returns the reason for rejection, or nothing when the model is well-formed.
 std::optional<std::string> checkPathModelStructure(const PathModelData& data);
 
 // checkPathModelStructure, then the evaluated path: inside `workspace`, parameterised by arc length
-// (speed ratio), and as long as s_N says.
+// (speed ratio), and as long as s_N says. (The magnitude bounds keep F_Q a finite unit quaternion.)
 std::optional<std::string> validatePathModel(const PathModelData& data, const WorkspaceBox& workspace);
 
 }  // namespace robdvt
