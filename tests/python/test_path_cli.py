@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from robdvt import cli
+from robdvt.bench import path as bench_path
 from robdvt.path import load_model
 from robdvt.path.reference import REFERENCE_PATHS
 
@@ -94,9 +95,13 @@ def test_bad_workspace_argument_is_a_usage_error(tmp_path):
         cli.main(["path", "eval", "--model", "m.json", "--csv", "o.csv", "--workspace", "1,2,3"])
 
 
-def test_bench_writes_json_and_a_table_line(tmp_path, capsys):
+def test_bench_writes_json_and_a_table_line(tmp_path, capsys, monkeypatch):
+    # One cell of the spacing × noise table (the whole table is 80 cells).
+    monkeypatch.setattr(bench_path, "TABLE_PATHS", {"arc": REFERENCE_PATHS["arc"]})
+    monkeypatch.setattr(bench_path, "TABLE_SPACINGS_MM", (5.0,))
+    monkeypatch.setattr(bench_path, "TABLE_NOISE_MM", (0.5,))
     out = tmp_path / "bench.json"
-    assert cli.main(["bench", "path", "--json", str(out), "--seeds", "1"]) == 0
+    assert cli.main(["bench", "path", "--json", str(out), "--seeds", "1", "--table-seeds", "2"]) == 0
     result = json.loads(out.read_text())
     for key in (
         "max_pos_err_mm",
@@ -108,5 +113,14 @@ def test_bench_writes_json_and_a_table_line(tmp_path, capsys):
         assert np.isfinite(result[key]), key
     assert set(result["reference_paths"]) == set(REFERENCE_PATHS)
     assert result["reference_paths"]["arc"]["clean"]["endpoint_err_mm"] == 0.0
-    line = capsys.readouterr().out.strip().splitlines()[-1]
-    assert line.startswith("| path model |") and line.endswith("|")
+    (cell,) = result["spacing_noise_table"]
+    assert (cell["path"], cell["spacing_mm"], cell["noise_mm"]) == ("arc", 5.0, 0.5)
+    assert cell["waypoints"] == 64 and cell["realisations"] == 2  # 0.314 m every 5 mm
+    assert cell["max_pos_err_mm_ratio"] == cell["fit_max_pos_err_mm"] / cell["spline_max_pos_err_mm"]
+    assert result["table_cells_fit_worse"] == int(
+        cell["max_pos_err_mm_ratio"] > 1.0 or cell["max_ori_err_deg_ratio"] > 1.0
+    )
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-4].startswith("| path model |") and lines[-4].endswith("|")
+    assert lines[-3] == "| path | spacing | σ 0.5 mm |"
+    assert lines[-1].startswith("| arc | 5 mm | ") and lines[-1].endswith("° |")

@@ -277,3 +277,24 @@ def test_closest_s_is_vectorised_and_finds_the_foot_point():
 def test_bad_waypoints_are_rejected_with_a_reason(points, axes, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         fit_path(np.asarray(points, dtype=float), np.asarray(axes, dtype=float))
+
+
+def test_noisy_waypoints_tilt_the_probe_axis_by_the_given_angle():
+    """The bench's probe-axis noise: unit axes tilted by σ per perpendicular direction (the tilt
+    angle's mean square is 2σ² for small σ), the ends exact only with exact_ends."""
+    reference = REFERENCE_PATHS["s_curve"]
+    clean_points, clean_axes = reference.waypoints(4000)
+    sigma, axis_sigma = 0.5e-3, 5e-3
+    for exact_ends in (True, False):
+        points, axes = reference.noisy_waypoints(
+            4000, sigma, np.random.default_rng(7), axis_sigma=axis_sigma, exact_ends=exact_ends
+        )
+        np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, atol=1e-12)
+        tilt = np.arccos(np.clip(np.sum(axes * clean_axes, axis=1), -1.0, 1.0))
+        offset = np.linalg.norm(points - clean_points, axis=1)
+        interior = slice(1, -1)
+        # 4000 samples: the mean squares are within ±10 % of 2σ² (tilt) and 3σ² (position).
+        assert np.mean(tilt[interior] ** 2) == pytest.approx(2 * axis_sigma**2, rel=0.1)
+        assert np.mean(offset[interior] ** 2) == pytest.approx(3 * sigma**2, rel=0.1)
+        ends_exact = tilt[[0, -1]].max() == 0.0 and offset[[0, -1]].max() == 0.0
+        assert ends_exact == exact_ends

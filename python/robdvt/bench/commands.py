@@ -73,7 +73,7 @@ def _plan(args: argparse.Namespace) -> int:
 def _path(args: argparse.Namespace) -> int:
     from robdvt.bench.path import run_benchmark
 
-    run_benchmark(args.json, seeds=args.seeds)
+    run_benchmark(args.json, seeds=args.seeds, table_seeds=args.table_seeds)
     return 0
 
 
@@ -164,6 +164,8 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser = bench.add_parser("path", help="path model accuracy on reference paths and timing")
     parser.add_argument("--json", required=True, type=Path, help="JSON to write")
     parser.add_argument("--seeds", type=int, default=10, help="noise realisations per path")
+    parser.add_argument("--table-seeds", type=int, default=5,
+                        help="noise realisations per cell of the spacing × noise table")
     parser.set_defaults(run=_path)
 
     parser = bench.add_parser(

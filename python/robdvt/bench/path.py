@@ -6,6 +6,14 @@ start and end marks exact); the noisy figures are the worst over the seeds, with
 Beside each noisy fit, on the same waypoints: the baseline of a generalised-cross-validation
 smoothing spline (SmoothingSplinePath), scored the same way; "fit_no_worse" says whether the fit's
 worst position and orientation errors are at most the spline's on every path.
+Spacing × noise table (the issue's judgement of a fit that adapts to its data): on each reference
+path and the tapered arm, waypoints every 1–5 mm (evenly spaced t; the spacing quoted is the mean),
+with σ = 0–1 mm Gaussian noise per axis on every waypoint, ends included, and the matching probe-axis
+noise (AXIS_NOISE_PER_POSITION: σ = 0.3 mm goes with 3 mrad per perpendicular direction); per cell
+the mean over `table_seeds` realisations (seeds from TABLE_SEED_BASE, disjoint from every seed
+the fit's tests and settings were made on; one realisation when σ = 0) of the max position and
+orientation errors of the fit and of the spline, and their ratios (fit / spline, > 1: the fit is
+worse).
 Timing: fit_ms is the median wall time of fit_path on the 300-waypoint S-curve; eval_us_per_pose is
 the C++ mean time of one full evaluation (position, orientation and both s-derivatives), timed in a
 C++ loop (PathModel.benchmark), i.e. what the 1 kHz controller pays.
@@ -24,7 +32,7 @@ from scipy.spatial import cKDTree
 
 from robdvt.geometry import matrix_to_quaternion, probe_frames
 from robdvt.path.fit import fit_path
-from robdvt.path.reference import REFERENCE_PATHS, PathErrors, path_errors
+from robdvt.path.reference import REFERENCE_PATHS, TAPERED_ARM, PathErrors, path_errors
 
 WAYPOINTS = 300
 NOISE_SIGMA = 0.5e-3  # m, per axis
@@ -34,6 +42,11 @@ EVAL_CALLS = 200_000
 AUTHORS_POSITION_US = 190.0
 AUTHORS_FIT_MS = 200.0
 
+TABLE_PATHS = {**REFERENCE_PATHS, TAPERED_ARM.name: TAPERED_ARM}
+TABLE_SPACINGS_MM = (1.0, 2.0, 3.0, 4.0, 5.0)
+TABLE_NOISE_MM = (0.0, 0.25, 0.5, 1.0)
+AXIS_NOISE_PER_POSITION = 10.0  # rad of probe-axis noise per m of position noise
+TABLE_SEED_BASE = 10_000
 
 SPLINE_SAMPLES = 4001  # samples of the spline for its closest points (75 µm apart on 0.3 m)
 
@@ -98,6 +111,52 @@ def accuracy(seeds: int) -> dict:
     return results
 
 
+def spacing_noise_table(seeds: int) -> list[dict]:
+    """One cell per path, spacing and noise (module docstring)."""
+    cells = []
+    for name, reference in TABLE_PATHS.items():
+        length = reference.length()
+        for spacing_mm in TABLE_SPACINGS_MM:
+            count = int(round(length / (spacing_mm * 1e-3))) + 1
+            for noise_mm in TABLE_NOISE_MM:
+                fit, spline = [], []
+                for seed in range(TABLE_SEED_BASE, TABLE_SEED_BASE + (seeds if noise_mm else 1)):
+                    points, axes = reference.noisy_waypoints(
+                        count,
+                        noise_mm * 1e-3,
+                        np.random.default_rng(seed),
+                        axis_sigma=AXIS_NOISE_PER_POSITION * noise_mm * 1e-3,
+                        exact_ends=False,
+                    )
+                    ends = (points[0], points[-1])
+                    fit.append(path_errors(fit_path(points, axes), reference, *ends))
+                    spline.append(path_errors(SmoothingSplinePath(points, axes), reference, *ends))
+                cell = {"path": name, "spacing_mm": spacing_mm, "noise_mm": noise_mm,
+                        "waypoints": count, "realisations": len(fit)}
+                for key in ("max_pos_err_mm", "max_ori_err_deg"):
+                    cell[f"fit_{key}"] = float(np.mean([getattr(e, key) for e in fit]))
+                    cell[f"spline_{key}"] = float(np.mean([getattr(e, key) for e in spline]))
+                    cell[f"{key}_ratio"] = cell[f"fit_{key}"] / cell[f"spline_{key}"]
+                cells.append(cell)
+    return cells
+
+
+def table_markdown(cells: list[dict]) -> str:
+    """The table as docs/results.md quotes it: one row per path and spacing, one column per noise
+    level with "fit / spline" position (mm) and orientation (°) errors."""
+    header = "| path | spacing | " + " | ".join(f"σ {noise:g} mm" for noise in TABLE_NOISE_MM) + " |"
+    lines = [header, "| --- | --- |" + " --- |" * len(TABLE_NOISE_MM)]
+    rows: dict[tuple[str, float], list[str]] = {}
+    for cell in cells:
+        rows.setdefault((cell["path"], cell["spacing_mm"]), []).append(
+            f"{cell['fit_max_pos_err_mm']:.3f} / {cell['spline_max_pos_err_mm']:.3f} mm, "
+            f"{cell['fit_max_ori_err_deg']:.2f}° / {cell['spline_max_ori_err_deg']:.2f}°"
+        )
+    for (path, spacing), entries in rows.items():
+        lines.append(f"| {path} | {spacing:g} mm | " + " | ".join(entries) + " |")
+    return "\n".join(lines)
+
+
 def _summary(errors: list[PathErrors]) -> dict:
     table = {key: np.array([asdict(e)[key] for e in errors]) for key in asdict(errors[0])}
     summary = {
@@ -138,10 +197,13 @@ def timing() -> dict:
     }
 
 
-def run_benchmark(json_path: str | Path, seeds: int = 10) -> dict:
+def run_benchmark(json_path: str | Path, seeds: int = 10, table_seeds: int = 5) -> dict:
     if seeds < 1:
         raise ValueError(f"--seeds: must be ≥ 1, got {seeds}")
+    if table_seeds < 1:
+        raise ValueError(f"--table-seeds: must be ≥ 1, got {table_seeds}")
     paths = accuracy(seeds)
+    table = spacing_noise_table(table_seeds)
     result = {
         "benchmark": "path",
         "waypoints": WAYPOINTS,
@@ -163,8 +225,16 @@ def run_benchmark(json_path: str | Path, seeds: int = 10) -> dict:
         for p in paths.values()
         for key in ("max_pos_err_mm", "max_ori_err_deg")
     )
+    result["table_seeds"] = table_seeds
+    result["spacing_noise_table"] = table
+    for key in ("max_pos_err_mm", "max_ori_err_deg"):
+        result[f"table_worst_{key}_ratio"] = max(cell[f"{key}_ratio"] for cell in table)
+    result["table_cells_fit_worse"] = sum(
+        cell["max_pos_err_mm_ratio"] > 1.0 or cell["max_ori_err_deg_ratio"] > 1.0 for cell in table
+    )
     Path(json_path).write_text(json.dumps(result, indent=2) + "\n")
     print(readme_line(result))
+    print(table_markdown(table))
     return result
 
 

@@ -7,7 +7,9 @@ surface), inside the default workspace box:
 - arc: 90° circular arc of radius 0.2 m in a horizontal plane, probe vertical (the frame turns
   90° about z; the direction to the end point is 45° off the tangent at the ends),
 - s_curve: one full period of ±15 mm lateral sine across the top of a 45 mm-radius cylinder (an
-  arm), 0.3 m along it, probe along the inward surface normal (tilting ±19°).
+  arm), 0.3 m along it, probe along the inward surface normal (tilting ±19°),
+- tapered_arm (TAPERED_ARM, kept apart): a vein winding ±0.35 rad over a cone along y (radius 40 →
+  28 mm over 0.3 m), probe along the inward surface normal.
 
 Errors are measured against the noise-free curve, sampled every ≈15 µm: the position error is the
 larger of the two directed distances (model → curve, curve → model) and the orientation error is
@@ -43,14 +45,33 @@ class ReferencePath:
         return self.position(t), self.axis(t)
 
     def noisy_waypoints(
-        self, count: int, sigma: float, rng: np.random.Generator
+        self,
+        count: int,
+        sigma: float,
+        rng: np.random.Generator,
+        axis_sigma: float = 0.0,
+        exact_ends: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Waypoints with isotropic Gaussian noise (σ per axis, m) on every point but the first
-        and the last, which are the operator's start and end marks and are taken as exact."""
+        """Waypoints with isotropic Gaussian noise (σ per axis, m), and probe axes tilted by
+        Gaussian angles (axis_sigma per perpendicular direction, rad). With exact_ends the first
+        and last waypoints are the operator's start and end marks and are noise-free."""
         points, axes = self.waypoints(count)
         noise = rng.normal(0.0, sigma, points.shape)
-        noise[[0, -1]] = 0.0
-        return points + noise, axes
+        helper = np.where(np.abs(axes[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        first = np.cross(axes, helper)
+        first /= np.linalg.norm(first, axis=1)[:, None]
+        second = np.cross(axes, first)
+        tilt = rng.normal(0.0, axis_sigma, (count, 2))
+        tilted = axes + tilt[:, :1] * first + tilt[:, 1:] * second
+        tilted /= np.linalg.norm(tilted, axis=1)[:, None]
+        if exact_ends:
+            noise[[0, -1]] = 0.0
+            tilted[[0, -1]] = axes[[0, -1]]
+        return points + noise, tilted
+
+    def length(self) -> float:
+        """Length of the curve, m."""
+        return float(np.linalg.norm(np.diff(self.position(np.linspace(0, 1, TRUTH_SAMPLES)), axis=0), axis=1).sum())
 
     def frames(self, t: np.ndarray) -> np.ndarray:
         """True probe orientations (N, 4), w x y z."""
@@ -115,7 +136,44 @@ def _s_curve() -> ReferencePath:
     return ReferencePath("s_curve", position, tangent, axis)
 
 
+def _tapered_arm() -> ReferencePath:
+    """A vein winding over a forearm: a cone along y (radius 40 → 28 mm over 0.3 m), the path
+    swinging ±0.35 rad around it and the probe along the inward surface normal."""
+    axis_x, axis_z, y0, length = 0.50, 0.06, -0.15, 0.30
+    r0, r1, swing = 0.040, 0.028, 0.35
+
+    def angle(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return swing * np.sin(1.5 * np.pi * t), swing * 1.5 * np.pi * np.cos(1.5 * np.pi * t)
+
+    def position(t: np.ndarray) -> np.ndarray:
+        phi, _ = angle(t)
+        r = r0 + (r1 - r0) * t
+        return np.column_stack([axis_x + r * np.sin(phi), y0 + length * t, axis_z + r * np.cos(phi)])
+
+    def tangent(t: np.ndarray) -> np.ndarray:
+        phi, dphi = angle(t)
+        r, dr = r0 + (r1 - r0) * t, r1 - r0
+        return np.column_stack(
+            [
+                dr * np.sin(phi) + r * np.cos(phi) * dphi,
+                np.full_like(t, length),
+                dr * np.cos(phi) - r * np.sin(phi) * dphi,
+            ]
+        )
+
+    def axis(t: np.ndarray) -> np.ndarray:
+        phi, _ = angle(t)
+        slope = (r1 - r0) / length  # dr/dy: the outward normal leans back against the taper
+        outward = np.column_stack([np.sin(phi), np.full_like(t, -slope), np.cos(phi)])
+        return -outward / np.linalg.norm(outward, axis=1)[:, None]
+
+    return ReferencePath("tapered_arm", position, tangent, axis)
+
+
 REFERENCE_PATHS = {path.name: path for path in (_straight(), _arc(), _s_curve())}
+# The issue's unseen case (`robdvt bench path`'s spacing × noise table): not among the paths the
+# fit's tests and settings were made on.
+TAPERED_ARM = _tapered_arm()
 
 
 @dataclass(frozen=True)
