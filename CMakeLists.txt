@@ -162,6 +162,12 @@ if(BUILD_TESTING)
   set(ROBDVT_TEST_LIBRARIES_sim robdvt_sim)
   set(ROBDVT_TEST_LIBRARIES_lcm robdvt_lcm_nodes)
   set(ROBDVT_TEST_LIBRARIES_integration robdvt_sim_lcm)
+  # ctest -L unit (make test-fast): the pure laws, the state machine and the LCM decoding; the
+  # simulated robot's closed loops and the fuzzers are labelled sim and integration.
+  set(ROBDVT_TEST_LABEL_control unit)
+  set(ROBDVT_TEST_LABEL_lcm unit)
+  set(ROBDVT_TEST_LABEL_sim sim)
+  set(ROBDVT_TEST_LABEL_integration integration)
   foreach(layer control sim lcm integration)
     file(GLOB layer_tests CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cpp/${layer}/test_*.cpp)
     foreach(test_source ${layer_tests})
@@ -171,7 +177,8 @@ if(BUILD_TESTING)
       target_compile_definitions(${test_name} PRIVATE ROBDVT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
       target_link_libraries(${test_name} PRIVATE ${ROBDVT_TEST_LIBRARIES_${layer}} GTest::gtest
                             GTest::gtest_main)
-      gtest_discover_tests(${test_name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
+      gtest_discover_tests(${test_name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
+                           PROPERTIES LABELS ${ROBDVT_TEST_LABEL_${layer}})
     endforeach()
   endforeach()
   # The layering, as the linker sees it: no undefined MuJoCo, OSMesa or LCM symbol in robdvt_control.

@@ -13,7 +13,7 @@ BUILD := build
 JOBS ?= 2
 OUT ?= out
 
-.PHONY: setup apt venv build demo test test-cpp test-python lint bench spy clean
+.PHONY: setup apt venv build demo test test-fast test-cpp test-python lint bench spy clean
 
 setup: apt venv build
 
@@ -49,12 +49,20 @@ demo: setup
 
 test: setup test-cpp test-python lint
 
+# The inner loop: the unit tests of both languages (ctest label `unit`: tests/cpp/control and
+# tests/cpp/lcm; pytest without the real-process tests).
+test-fast: setup
+	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS) -L unit
+	$(VENV)/bin/pytest -q -n $(JOBS) -m "not process"
+
 test-cpp:
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
-# pytest exits 5 when it collected no test: that fails here like any other failure.
+# pytest exits 5 when it collected no test: that fails here like any other failure. The workers
+# (pytest-xdist) outnumber the cores: the real-process tests wait on robot time in real time.
+PYTEST_WORKERS ?= 3
 test-python:
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS)
 
 # Benchmarks (not tests): each writes out/bench/NAME.json and prints its docs/results.md table line.
 bench: setup

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from robdvt._core import channels
-from robdvt_lcm import camera_request_t
+from robdvt_lcm import camera_request_t, us_frame_t
 
 from robdvt import _core
 from robdvt.runtime import phases
@@ -83,6 +83,9 @@ def realtime_run(seconds: float, sensors: bool, rgbd_rate: float | None = None) 
         phases.path(client, oracle_path_model(DEFAULT_PHANTOM))
         phases.press(client, 0.5, PRESS_FORCE)
         client.handle(0.5)
+        frame_times: list[int] = []  # robot time of each US frame in the window, µs
+        client.lcm.subscribe(
+            channels.US_FRAME, lambda channel, data: frame_times.append(us_frame_t.decode(data).utime))
         late0, tick0 = client.status.late_ticks, client.status.tick
         request = camera_request_t()
         for k in range(int(seconds / REQUEST_PERIOD_S)):
@@ -93,6 +96,7 @@ def realtime_run(seconds: float, sensors: bool, rgbd_rate: float | None = None) 
         late1, tick1 = client.status.late_ticks, client.status.tick
         summary = controller.stop()
     window_ticks = tick1 - tick0
+    spacing_ms = np.diff(frame_times) * 1e-3
     return {
         "sensors": sensors,
         "rgbd_rate_hz": rgbd_rate if sensors else None,
@@ -105,6 +109,9 @@ def realtime_run(seconds: float, sensors: bool, rgbd_rate: float | None = None) 
         "run_late_fraction": summary["late_ticks"] / summary["ticks"],
         "tick_compute_us": summary["tick_compute_us"],
         "sensor_thread": summary.get("sensors"),
+        "us_frames": len(frame_times),
+        "us_spacing_ms": {"median": float(np.median(spacing_ms)), "max": float(spacing_ms.max()),
+                          "min": float(spacing_ms.min())} if spacing_ms.size else None,
     }
 
 
@@ -146,6 +153,12 @@ def main() -> None:
     baseline = result.get("realtime_baseline")
     base_text = (f"; without sensors {100 * baseline['window_late_fraction']:.3f} %"
                  if baseline else "")
+    if rt["us_spacing_ms"] is not None:
+        spacing = rt["us_spacing_ms"]
+        print(f"| US frame spacing in robot time, `--realtime`, sensor thread beside the loop "
+              f"(`bench/bench_sensors.py`) | median {spacing['median']:.1f} ms, min "
+              f"{spacing['min']:.1f}, max {spacing['max']:.1f} ({rt['us_frames']} frames) | "
+              f"33.3 ms |")
     print(f"| late ticks, `--realtime` with sensors publishing, {args.realtime_seconds:g} s pressed "
           f"(`bench/bench_sensors.py`) | {100 * rt['window_late_fraction']:.3f} % "
           f"({rt['window_late_ticks']} of {rt['window_ticks']}){base_text} | < 0.1 % |")

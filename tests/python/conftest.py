@@ -1,4 +1,10 @@
-"""Shared pytest helpers: running a scenario script inside a private network namespace."""
+"""Shared pytest helpers: running a scenario script inside a private network namespace, and the
+order of the suite.
+
+A module whose tests start real processes (the controller, seg serve, LCM traffic) says so with
+`pytestmark = pytest.mark.process`; `make test-fast` leaves them out. Every such process runs in
+a network namespace of its own (scenario_result, or the `robdvt` command's own), so pytest-xdist's
+workers run them side by side without hearing each other."""
 
 from __future__ import annotations
 
@@ -32,3 +38,10 @@ def scenario_result(name: str, *args: str, timeout: float = 120.0) -> dict:
 def run_scenario():
     """scenario_result as a fixture."""
     return scenario_result
+
+
+def pytest_collection_modifyitems(config, items):
+    """Real-process tests first: they are the long ones, so pytest-xdist's workers start them at
+    once and spread the short tests around them (a stable sort: the order within each kind is the
+    collection's, the same on every worker)."""
+    items.sort(key=lambda item: item.get_closest_marker("process") is None)

@@ -1,5 +1,9 @@
 """The controller's LCM interface, exercised by a real Python process (private network)."""
 
+import pytest
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 def test_robot_state_arrives_at_1khz_and_bad_commands_are_dropped_and_counted(run_scenario):
     result = run_scenario("controller_lcm")

@@ -14,9 +14,13 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from robdvt import cli
 from robdvt.path.io import save_model
 from robdvt.sim.oracle import oracle_path_model
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
 
 PHANTOM = Path(__file__).resolve().parents[1] / "data" / "phantoms" / "thrombus_near_start.yaml"
 

@@ -1,7 +1,11 @@
 """A workflow starved of CPU keeps the controller through its heartbeat keeper; a hung one and
 one without a keeper lose it to the watchdog (real controller in real time, private network)."""
 
+import pytest
+
 from robdvt.runtime.heartbeat_keeper import LIVENESS_WINDOW
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
 
 WATCHDOG_TIMEOUT = 0.5  # s of robot time, config/controller.yaml safety.commander_timeout
 

@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+import pytest
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 def test_lockstep_waits_for_its_answers_and_drops_the_dead(run_scenario):
     result = run_scenario("lockstep_lcm", timeout=240.0)

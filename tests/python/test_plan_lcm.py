@@ -11,6 +11,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 def plan(*arguments: str, timeout: float = 900) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "robdvt.cli", "plan", *arguments],

@@ -17,6 +17,8 @@ import pytest
 
 from robdvt.runtime.trace import load_trace
 
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 SWEEP_STARTED = "sweep: SWEEP to s = 1"
 
 

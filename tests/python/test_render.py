@@ -178,7 +178,7 @@ def test_clear_errors():
 
 
 def test_image_round_trips_through_a_png(tmp_path, down):
-    plt = pytest.importorskip("matplotlib.pyplot")
+    import matplotlib.pyplot as plt
     rgb, _ = down
     path = tmp_path / "down.png"
     plt.imsave(path, rgb)
@@ -186,8 +186,8 @@ def test_image_round_trips_through_a_png(tmp_path, down):
     np.testing.assert_array_equal(back, rgb)
 
 
-@pytest.mark.skipif(ctypes.util.find_library("GL") is None, reason="no libGL on this system")
 def test_renders_when_libgl_was_loaded_first(tmp_path):
+    assert ctypes.util.find_library("GL") is not None, "libGL missing (Makefile APT_PACKAGES: libgl-dev)"
     # An earlier module that loads libGL (e.g. an OpenCV with highgui) must not make MuJoCo bind
     # GLX entry points; a MuJoCo error here would exit the interpreter, hence the subprocess.
     code = (

@@ -1,5 +1,9 @@
 """The controller process under abusive LCM input and a second commander (private network)."""
 
+import pytest
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 def test_controller_survives_bad_datagrams_and_keeps_one_owner(run_scenario):
     result = run_scenario("safety_lcm", timeout=300.0)

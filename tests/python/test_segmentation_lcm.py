@@ -1,5 +1,9 @@
 """`robdvt seg serve` against the controller's real US_FRAME traffic (private network)."""
 
+import pytest
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 def test_seg_serve_answers_controller_frames_with_centroids_within_1mm(run_scenario):
     result = run_scenario("segmentation_serve_lcm", timeout=300.0)

@@ -7,6 +7,8 @@ import pytest
 from conftest import scenario_result
 from robdvt.sim.operator import HandModel
 
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 HAND = HandModel()
 PATH_TOLERANCE = 2 * HAND.site_tolerance    # m of arc length: what assist_site itself checks
 FORCE_TOLERANCE = 2 * HAND.force_tolerance  # N

@@ -2,6 +2,8 @@
 
 import pytest
 
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 def test_the_operator_process_moves_the_probe_and_runs_its_compression_cycle(run_scenario):
     result = run_scenario("operator_lcm", "complete", timeout=600.0)

@@ -16,6 +16,8 @@ from robdvt.study.benchmarks import spec_from_dict
 from robdvt.study.spec import SpecError
 from robdvt.study.store import RESULTS_FILE, ResultStore
 
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 @pytest.mark.parametrize(("successes", "trials", "low", "high"), [
     # Newcombe, Statistics in Medicine 17:857 (1998), Table I, method 3 (Wilson score).

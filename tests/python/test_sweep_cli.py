@@ -9,7 +9,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from robdvt.runtime.controller_process import REPO_ROOT
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
 
 
 def sweep(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict]:

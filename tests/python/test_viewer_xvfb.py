@@ -12,16 +12,19 @@ import pytest
 from conftest import scenario_result
 from robdvt.runtime.controller_process import controller_binary
 
-pytestmark = pytest.mark.skipif(
-    not (controller_binary().parent / "robdvt_viewer").is_file()
-    or shutil.which("Xvfb") is None or shutil.which("xdotool") is None,
-    reason="robdvt_viewer needs libglfw3-dev at build time and xvfb, xdotool (Makefile APT_PACKAGES)")
+pytestmark = pytest.mark.process  # real processes (controller, viewer, Xvfb): not in `make test-fast`
 
 WIDTH, HEIGHT = 800, 600  # the scenario's window
 
 
 @pytest.fixture(scope="module")
 def result():
+    missing = [name for name, present in (
+        ("build/robdvt_viewer (built when libglfw3-dev is installed)",
+         (controller_binary().parent / "robdvt_viewer").is_file()),
+        ("Xvfb", shutil.which("Xvfb") is not None),
+        ("xdotool", shutil.which("xdotool") is not None)) if not present]
+    assert not missing, f"the viewer test needs {', '.join(missing)} (Makefile APT_PACKAGES)"
     return scenario_result("viewer_xvfb", timeout=600.0)
 
 
