@@ -58,9 +58,9 @@ test-fast: setup
 test-cpp:
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
-# pytest exits 5 when it collected no test: that fails here like any other failure. The workers
-# (pytest-xdist) outnumber the cores: the real-process tests wait on robot time in real time.
-PYTEST_WORKERS ?= 3
+# pytest exits 5 when it collected no test: that fails here like any other failure.
+# PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first).
+PYTEST_WORKERS ?= 1
 test-python:
 	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS)
 
