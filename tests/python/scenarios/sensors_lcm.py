@@ -24,6 +24,7 @@ from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.sim.oracle import oracle_path_model
 
 WINDOW_S = 4.0
+AIR_FRAMES = 20  # US frames recorded in the air before landing
 PRESS_FORCE = 3.0  # N: 2 mm into the default arm's 1500 N/m
 # LCM's default provider with a receive buffer that holds a whole RGBD frame (1.5 MB).
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
@@ -55,7 +56,8 @@ def main() -> None:
         client = ControllerClient(LCM_URL)
         recorder = SensorRecorder(client)
         client.wait_for_controller(timeout=30.0)
-        client.handle(1.0)
+        client.wait_for(lambda c: len(recorder.us) >= AIR_FRAMES, timeout=30.0,
+                        what=f"{AIR_FRAMES} US frames in the air")
         air_frames = [frame for _, frame in recorder.us]
         phases.path(client, oracle_path_model(DEFAULT_PHANTOM))
         phases.press(client, 0.5, PRESS_FORCE)
