@@ -69,9 +69,11 @@ void ExamStateMachine::enterHold(HoldMode& mode, const ModeInputs& in) {
   status_.mode = mode.mode();
 }
 
-void ExamStateMachine::enterRetract(const ModeInputs& in) {
+void ExamStateMachine::enterRetract(const ModeInputs& in, std::int32_t flags) {
   contact_.disengage();
-  retract_.enter(in, status_);
+  retract_.enter(in, status_,
+                 (flags & kFaultForceLimit) ? FreeSpaceMotion::Unloading::kAtOnce
+                                            : FreeSpaceMotion::Unloading::kGradual);
   active_ = &retract_;
   status_.mode = ExamMode::kRetract;
 }
@@ -161,7 +163,7 @@ bool ExamStateMachine::react(std::int32_t flags, const ModeInputs& in) {
   if (mode == ExamMode::kFault) {
     // Holding after a fault: only a force above the ceiling moves the probe (away).
     if (!(flags & kFaultForceLimit)) return false;
-    enterRetract(in);
+    enterRetract(in, flags);
     return true;
   }
   if (mode == ExamMode::kRetract) {
@@ -175,7 +177,7 @@ bool ExamStateMachine::react(std::int32_t flags, const ModeInputs& in) {
       !near_contact) {
     enterHold(fault_, in);
   } else {
-    enterRetract(in);
+    enterRetract(in, flags);
   }
   return true;
 }

@@ -172,6 +172,58 @@ TEST_F(SafetyTest, RetractFromTwelveNewtonsStaysWithinTheMoveSpeedLimit) {
   EXPECT_EQ(loop_.status().fault_flags, 0);
 }
 
+// A point on the table beside the arm (1 cm past where the skin meets it), across path point s.
+Eigen::Vector3d besideTheArm(const ClosedLoop& loop, double s) {
+  const Phantom& phantom = loop.world_->phantom();
+  const Eigen::Vector3d across = phantom.axisDirection().cross(Eigen::Vector3d::UnitZ()).normalized();
+  Eigen::Vector3d point = loop.path_.position(s);
+  while (phantom.surfaceHeight(point.x(), point.y()) > phantom.tableHeight() + 1e-4) point += 1e-3 * across;
+  point += 0.01 * across;
+  point.z() = phantom.tableHeight();
+  return point;
+}
+
+TEST_F(SafetyTest, AfterTheForceCeilingFiresTheForceNeverRisesFurther) {
+  // Issue 20 finding 8: a MOVE into the table fired force_limit at 15.07 N, and the force then
+  // reached 15.24 N during the RETRACT. Into the table beside the arm and into the arm itself.
+  const Eigen::Quaterniond down = loop_.above(0.5, 0.01).orientation;
+  const Eigen::Vector3d n_z = down * Eigen::Vector3d::UnitZ();
+  for (const Eigen::Vector3d& surface :
+       {besideTheArm(loop_, 0.5), Eigen::Vector3d(loop_.path_.position(0.3))}) {
+    loop_.command(ClosedLoop::move({surface - 0.01 * n_z, down}));
+    ASSERT_LT(loop_.runUntilDone(30.0), 30.0);
+    loop_.command(ClosedLoop::move({surface + 0.03 * n_z, down}));
+    double fired_at = -1.0;      // N, the F/T force norm in the tick the ceiling fired
+    double true_at_fire = 0.0;   // N, the tissue's force then (ground truth)
+    double measured_after = 0.0;
+    double true_after = 0.0;
+    for (int k = 0; k < 8000 && !(loop_.status().mode == ExamMode::kRetract && loop_.status().motion_done); ++k) {
+      loop_.tick();
+      const double measured = loop_.status().f;
+      const double truth = loop_.world_->tissueContact().normal_force;
+      if (fired_at < 0.0 && (loop_.status().fault_flags & kFaultForceLimit)) {
+        fired_at = measured;
+        true_at_fire = truth;
+      } else if (fired_at >= 0.0) {
+        measured_after = std::max(measured_after, measured);
+        true_after = std::max(true_after, truth);
+      }
+    }
+    std::printf("force ceiling: fired at %.2f N (tissue %.2f N); after it at most %.2f N (tissue %.2f N)\n",
+                fired_at, true_at_fire, measured_after, true_after);
+    ASSERT_GE(fired_at, 0.0) << "the force ceiling never fired";
+    EXPECT_EQ(loop_.status().mode, ExamMode::kRetract);
+    EXPECT_TRUE(loop_.status().motion_done);
+    EXPECT_LE(measured_after, fired_at);
+    // The tissue's own force leads the F/T reading (its 100 Hz low-pass) and the commanded
+    // torque may change by at most tau_rate_max per tick: it may go on rising for a tick or two,
+    // by less than the F/T's noise (0.02 N, 1σ per tick). Before: 0.16 and 0.55 N.
+    EXPECT_LE(true_after, true_at_fire + 0.02);
+    EXPECT_FALSE(loop_.world_->tissueContact().in_contact);
+    loop_.command(ClosedLoop::simple(ExamMode::kHold));
+  }
+}
+
 TEST_F(SafetyTest, AnUnreachableMoveIsNeverDoneAndFaultsNotArrived) {
   // Finding 4: MOVE reported done when its reference ended, not when the probe arrived.
   // Probe pointing down 1 m in front of the base (the bridge's coarse reach check would refuse

@@ -35,6 +35,7 @@
 
 #include "robdvt/loop/controller_config.h"
 #include "robdvt/loop/exam_command.h"
+#include "robdvt/loop/faults.h"
 #include "robdvt/loop/modes/contact_modes.h"
 #include "robdvt/loop/modes/hold_mode.h"
 #include "robdvt/loop/modes/interact_mode.h"
@@ -75,7 +76,8 @@ class ExamStateMachine {
   bool refusesTare(const ModeInputs& in) const;
   void observe(const ModeInputs& in);
   void enterHold(HoldMode& mode, const ModeInputs& in);
-  void enterRetract(const ModeInputs& in);
+  // `flags`: the faults that stop the probe (a force above the ceiling lets go of it at once).
+  void enterRetract(const ModeInputs& in, std::int32_t flags = kFaultNone);
   // Reacts to violated limits or a mode's stop request; returns true if the mode changed.
   bool react(std::int32_t flags, const ModeInputs& in);
 

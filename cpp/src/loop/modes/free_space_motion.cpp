@@ -14,10 +14,13 @@ void FreeSpaceMotion::startTransit(const ModeInputs& in, const Pose& goal, doubl
   q_goal_ = q_goal;
 }
 
-void FreeSpaceMotion::startLift(const ModeInputs& in, double distance, double speed) {
+void FreeSpaceMotion::startLift(const ModeInputs& in, double distance, double speed,
+                                Unloading unloading) {
   const Eigen::Vector3d n_z = in.kinematics.pose.orientation * Eigen::Vector3d::UnitZ();
   Pose start = in.kinematics.pose;
-  start.position += n_z * (std::max(in.contact.f, 0.0) / config_.move.stiffness[2]);
+  if (unloading == Unloading::kGradual) {
+    start.position += n_z * (std::max(in.contact.f, 0.0) / config_.move.stiffness[2]);
+  }
   const Eigen::Vector3d goal = in.kinematics.pose.position - distance * n_z;
   lift_.start(in.context.t, start, goal, kReferenceSpeedMargin * speed,
               config_.approach.lift_acceleration);

@@ -39,13 +39,14 @@ Vector7d MoveMode::run(const ModeInputs& in, ControllerStatus& status, ModeReque
   return torque;
 }
 
-void RetractMode::enter(const ModeInputs& in, ControllerStatus& status) {
+void RetractMode::enter(const ModeInputs& in, ControllerStatus& status,
+                        FreeSpaceMotion::Unloading unloading) {
   const double retract = config_.safety.retract_distance;
   const Eigen::Vector3d n_z = in.kinematics.pose.orientation * Eigen::Vector3d::UnitZ();
   goal_ = {in.kinematics.pose.position - retract * n_z, in.kinematics.pose.orientation};
   const double off_the_skin = std::max(in.contact.f, 0.0) / config_.move.stiffness[2] +
                               config_.approach.hover_height;
-  motion_.startLift(in, std::min(retract, off_the_skin), config_.safety.max_scan_speed);
+  motion_.startLift(in, std::min(retract, off_the_skin), config_.safety.max_scan_speed, unloading);
   lifting_ = off_the_skin < retract;
   done_ = false;
   status.phase = ModePhase::kRetract;

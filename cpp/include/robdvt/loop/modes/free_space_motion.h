@@ -5,7 +5,10 @@
 //            from the configuration at the start to a goal posture with the same time law.
 //   lift:    straight along −z_P at a constant speed; the reference starts f/K_z beyond the probe
 //            (where the impedance spring presses with the current contact force f), so leaving
-//            the skin unloads the tissue at K_z·speed instead of releasing it at once.
+//            the skin unloads the tissue at K_z·speed instead of releasing it at once; or, after
+//            the force ceiling fired, at the probe (the spring lets go at once: with the probe's
+//            momentum into the skin, a reference that kept pressing with f let the force rise
+//            0.4-0.55 N above the ceiling's reading).
 // Real-time safe after start*().
 #pragma once
 
@@ -20,7 +23,9 @@ class FreeSpaceMotion {
 
   void startTransit(const ModeInputs& in, const Pose& goal, double max_speed,
                     const Vector7d& q_goal);
-  void startLift(const ModeInputs& in, double distance, double speed);
+  enum class Unloading { kGradual, kAtOnce };
+  void startLift(const ModeInputs& in, double distance, double speed,
+                 Unloading unloading = Unloading::kGradual);
 
   Vector7d torque(const ModeInputs& in, ControllerStatus& status);
 

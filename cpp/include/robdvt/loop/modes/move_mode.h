@@ -4,8 +4,9 @@
 // tolerances of the target); a target not reached arrival_timeout after the reference ended is
 // the not_arrived fault.
 // RETRACT: straight along −z_P by retract_distance: off the skin at the scan speed limit (a lift
-// from where the current force is continuous, for hover_height beyond the pressed depth), then
-// the rest as a free-space transit at the move speed limit; done on arrival. Real-time safe.
+// from where the current force is continuous, for hover_height beyond the pressed depth; after
+// the force ceiling fired, one that lets go of the force at once), then the rest as a free-space
+// transit at the move speed limit; done on arrival. Real-time safe.
 #pragma once
 
 #include "robdvt/loop/modes/free_space_motion.h"
@@ -35,7 +36,8 @@ class RetractMode : public ExamModeState {
   RetractMode(const ControllerConfig& config, FreeSpaceMotion& motion)
       : ExamModeState(config), motion_(motion) {}
 
-  void enter(const ModeInputs& in, ControllerStatus& status);
+  void enter(const ModeInputs& in, ControllerStatus& status,
+             FreeSpaceMotion::Unloading unloading = FreeSpaceMotion::Unloading::kGradual);
   ExamMode mode() const override { return ExamMode::kRetract; }
   Vector7d run(const ModeInputs& in, ControllerStatus& status, ModeRequest& request) override;
 
