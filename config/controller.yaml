@@ -11,12 +11,15 @@ move:                    # Cartesian impedance of the probe frame P (paper Sec. 
   stiffness: [1200, 1200, 1200, 90, 90, 90]       # N/m ×3, N·m/rad ×3
   damping_ratio: 0.8
   nullspace_stiffness: 10.0                       # N·m/rad
-  nullspace_damping: 2.0                          # N·m·s/rad
+  nullspace_damping: 10.0                         # N·m·s/rad: ζ ≈ 0.8 for ~1 kg·m² (2.0 let a transit
+                                                  # through the shoulder singularity whip joints 1/3 at 2 rad/s)
   max_linear_speed: 0.10                          # m/s, peak of the min-jerk reference
   max_angular_speed: 0.5                          # rad/s
   min_duration: 0.5                               # s
   max_linear_acceleration: 0.1                    # m/s², of the min-jerk reference
   max_angular_acceleration: 0.5                   # rad/s²
+  max_posture_joint_speed: 0.25                   # of each joint's velocity limit: the most a transit's change of
+                                                  # posture (null-space reference, same time law) may ask
 
 joint_limits:            # null-space repulsion in every Cartesian mode (robot/joint_limits.h)
   avoidance_zone: 0.2                             # rad from a limit where it starts

@@ -21,13 +21,16 @@ void MinJerkPoseReference::start(double t0, const Pose& start, const Pose& goal,
   rotation_angle_ = rotation.angle();
   rotation_axis_ = start_.orientation * rotation.axis();
   const double distance = (goal_.position - start_.position).norm();
-  const double peak_factor = kMinJerkPeakSpeedFactor / kReferenceSpeedMargin;
-  duration_ = std::max({limits.min_duration, peak_factor * distance / limits.max_linear_speed,
-                        peak_factor * rotation_angle_ / limits.max_angular_speed,
+  duration_ = std::max({limits.min_duration, minJerkDuration(distance, limits.max_linear_speed),
+                        minJerkDuration(rotation_angle_, limits.max_angular_speed),
                         std::sqrt(kMinJerkPeakAccelerationFactor * distance /
                                   limits.max_linear_acceleration),
                         std::sqrt(kMinJerkPeakAccelerationFactor * rotation_angle_ /
                                   limits.max_angular_acceleration)});
+}
+
+double minJerkDuration(double distance, double max_speed) {
+  return kMinJerkPeakSpeedFactor / kReferenceSpeedMargin * distance / max_speed;
 }
 
 double minJerkProgress(double tau) {

@@ -32,7 +32,7 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   const double nullspace_stiffness = move.number("nullspace_stiffness", 10.0, 0.0, 200.0);
   config.move.nullspace_stiffness = Vector7d::Constant(nullspace_stiffness);
   config.move.nullspace_damping =
-      Vector7d::Constant(move.number("nullspace_damping", 2.0, 0.0, 100.0));
+      Vector7d::Constant(move.number("nullspace_damping", 10.0, 0.0, 100.0));
   config.move_limits.max_linear_speed = move.number("max_linear_speed", 0.10, 0.001, 0.25);
   config.move_limits.max_angular_speed = move.number("max_angular_speed", 0.5, 0.01, 2.0);
   config.move_limits.min_duration = move.number("min_duration", 0.5, 0.0, 10.0);
@@ -40,6 +40,7 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
       move.number("max_linear_acceleration", 0.1, 0.001, 10.0);
   config.move_limits.max_angular_acceleration =
       move.number("max_angular_acceleration", 0.5, 0.001, 50.0);
+  config.move_limits.max_posture_joint_speed = move.number("max_posture_joint_speed", 0.25, 0.01, 1.0);
   move.rejectUnknown();
 
   YamlFields limits = fields.child("joint_limits");

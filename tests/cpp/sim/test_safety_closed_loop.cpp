@@ -224,6 +224,36 @@ TEST_F(SafetyTest, AfterTheForceCeilingFiresTheForceNeverRisesFurther) {
   }
 }
 
+TEST(SafetySpeedFault, AProbeSpeedFaultBrakesWithoutOvershoot) {
+  // The free-space speed limit set below the MOVE's own speed: the fault fires while the probe
+  // still accelerates, and the FAULT hold must stop it without going faster.
+  ControllerConfig config = defaultControllerConfig();
+  config.safety.max_free_probe_speed = 0.05;
+  ClosedLoop loop("models/phantoms/default.yaml", config);
+  loop.usePlannedPath("tests/data/oracle_path_default.json");
+  loop.command(ClosedLoop::move(loop.above(0.0, 0.05)));
+  loop.command(ClosedLoop::move(loop.above(1.0, 0.05)));
+  double at_fault = -1.0;
+  double after = 0.0;
+  double fault_time = 0.0;
+  while (loop.time() < 30.0 && !(at_fault >= 0.0 && loop.time() - fault_time > 1.0)) {
+    loop.tick();
+    const double speed = loop.world_->probeTwist().head<3>().norm();
+    if (at_fault < 0.0 && (loop.status().fault_flags & kFaultProbeSpeed)) {
+      at_fault = speed;
+      fault_time = loop.time();
+    } else if (at_fault >= 0.0) {
+      after = std::max(after, speed);
+    }
+  }
+  std::printf("probe speed fault at %.1f mm/s: at most %.1f mm/s after it, %.1f mm/s 1 s later\n",
+              at_fault * 1e3, after * 1e3, loop.world_->probeTwist().head<3>().norm() * 1e3);
+  ASSERT_GE(at_fault, 0.0) << "the speed limit never fired";
+  EXPECT_EQ(loop.status().mode, ExamMode::kFault);
+  EXPECT_LE(after, at_fault);
+  EXPECT_LT(loop.world_->probeTwist().head<3>().norm(), 1e-3);
+}
+
 TEST_F(SafetyTest, AnUnreachableMoveIsNeverDoneAndFaultsNotArrived) {
   // Finding 4: MOVE reported done when its reference ended, not when the probe arrived.
   // Probe pointing down 1 m in front of the base (the bridge's coarse reach check would refuse
@@ -332,6 +362,38 @@ TEST(SafetyWristLimit, TheJointLimitReflexRetractsInTheTickAJointEntersItsMargin
   EXPECT_TRUE(status.fault_flags & kFaultJointLimit);
   EXPECT_GE(distance_before, loose_tracking.safety.joint_limit_margin);
   EXPECT_LT(status.joint_limit_distance, loose_tracking.safety.joint_limit_margin);
+}
+
+TEST(SafetyWristLimit, ALandFarAlongThePathAfterASweepStaysUnderTheFreeSpaceSpeedLimit) {
+  // Issue 20 finding 9: after SWEEP → RETRACT → HOLD → TARE, a LAND far along the path: its
+  // transit pulled the posture across the shoulder singularity (the plan's posture at s = 0.5
+  // has joints 5 and 7 2.3 and 2.7 rad from the probe's), whipping joints 1 and 3, and the probe
+  // tripped probe_speed at 125 mm/s and peaked at 170 mm/s. The posture now changes within a
+  // quarter of each joint's velocity limit, in a critically damped null space.
+  ClosedLoop loop("models/phantoms/wrist-limit.yaml");
+  loop.usePlannedPath("tests/data/oracle_path_wrist_limit.json");
+  loop.tare();
+  loop.command(ClosedLoop::land(6.0, 0.0));
+  ASSERT_LT(loop.runUntilDone(30.0), 30.0);
+  loop.command(ClosedLoop::sweep(6.0, 0.03, 0.0, 1.0));
+  ASSERT_LT(loop.runUntilDone(60.0), 60.0);
+  loop.command(ClosedLoop::simple(ExamMode::kRetract));
+  ASSERT_LT(loop.runUntilDone(30.0), 30.0);
+  loop.command(ClosedLoop::simple(ExamMode::kHold));
+  loop.run(0.2);
+  loop.tare();
+  const double distance = (loop.above(0.5, 0.0).position - loop.world_->probePose().position).norm();
+  loop.resetWatch();
+  loop.command(ClosedLoop::land(6.0, 0.5));
+  loop.runUntilDone(60.0);
+  std::printf("LAND %.0f mm from the probe after a sweep: probe speed max %.1f mm/s, %s\n",
+              distance * 1e3, loop.watch().max_probe_speed * 1e3,
+              faultNames(loop.status().fault_flags).c_str());
+  EXPECT_GT(distance, 0.15);
+  EXPECT_EQ(loop.status().fault_flags, 0);
+  EXPECT_EQ(loop.status().mode, ExamMode::kLand);
+  EXPECT_TRUE(loop.status().motion_done);
+  EXPECT_LT(loop.watch().max_probe_speed, loop.config_.move_limits.max_linear_speed);
 }
 
 TEST(SafetyWristLimit, ThePlannedPathIsSweptWithTheProbeTurnedAndWithinTheForceBound) {

@@ -22,6 +22,9 @@ inline constexpr double kReferenceSpeedMargin = 0.9;
 
 // σ(τ) = 10τ³ − 15τ⁴ + 6τ⁵ for τ clamped to [0, 1]: the minimum-jerk progress.
 double minJerkProgress(double tau);
+// The shortest minimum-jerk duration (s) over `distance` whose peak speed stays within
+// kReferenceSpeedMargin of `max_speed` (same units per second).
+double minJerkDuration(double distance, double max_speed);
 
 struct MotionLimits {
   double max_linear_speed;   // m/s
@@ -29,6 +32,9 @@ struct MotionLimits {
   double min_duration;       // s, so that tiny moves are not jerky
   double max_linear_acceleration = 0.1;   // m/s²: short moves, where the impedance lags and
   double max_angular_acceleration = 0.5;  // rad/s² then overshoots the speed limit, take longer
+  // Of each joint's velocity limit, the most a transit's change of posture (its null-space
+  // reference, interpolated with the same time law) may ask.
+  double max_posture_joint_speed = 0.25;
 };
 
 class MinJerkPoseReference {

@@ -1,6 +1,9 @@
 #include "robdvt/loop/modes/free_space_motion.h"
 
 #include <algorithm>
+#include <cmath>
+
+#include "robdvt/robot/panda_limits.h"
 
 namespace robdvt {
 
@@ -8,6 +11,12 @@ void FreeSpaceMotion::startTransit(const ModeInputs& in, const Pose& goal, doubl
                                    const Vector7d& q_goal) {
   MotionLimits limits = config_.move_limits;
   if (max_speed > 0.0) limits.max_linear_speed = std::min(max_speed, limits.max_linear_speed);
+  // The posture goes from q to q_goal with the transit's time law: slow enough for every joint.
+  for (int j = 0; j < kDof; ++j) {
+    limits.min_duration = std::max(
+        limits.min_duration, minJerkDuration(std::abs(q_goal[j] - in.state.q[j]),
+                                             limits.max_posture_joint_speed * kPandaDqMax[j]));
+  }
   transit_.start(in.context.t, in.kinematics.pose, goal, limits);
   kind_ = Kind::kTransit;
   q_from_ = in.state.q;
