@@ -58,7 +58,8 @@ constexpr const char* kUsage =
     "  --rt-priority N    SCHED_FIFO priority of the tick thread with --realtime (1-99, default 80;\n"
     "                     0 = ordinary scheduling); memory is locked when permitted\n"
     "\n"
-    "Exit status: 0 done, 1 error, 2 bad arguments, 3 ended in FAULT (the summary is still\n"
+    "Exit status: 0 done, 1 error, 2 bad arguments or input files (config, phantom, trace,\n"
+    "summary: the message names the file and field), 3 ended in FAULT (the summary is still\n"
     "printed), 4 the trace could not be written completely.\n";
 
 struct Options {
@@ -142,6 +143,28 @@ Options parseOptions(int argc, char** argv) {
   return options;
 }
 
+// What the controller reads before it starts: every problem here is bad input (exit 2).
+struct Inputs {
+  robdvt::ControllerConfig config;
+  robdvt::PhantomSpec spec;
+};
+
+// An output file that cannot be written is bad input too, found before anything runs (the
+// trace is then written by TraceWriter, the summary at exit).
+void checkWritable(const std::string& path, const char* option) {
+  std::ofstream file(path);
+  if (!file) {
+    throw std::runtime_error(std::string(option) + " " + path + ": cannot open it for writing");
+  }
+}
+
+Inputs loadInputs(const Options& options) {
+  Inputs inputs{robdvt::loadControllerConfig(options.config), robdvt::loadPhantomSpec(options.phantom)};
+  if (!options.trace.empty()) checkWritable(options.trace, "--trace");
+  if (!options.summary.empty()) checkWritable(options.summary, "--summary");
+  return inputs;
+}
+
 std::string jsonString(const std::string& text) {
   std::string out = "\"";
   for (const char c : text) {
@@ -189,16 +212,24 @@ std::string summaryJson(const robdvt::ControlLoop& loop, const robdvt::LcmBridge
 
 }  // namespace
 
-// Exit codes: 0 done, 1 error, 2 bad arguments, 3 ended in FAULT, 4 the trace is incomplete.
+// Exit codes: 0 done, 1 error, 2 bad arguments or input, 3 ended in FAULT, 4 the trace is incomplete.
+constexpr int kExitBadInput = 2;
 constexpr int kExitEndedInFault = 3;
 constexpr int kLcmPriorityBelowTick = 10;  // the LCM thread's SCHED_FIFO priority under the tick's
 constexpr int kExitTraceFailed = 4;
 
 int main(int argc, char** argv) {
   const Options options = parseOptions(argc, argv);
+  Inputs inputs;
   try {
-    const robdvt::ControllerConfig config = robdvt::loadControllerConfig(options.config);
-    const robdvt::PhantomSpec spec = robdvt::loadPhantomSpec(options.phantom);
+    inputs = loadInputs(options);
+  } catch (const std::exception& error) {
+    std::cerr << "robdvt_controller: error: " << error.what() << "\n";
+    return kExitBadInput;
+  }
+  try {
+    const robdvt::ControllerConfig& config = inputs.config;
+    const robdvt::PhantomSpec& spec = inputs.spec;
     robdvt::MujocoWorld world(spec);
     world.setConfiguration(robdvt::toVector7d(robdvt::kPandaReadyPose));
     robdvt::MujocoRobot robot(world, options.urdf, robdvt::robotSimNoise(spec));

@@ -4,11 +4,13 @@ expected (exit 2): nothing is overwritten, no controller is started."""
 from __future__ import annotations
 
 import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
 
 from robdvt import cli
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, controller_binary
 
 GOLDEN_MODEL = Path(__file__).resolve().parents[1] / "data" / "golden_path_model.json"
 
@@ -91,3 +93,26 @@ def test_sweep_phantom_that_does_not_exist_is_named(tmp_path, capsys):
 def test_nan_force_is_not_a_number_in_range(tmp_path, capsys):
     err = usage_error(capsys, ["sweep", "--force", "nan", "--out", str(tmp_path)])
     assert "argument --force: expected a number in [0.5, 100] N, got nan" in err
+
+
+@pytest.mark.parametrize("problem", ["phantom", "config", "trace", "summary"])
+def test_controller_exits_2_naming_a_bad_input_file(tmp_path, problem):
+    """Issue 20 finding 18: a bad phantom or config file made the controller exit 1."""
+    bad_config = tmp_path / "controller.yaml"
+    bad_config.write_text("hold:\n  stiffness: [1, 2]\n")
+    argv = [str(controller_binary()), "--no-lcm", "--duration", "0.01", "--phantom",
+            str(REPO_ROOT / "tests/data/phantoms/misspelled_field.yaml") if problem == "phantom"
+            else str(DEFAULT_PHANTOM)]
+    expected = {"phantom": "misspelled_field.yaml: field 'arm.lenght'",
+                "config": "controller.yaml: field 'hold.stiffness'",
+                "trace": "--trace /dev/null/t.csv: cannot open it for writing",
+                "summary": f"--summary {tmp_path}: cannot open it for writing"}[problem]
+    if problem == "config":
+        argv += ["--config", str(bad_config)]
+    elif problem == "trace":
+        argv += ["--trace", "/dev/null/t.csv"]
+    elif problem == "summary":
+        argv += ["--summary", str(tmp_path)]
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 2, result.stderr
+    assert expected in result.stderr
