@@ -10,6 +10,12 @@ sent by a heartbeat keeper (robdvt/runtime/heartbeat_keeper.py), a process of it
 real-time priority, while this one is starved of CPU. Every way a command can fail raises a
 WorkflowFailure naming why: the controller faulted, rejected the command, refused the path, or
 another commander took over.
+
+Every wait, however it is written, handles messages through handle(), which ends it with a named
+failure as soon as what it waits for cannot come: a watched process ended (ProcessEnded), the
+robot clock stopped advancing for ROBOT_CLOCK_STALL s of this client's own polling
+(RobotClockStalled: the controller stopped, hung or unreachable), or another commander took the
+controller (ControllerTakenOver); each wait also has a wall-clock bound.
 """
 
 from __future__ import annotations
@@ -37,6 +43,15 @@ EXAM_COMMAND = _core.channels.EXAM_COMMAND
 PATH_MODEL = _core.channels.PATH_MODEL
 HEARTBEAT_PERIOD = 0.05        # s of wall clock
 HEARTBEAT_ROBOT_PERIOD = 0.05  # s of robot time (--fast runs tens of times faster than the wall)
+# s of this client's own polling without a newer ROBOT_STATE: the robot clock has stopped. A
+# --fast controller pauses for a silent commander for at most 2 s; a starved client's unscheduled
+# time is not counted (at most LIVENESS_POLL_GAP of any gap between two polls).
+ROBOT_CLOCK_STALL = 5.0
+LIVENESS_POLL_GAP = 0.05
+LIVENESS_CHECK_PERIOD = 0.05  # s of wall clock between checks of the watched processes
+# s of polling for the controller to acknowledge a command (take it, refuse it or fault): it
+# takes one within a tick of its LCM thread, so none means the command never reached it.
+ACKNOWLEDGE_TIMEOUT = 3.0
 # What a client writes to its heartbeat keeper's stdin: the id of the command to keep alive, or
 # KEEPER_NO_COMMAND; one whenever it changes and at least every KEEPER_ALIVE_PERIOD of wall clock
 # while the client's loop runs (each is its proof of life).
@@ -47,8 +62,33 @@ KEEPER_ALIVE_PERIOD = 0.1  # s of wall clock
 # caps it at net.core.rmem_max): 1 kHz ROBOT_STATE + CONTROLLER_STATUS and 30 Hz US frames fill
 # the 208 KiB default in ~0.1 s, so a subscriber starved that long on a busy machine lost messages.
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+ROBOT_STATE_UTIME = struct.Struct(">q")  # robot_state_t's first field, big-endian
 RECORDED_COLUMNS = ("t", "tick", "mode", "phase", "x", "y", "z", "qw", "qx", "qy", "qz", "s",
                     "f_d", "f", "e_f", "probe_flipped", "fault_flags")
+
+
+class PollingClock:
+    """The time a process spent polling: wall clock, except that a gap between two ticks counts
+    as at most LIVENESS_POLL_GAP (the time a starved process was not scheduled is not counted)."""
+
+    def __init__(self) -> None:
+        self.total = 0.0
+        self._last: float | None = None
+
+    def tick(self) -> float:
+        now = time.monotonic()
+        if self._last is not None:
+            self.total += min(now - self._last, LIVENESS_POLL_GAP)
+        self._last = now
+        return self.total
+
+    def reset(self) -> None:
+        self.total = 0.0
+
+
+def status_is_before(status: controller_status_t | None, command_id: int) -> bool:
+    """The controller has neither taken command `command_id` (of this owner) nor anything later."""
+    return status is None or status.last_command_id < command_id
 
 
 class ControllerFault(WorkflowFailure):
@@ -77,6 +117,10 @@ class ControllerTakenOver(WorkflowFailure):
 
 class ControllerTimeout(WorkflowFailure):
     """What was waited for did not happen in time (the controller alive but not answering)."""
+
+
+class RobotClockStalled(WorkflowFailure):
+    """The robot clock stopped advancing: the controller stopped, hung or cannot be heard."""
 
 
 def open_lcm(url: str | None = None) -> lcm.LCM:
@@ -163,12 +207,19 @@ class ControllerClient:
         self._status: controller_status_t | None = None
         self.state_count = 0
         self.status_count = 0
+        self.undecodable_messages = 0  # ROBOT_STATE / CONTROLLER_STATUS that did not decode
         self._next_command_id = 0
         self._last_command_id: int | None = None
         self._last_heartbeat_wall = 0.0
         self._last_heartbeat_robot = 0.0
         self._owned = False  # the controller has reported this client as its owner
+        self._acknowledged = False  # ... and taken one of its commands
         self._watched: list = []  # processes whose end fails every wait (exit_problem())
+        self._watched_checked = 0.0  # wall clock of the last look at them
+        # The robot clock's liveness: the newest ROBOT_STATE time seen, and this client's
+        # polling time since it last advanced (see ROBOT_CLOCK_STALL).
+        self._newest_utime = -1
+        self._stall = PollingClock()
         self._recording: list[tuple] | None = None  # rows of RECORDED_COLUMNS (start_recording)
         self._subscriptions = [self.lcm.subscribe(ROBOT_STATE, self._on_state),
                                self.lcm.subscribe(CONTROLLER_STATUS, self._on_status)]
@@ -188,6 +239,11 @@ class ControllerClient:
     def _on_state(self, channel: str, data: bytes) -> None:
         self._state_data = data
         self.state_count += 1
+        if len(data) >= ROBOT_STATE_UTIME.size + 8:
+            (utime,) = ROBOT_STATE_UTIME.unpack_from(data, 8)  # after the 8-byte fingerprint
+            if utime > self._newest_utime:
+                self._newest_utime = utime
+                self._stall.reset()
 
     def _on_status(self, channel: str, data: bytes) -> None:
         self._status_data = data
@@ -215,32 +271,62 @@ class ControllerClient:
 
     @property
     def state(self) -> robot_state_t | None:
-        """The newest ROBOT_STATE (None before the first)."""
+        """The newest ROBOT_STATE (None before the first; a message that does not decode is
+        dropped and counted in undecodable_messages)."""
         if self._state_data is not None:
-            self._state, self._state_data = robot_state_t.decode(self._state_data), None
+            self._state = self._decoded(robot_state_t, self._state_data, self._state)
+            self._state_data = None
         return self._state
 
     @property
     def status(self) -> controller_status_t | None:
-        """The newest CONTROLLER_STATUS (None before the first)."""
+        """The newest CONTROLLER_STATUS (None before the first; as `state`)."""
         if self._status_data is not None:
-            self._status, self._status_data = controller_status_t.decode(self._status_data), None
+            self._status = self._decoded(controller_status_t, self._status_data, self._status)
+            self._status_data = None
         return self._status
+
+    def _decoded(self, message_type, data: bytes, previous):
+        try:
+            return message_type.decode(data)
+        except Exception:  # noqa: BLE001 (generated decoders raise ValueError, struct.error, ...)
+            self.undecodable_messages += 1
+            return previous
 
     @property
     def robot_time(self) -> float:
         """s of robot time of the newest ROBOT_STATE (0 before the first)."""
         return self.state.utime * 1e-6 if self.state is not None else 0.0
 
-    def handle(self, timeout: float) -> None:
+    def handle(self, timeout: float, what: str = "the controller") -> None:
         """Dispatches every message that arrives within `timeout` seconds, sending heartbeats
-        meanwhile (a client that waits on the controller is alive)."""
+        meanwhile (a client that waits on the controller is alive). Raises as soon as what a
+        wait needs cannot come (check_liveness), naming `what` was waited for."""
         deadline = time.monotonic() + timeout
         while (remaining := deadline - time.monotonic()) > 0:
             self.heartbeat_if_due()
             ready, _, _ = select.select([self.lcm.fileno()], [], [], min(remaining, 0.005))
             if ready:
                 self.lcm.handle()
+            self.check_liveness(what)
+
+    def check_liveness(self, what: str) -> None:
+        """Raises ProcessEnded if a watched process has ended, ControllerTakenOver if another
+        commander took the controller this client owned, RobotClockStalled if the robot clock
+        has not advanced for ROBOT_CLOCK_STALL s of this client's polling."""
+        stalled_for = self._stall.tick() if self._newest_utime >= 0 else 0.0
+        now = time.monotonic()
+        if now - self._watched_checked >= LIVENESS_CHECK_PERIOD:
+            self._watched_checked = now
+            for process in self._watched:
+                if (problem := process.exit_problem()) is not None:
+                    raise ProcessEnded(f"while waiting for {what}: {problem}")
+        self._check_ownership(what)
+        if stalled_for > ROBOT_CLOCK_STALL:
+            raise RobotClockStalled(
+                f"while waiting for {what}: the robot clock stopped at "
+                f"t = {self._newest_utime * 1e-6:.3f} s (no newer ROBOT_STATE for "
+                f"{ROBOT_CLOCK_STALL:g} s: the controller stopped, hung or cannot be heard)")
 
     def heartbeat_if_due(self) -> None:
         """Sends a heartbeat for the last command when one is due (none before any command, nor
@@ -273,24 +359,17 @@ class ControllerClient:
     def wait_for(
         self, condition: Callable[[ControllerClient], bool], timeout: float, what: str
     ) -> None:
-        """Handles messages until `condition` holds. Raises ControllerTakenOver as soon as
-        another commander owns the controller this client owned, ProcessEnded as soon as a
-        watched process ends, ControllerTimeout after `timeout` s."""
+        """Handles messages until `condition` holds. Raises what handle() raises (a watched
+        process ended, the robot clock stalled, another commander took over) as soon as it
+        happens, ControllerTimeout after `timeout` s of wall clock."""
         deadline = time.monotonic() + timeout
-        last_check = 0.0
         while True:
-            self._check_ownership(what)
+            self.check_liveness(what)
             if condition(self):
                 return
-            now = time.monotonic()
-            if now - last_check > 0.05:
-                last_check = now
-                for process in self._watched:
-                    if (problem := process.exit_problem()) is not None:
-                        raise ProcessEnded(f"while waiting for {what}: {problem}")
-            if now > deadline:
+            if time.monotonic() > deadline:
                 raise ControllerTimeout(f"controller: {what} not seen within {timeout:g} s")
-            self.handle(0.002)
+            self.handle(0.002, what)
 
     def _check_ownership(self, what: str) -> None:
         status = self.status
@@ -298,6 +377,15 @@ class ControllerClient:
             return
         if status.owner_id == self.owner_id:
             self._owned = True
+            # The loop's last command lags the owner the bridge names: only once it has shown
+            # one of this client's is a higher one somebody else's.
+            if 0 < status.last_command_id <= self._next_command_id:
+                self._acknowledged = True
+            elif self._acknowledged and status.last_command_id > self._next_command_id:
+                raise ControllerTakenOver(
+                    f"the controller took command {status.last_command_id} under this client's "
+                    f"owner id {self.owner_id}, which it never sent (its newest is "
+                    f"{self._next_command_id}), while waiting for {what}")
         elif self._owned and status.owner_id != 0:
             raise ControllerTakenOver(f"commander {status.owner_id} took over the controller "
                                       f"while waiting for {what} (now in {status.mode})")
@@ -350,20 +438,19 @@ class ControllerClient:
     def publish_path(self, encoded_model: bytes, model_id: int, timeout: float = 10.0) -> None:
         """Publishes an encoded path_model_t until the controller reports it in use (UDP may
         drop a datagram when a receiver's buffer is full, as in --fast at 30× real time).
-        Raises PathRefused with the controller's reason if it rejects the model."""
+        Raises PathRefused with the controller's reason if it rejects the model, and what
+        handle() raises."""
+        what = f"path model {model_id} in use"
         deadline = time.monotonic() + timeout
         while not (self.status is not None and self.status.path_model_id == model_id):
             if self.status is not None and self.status.rejected_path_id == model_id:
                 raise PathRefused(f"controller refused path model {model_id}: "
                                   f"{self.status.path_rejection}")
             if time.monotonic() > deadline:
-                raise ControllerTimeout(f"controller: path model {model_id} not in use within "
-                                        f"{timeout:g} s")
-            for process in self._watched:
-                if (problem := process.exit_problem()) is not None:
-                    raise ProcessEnded(f"while publishing path model {model_id}: {problem}")
+                raise ControllerTimeout(f"controller: {what} not seen within {timeout:g} s")
+            self.check_liveness(what)
             self.lcm.publish(PATH_MODEL, encoded_model)
-            self.handle(0.2)
+            self.handle(0.2, what)
 
     def _check(self, mode: str, command_id: int) -> controller_status_t | None:
         """The status if it is about this command; raises on its rejection or a takeover."""
@@ -386,10 +473,15 @@ class ControllerClient:
         retracted the probe) or flagged the command, CommandRejected / ControllerTakenOver as
         they happen."""
         command_id = self.send(mode, **fields)
+        polled = PollingClock()
 
         def finished(client: ControllerClient) -> bool:
             status = client._check(mode, command_id)
             if status is None:
+                if status_is_before(client.status, command_id) and polled.tick() > ACKNOWLEDGE_TIMEOUT:
+                    raise CommandRejected(
+                        f"controller did not acknowledge {mode} (command {command_id}) within "
+                        f"{ACKNOWLEDGE_TIMEOUT:g} s")
                 return False
             # A RETRACT keeps retracting through a force or joint-limit finding: it fails only
             # when it cannot go on (the controller then holds in FAULT).
