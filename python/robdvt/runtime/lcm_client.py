@@ -313,16 +313,20 @@ class ControllerClient:
     def check_liveness(self, what: str) -> None:
         """Raises ProcessEnded if a watched process has ended, ControllerTakenOver if another
         commander took the controller this client owned, RobotClockStalled if the robot clock
-        has not advanced for ROBOT_CLOCK_STALL s of this client's polling."""
+        has not advanced for ROBOT_CLOCK_STALL s of this client's polling. Each is raised once
+        (the ended process is no longer watched, the takeover is known, the stall is counted
+        anew), so that what the workflow does about it (retract, record, report) can wait."""
         stalled_for = self._stall.tick() if self._newest_utime >= 0 else 0.0
         now = time.monotonic()
         if now - self._watched_checked >= LIVENESS_CHECK_PERIOD:
             self._watched_checked = now
             for process in self._watched:
                 if (problem := process.exit_problem()) is not None:
+                    self._watched.remove(process)
                     raise ProcessEnded(f"while waiting for {what}: {problem}")
         self._check_ownership(what)
         if stalled_for > ROBOT_CLOCK_STALL:
+            self._stall.reset()
             raise RobotClockStalled(
                 f"while waiting for {what}: the robot clock stopped at "
                 f"t = {self._newest_utime * 1e-6:.3f} s (no newer ROBOT_STATE for "
@@ -382,11 +386,13 @@ class ControllerClient:
             if 0 < status.last_command_id <= self._next_command_id:
                 self._acknowledged = True
             elif self._acknowledged and status.last_command_id > self._next_command_id:
+                self._acknowledged = False
                 raise ControllerTakenOver(
                     f"the controller took command {status.last_command_id} under this client's "
                     f"owner id {self.owner_id}, which it never sent (its newest is "
                     f"{self._next_command_id}), while waiting for {what}")
         elif self._owned and status.owner_id != 0:
+            self._owned = False
             raise ControllerTakenOver(f"commander {status.owner_id} took over the controller "
                                       f"while waiting for {what} (now in {status.mode})")
 
