@@ -6,7 +6,7 @@ controllers  the paper's controller grid (robdvt.bench.controllers): one task = 
              a run whose commander lapsed is tried again inside its task (RUN_ATTEMPTS).
              Summary: the benchmark's own (mean ± 95 % CI per cell, paired tests against the
              proposed law with Holm's correction, landing, the target cell).
-exam         the DVT exam against the ground truth (robdvt.exam.bench's phantom draws): one task
+exam         the DVT exam against the ground truth (the exam stream of bench/phantoms.py): one task
              = one `robdvt exam` (lockstep by default, 1 CPU; real time declares 2, a quiet
              machine's worth here) on one phantom, scenario (mode) and sensor seed, along the
              oracle path or (settings.planned) the system's own plan. Summary: site sensitivity
@@ -22,8 +22,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from robdvt.study.spec import SpecError, StudySpec
-from robdvt.study.stats import wilson_interval
+from robdvt.bench.stats import confusion, wilson_interval
+from robdvt.study.spec import SpecError, StudySpec, parse_spec, read_spec_file
 from robdvt.study.tasks import Task
 
 
@@ -183,11 +183,11 @@ def _exam_validate(spec: StudySpec) -> None:
         if mode not in EXAM_MODES:
             raise SpecError(f"{spec.source}: 'scenarios.mode': {mode!r} is not one of "
                             f"{', '.join(EXAM_MODES)}")
-    from robdvt.exam import bench
+    from robdvt.bench.phantoms import STREAMS
 
-    if spec.phantoms.stream not in (None, bench.BENCH_STREAM):
+    if spec.phantoms.stream not in (None, STREAMS["exam"]):
         raise SpecError(f"{spec.source}: 'phantoms.stream': the exam draws its phantoms from "
-                        f"stream {bench.BENCH_STREAM} only")
+                        f"stream {STREAMS['exam']} only")
     settings = _exam_settings(spec)
     if not (isinstance(settings["site_spacing"], (int, float)) and settings["site_spacing"] > 0):
         raise SpecError(f"{spec.source}: 'settings.site_spacing': expected a positive number of "
@@ -195,13 +195,15 @@ def _exam_validate(spec: StudySpec) -> None:
 
 
 def _exam_tasks(spec: StudySpec, directory: Path) -> list[Task]:
-    from robdvt.exam import bench
+    from robdvt.bench import exam as bench
+    from robdvt.bench.phantoms import STREAMS, bench_phantoms
 
     settings = _exam_settings(spec)
     pacing = spec.pacing or "lockstep"
     cpus = spec.cpus or (2.0 if pacing == "realtime" else 1.0)
-    stream = bench.BENCH_STREAM
-    draws, _ = bench.examinable_draws(spec.phantoms.random) if spec.phantoms.random else ([], {})
+    stream = STREAMS["exam"]
+    draws = [p.k for p in bench_phantoms(stream, spec.phantoms.random)[0]] \
+        if spec.phantoms.random else []
     phantoms = ([("default", None)] if spec.phantoms.default else []) + \
         [(f"phantom_{k:02d}", k) for k in draws]
     tasks = []
@@ -220,24 +222,20 @@ def _exam_run(params: dict, directory: Path) -> dict:
     import time
 
     from robdvt import _core
-    from robdvt.exam import bench
+    from robdvt.bench import exam as bench
+    from robdvt.bench.phantoms import canonical_yaml, phantom_yaml
     from robdvt.exam.compression import CompressionSettings
     from robdvt.exam.exam import ExamSettings, run_exam
     from robdvt.path.io import save_model
-    from robdvt.planning.oracle import oracle_path_model
     from robdvt.runtime.controller_process import DEFAULT_PHANTOM, set_run_pacing
     from robdvt.runtime.failures import WorkflowFailure
+    from robdvt.sim.oracle import oracle_path_model
 
     if params["k"] is None:
-        yaml_text = _core.Phantom.from_file(str(DEFAULT_PHANTOM)).to_yaml()
-        if params["noise_seed"]:
-            spec = _core.load_phantom_spec(str(DEFAULT_PHANTOM))
-            spec["sensors"] = {**spec["sensors"], "noise_seed": params["noise_seed"]}
-            from robdvt.sim import randomize
-
-            yaml_text = randomize.phantom_from_spec(spec).to_yaml()
+        yaml_text = canonical_yaml(_core.load_phantom_spec(str(DEFAULT_PHANTOM)),
+                                   params["noise_seed"])
     else:
-        yaml_text = bench.bench_phantom_yaml(params["k"], params["noise_seed"])
+        yaml_text = phantom_yaml(params["stream"], params["k"], params["noise_seed"])
     phantom_path = directory / "phantom.yaml"
     phantom_path.write_text(yaml_text)
     path = None
@@ -269,7 +267,7 @@ def _exam_run(params: dict, directory: Path) -> dict:
     return {"name": params["name"], "phantom": phantom.name, "variant": variant,
             "mode": params["mode"], "noise_seed": params["noise_seed"], "pacing": params["pacing"],
             "planned": params["planned"], "sites": sites,
-            "counts": bench.confusion(truth, [s["verdict"] for s in sites]),
+            "counts": confusion(truth, [s["verdict"] for s in sites]),
             "failure": failure, "exam_wall_s": time.monotonic() - started}
 
 
@@ -309,7 +307,7 @@ def _site_figures(results: list[dict]) -> dict:
 
 
 def _exam_summarise(spec: StudySpec, records: list[dict]) -> dict:
-    from robdvt.exam import bench
+    from robdvt.bench import exam as bench
 
     results = _exam_results(records)
     first = [r for r in results if r["noise_seed"] == 0]
@@ -410,3 +408,14 @@ def benchmark(name: str) -> Benchmark:
     if name not in BENCHMARKS:
         raise ValueError(f"unknown benchmark {name!r} (known: {', '.join(BENCHMARKS)})")
     return BENCHMARKS[name]
+
+
+def spec_from_dict(data: object, source: str = "<spec>") -> StudySpec:
+    """The checked StudySpec of a study YAML's contents: its fields, then its benchmark's own."""
+    spec = parse_spec(data, source, BENCHMARKS)
+    BENCHMARKS[spec.benchmark].validate(spec)
+    return spec
+
+
+def load_spec(path: Path) -> StudySpec:
+    return spec_from_dict(read_spec_file(path), str(path))

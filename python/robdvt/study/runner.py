@@ -25,8 +25,8 @@ from pathlib import Path
 import yaml
 from tqdm import tqdm
 
-from robdvt.study.benchmarks import benchmark
-from robdvt.study.spec import StudySpec, load_spec
+from robdvt.study.benchmarks import benchmark, load_spec
+from robdvt.study.spec import StudySpec
 from robdvt.study.store import ResultStore
 from robdvt.study.tasks import Task, run_task_process
 

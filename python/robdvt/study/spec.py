@@ -21,6 +21,7 @@ of the wrong kind is an error naming the file and key.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -96,9 +97,9 @@ def _mapping(data: dict, key: str, source: str) -> dict:
     return value
 
 
-def spec_from_dict(data: object, source: str = "<spec>") -> StudySpec:
-    from robdvt.study.benchmarks import BENCHMARKS
-
+def parse_spec(data: object, source: str, benchmarks: Collection[str]) -> StudySpec:
+    """The StudySpec of `data` (a study YAML's contents) for one of `benchmarks`; SpecError naming
+    the field. The benchmark's own fields are checked by its validate (study/benchmarks.py)."""
     if not isinstance(data, dict):
         raise SpecError(f"{source}: expected a mapping of study keys, got {type(data).__name__}")
     unknown = sorted(set(data) - KEYS)
@@ -106,8 +107,8 @@ def spec_from_dict(data: object, source: str = "<spec>") -> StudySpec:
         raise SpecError(f"{source}: unknown key(s) {', '.join(unknown)} (known: "
                         f"{', '.join(sorted(KEYS))})")
     benchmark = data.get("benchmark")
-    if benchmark not in BENCHMARKS:
-        raise _fail(source, "benchmark", " | ".join(BENCHMARKS), benchmark)
+    if benchmark not in benchmarks:
+        raise _fail(source, "benchmark", " | ".join(benchmarks), benchmark)
     phantoms = _mapping(data, "phantoms", source)
     if unknown := sorted(set(phantoms) - PHANTOM_KEYS):
         raise SpecError(f"{source}: 'phantoms': unknown key(s) {', '.join(unknown)} (known: "
@@ -140,16 +141,15 @@ def spec_from_dict(data: object, source: str = "<spec>") -> StudySpec:
                      grid=_mapping(data, "grid", source), settings=_mapping(data, "settings", source),
                      pacing=pacing, cpus=_number(data, "cpus", source),
                      task_timeout_s=_number(data, "task_timeout_s", source), source=source)
-    BENCHMARKS[benchmark].validate(spec)
     return spec
 
 
-def load_spec(path: Path) -> StudySpec:
+def read_spec_file(path: Path) -> object:
+    """The contents of a study YAML file; FileNotFoundError, or SpecError if it is not YAML."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: study spec not found")
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
         raise SpecError(f"{path}: not YAML: {error}") from error
-    return spec_from_dict(data, str(path))

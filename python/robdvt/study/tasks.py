@@ -2,8 +2,8 @@
 namespace (unshare -n, loopback only: LCM never leaves it and runs side by side never hear each
 other), with the CPUs it needs declared to Ray.
 
-The Ray worker runs `python -m robdvt.study.tasks TASK.json` under private_network_argv; that
-process runs the benchmark's run function and writes RESULT.json beside the task file; the
+The Ray worker runs `python -m robdvt.study.task_process TASK.json` under private_network_argv;
+that process runs the benchmark's run function and writes RESULT.json beside the task file; the
 worker returns it. The task's process dies with the worker (PR_SET_PDEATHSIG), so a worker that
 Ray kills or loses takes its run with it, and Ray runs the task again elsewhere.
 """
@@ -15,7 +15,6 @@ import re
 import socket
 import sys
 import time
-import traceback
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -62,7 +61,7 @@ def run_task_process(task: Task, study: Path, timeout: float | None = None) -> d
     task_file, result_file = directory / "task.json", directory / "result.json"
     result_file.unlink(missing_ok=True)
     task_file.write_text(json.dumps(asdict(task), indent=1) + "\n")
-    argv = private_network_argv([sys.executable, "-m", "robdvt.study.tasks", str(task_file)])
+    argv = private_network_argv([sys.executable, "-m", "robdvt.study.task_process", str(task_file)])
     started = time.monotonic()
     child = ChildProcess(argv, f"study task {task.key}", env=private_network_env())
     child.start()
@@ -81,24 +80,3 @@ def run_task_process(task: Task, study: Path, timeout: float | None = None) -> d
         error = child.exit_problem()
     return {"result": result, "error": error, "wall_s": time.monotonic() - started,
             "node": socket.gethostname(), "ray_node": node}
-
-
-def main(task_file: str) -> int:
-    """The task's process: runs the benchmark's run and writes result.json beside the task."""
-    from robdvt.study.benchmarks import benchmark
-
-    path = Path(task_file)
-    task = Task(**json.loads(path.read_text()))
-    out = path.parent / "result.json"
-    try:
-        result = benchmark(task.benchmark).run(task.params, path.parent)
-    except BaseException as error:  # noqa: BLE001 (every failure is the task's record)
-        out.write_text(json.dumps({"_error": f"{type(error).__name__}: {error}",
-                                   "traceback": traceback.format_exc()[-4000:]}) + "\n")
-        return 3
-    out.write_text(json.dumps(result) + "\n")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1]))
