@@ -70,7 +70,9 @@ class ClosedLoop {
     command.command_id = ++command_id_;
     ASSERT_TRUE(loop_->inbox().tryPush(command));
     tick();
-    ASSERT_EQ(loop_->status().last_command_id, command_id_);
+    ASSERT_EQ(loop_->status().last_command_id, command_id_)
+        << examModeName(command.mode) << " not taken in " << examModeName(loop_->status().mode)
+        << " with fault flags " << loop_->status().fault_flags;
   }
 
   // One tick, with a heartbeat of the commander (unless silenced) and the watch updated.

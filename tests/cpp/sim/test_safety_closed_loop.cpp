@@ -190,8 +190,11 @@ TEST_F(SafetyTest, AfterTheForceCeilingFiresTheForceNeverRisesFurther) {
   const Eigen::Vector3d n_z = down * Eigen::Vector3d::UnitZ();
   for (const Eigen::Vector3d& surface :
        {besideTheArm(loop_, 0.5), Eigen::Vector3d(loop_.path_.position(0.3))}) {
-    loop_.command(ClosedLoop::move({surface - 0.01 * n_z, down}));
-    ASSERT_LT(loop_.runUntilDone(30.0), 30.0);
+    for (const double above : {0.05, 0.02}) {  // over the surface, then 2 cm above it
+      loop_.command(ClosedLoop::move({surface - above * n_z, down}));
+      ASSERT_LT(loop_.runUntilDone(30.0), 30.0);
+      ASSERT_EQ(loop_.status().fault_flags, 0) << "the MOVE to " << above << " m above did not arrive";
+    }
     loop_.command(ClosedLoop::move({surface + 0.03 * n_z, down}));
     double fired_at = -1.0;      // N, the F/T force norm in the tick the ceiling fired
     double true_at_fire = 0.0;   // N, the tissue's force then (ground truth)
