@@ -58,6 +58,7 @@ LIVENESS_CHECK_PERIOD = 0.05  # s of wall clock between checks of the watched pr
 # s of polling for the controller to acknowledge a command (take it, refuse it or fault): it
 # takes one within a tick of its LCM thread, so none means the command never reached it.
 ACKNOWLEDGE_TIMEOUT = 3.0
+UNACKNOWLEDGED = "unacknowledged"  # CommandRejected.rejection_kind of a command never taken
 # What a client writes to its heartbeat keeper's stdin: the id of the command to keep alive, or
 # KEEPER_NO_COMMAND; one whenever it changes and at least every KEEPER_ALIVE_PERIOD of wall clock
 # while the client's loop runs (each is its proof of life).
@@ -553,7 +554,7 @@ class ControllerClient:
                 if status_is_before(client.status, command_id) and polled.tick() > ACKNOWLEDGE_TIMEOUT:
                     raise CommandRejected(
                         f"controller did not acknowledge {mode} (command {command_id}) within "
-                        f"{ACKNOWLEDGE_TIMEOUT:g} s")
+                        f"{ACKNOWLEDGE_TIMEOUT:g} s", UNACKNOWLEDGED)
                 return False
             # A RETRACT keeps retracting through a force or joint-limit finding: it fails only
             # when it cannot go on (the controller then holds in FAULT).
