@@ -3,8 +3,10 @@ expected (exit 2): nothing is overwritten, no controller is started."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -121,3 +123,48 @@ def test_controller_exits_2_naming_a_bad_input_file(tmp_path, problem):
     result = subprocess.run(argv, capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 2, result.stderr
     assert expected in result.stderr
+
+
+# Every command that writes, with the option naming where (issue 20 finding 17: `--out ""` wrote
+# into the current directory and `--out /dev/null/x` ended in a NotADirectoryError traceback).
+OUTPUT_OPTIONS = {
+    "sim probe": (["sim", "probe", "--s", "0.5", "--force", "5"], "--out"),
+    "sim snapshot": (["sim", "snapshot"], "--out"),
+    "phantom path": (["phantom", "path"], "--out"),
+    "report": (["report", str(GOLDEN_MODEL)], "--out"),
+    "sweep": (["sweep"], "--out"),
+    "exam": (["exam"], "--out"),
+    "plan": (["plan"], "--out"),
+    "seg train": (["seg", "train"], "--out"),
+    "bench loop": (["bench", "loop"], "--json"),
+    "study run": (["study", "run", str(REPO_ROOT / "studies" / "controllers-fast-12.yaml")],
+                  "--out"),
+}
+
+
+@pytest.mark.parametrize("command", OUTPUT_OPTIONS)
+@pytest.mark.parametrize("target", ["", "/dev/null/x"])
+def test_an_empty_or_impossible_output_is_refused_naming_the_option(tmp_path, monkeypatch,
+                                                                     capsys, command, target):
+    monkeypatch.chdir(tmp_path)
+    argv, option = OUTPUT_OPTIONS[command]
+    err = usage_error(capsys, [*argv, option, target])
+    expected = ("got an empty path" if target == "" else
+                "/dev/null/x: /dev/null is a file, not a directory")
+    assert f"argument {option}: " in err and expected in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_on_a_read_only_file_system_is_refused_naming_the_option(tmp_path):
+    # A read-only tmpfs in a private mount namespace (root, or a user namespace otherwise).
+    read_only = tmp_path / "read_only"
+    read_only.mkdir()
+    unshare = ["unshare", "-m"] if os.geteuid() == 0 else ["unshare", "-r", "-m"]
+    script = 'mount -t tmpfs -o ro,size=1m tmpfs "$1" && shift && exec "$@"'
+    result = subprocess.run(
+        [*unshare, "--", "sh", "-c", script, "sh", str(read_only), sys.executable, "-m",
+         "robdvt.cli", "exam", "--out", str(read_only / "exam")],
+        capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 2, result.stderr
+    assert (f"argument --out: {read_only / 'exam'}: {read_only} is not writable"
+            in result.stderr), result.stderr

@@ -95,7 +95,7 @@ def _segmentation(args: argparse.Namespace) -> int:
 
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
     parser = bench.add_parser("loop", help="controller tick compute and real-time factor (--fast)")
-    parser.add_argument("--json", type=Path, help="write the result here")
+    parser.add_argument("--json", type=output_file, help="write the result here")
     parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     parser.add_argument("--seconds", type=float, default=LOOP_SECONDS, help="simulated seconds")
     parser.set_defaults(run=_loop)
@@ -103,9 +103,9 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser = bench.add_parser(
         "controllers", help="the paper's controller × force × speed grid on the default and "
         "randomised phantoms, repeated seeds, 95 %% confidence intervals (resumable)")
-    parser.add_argument("--json", type=Path, required=True, help="write the summary here")
-    parser.add_argument("--plot", type=Path, help="directory for the violin plot")
-    parser.add_argument("--work", type=Path, default=Path("out/bench/controllers"),
+    parser.add_argument("--json", type=output_file, required=True, help="write the summary here")
+    parser.add_argument("--plot", type=output_directory, help="directory for the violin plot")
+    parser.add_argument("--work", type=output_directory, default=Path("out/bench/controllers"),
                         help="phantom specs and every finished run's metrics; the same WORK "
                         "resumes an interrupted benchmark (default: %(default)s)")
     parser.add_argument("--random", type=int, default=RANDOM_PHANTOMS, metavar="N",
@@ -148,7 +148,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="exams at a time, each in its own process and LCM network")
     parser.add_argument("--keep", type=output_directory,
                         help="keep every exam (phantom, log, report) in this directory")
-    parser.add_argument("--json", type=Path, required=True)
+    parser.add_argument("--json", type=output_file, required=True)
     parser.set_defaults(run=_exam)
 
     parser = bench.add_parser("plan", help="robdvt plan --evaluate on the default and on "
@@ -158,17 +158,17 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("--no-default", action="store_true", help="skip the default phantom")
     parser.add_argument("--keep", type=output_directory,
                         help="keep every run (phantom, paths, pictures, metrics) in this directory")
-    parser.add_argument("--json", type=Path, required=True)
+    parser.add_argument("--json", type=output_file, required=True)
     parser.set_defaults(run=_plan)
 
     parser = bench.add_parser("path", help="path model accuracy on reference paths and timing")
-    parser.add_argument("--json", required=True, type=Path, help="JSON to write")
+    parser.add_argument("--json", required=True, type=output_file, help="JSON to write")
     parser.add_argument("--seeds", type=int, default=10, help="noise realisations per path")
     parser.set_defaults(run=_path)
 
     parser = bench.add_parser(
         "segmentation", help="shipped UNet vs its predecessor on unseen random phantoms")
-    parser.add_argument("--json", type=Path, required=True, help="JSON to write")
+    parser.add_argument("--json", type=output_file, required=True, help="JSON to write")
     parser.add_argument("--model", type=Path, default=SHIPPED_MODEL)
     parser.add_argument("--predecessor", type=Path, default=PREDECESSOR)
     parser.add_argument("--phantoms", type=int, default=20, help="unseen random phantoms")

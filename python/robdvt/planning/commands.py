@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from robdvt.runtime.arguments import output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
 
 
@@ -38,7 +39,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
         "plan", help="plan the scan path: RGBD skeleton (coarse), then the vein (fine)",
         description="Without a stage: coarse then fine path in one controller run.")
     plan.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
-    plan.add_argument("--out", type=Path, help="directory to write (required)")
+    plan.add_argument("--out", type=output_directory, help="directory to write (required)")
     plan.add_argument("--evaluate", action="store_true",
                       help="then sweep each path once more and measure the vein's deviation "
                            "from the image centre line (Fig. 8b)")
@@ -47,13 +48,13 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     stages = plan.add_subparsers(dest="plan_stage", metavar="STAGE")
     coarse = stages.add_parser("coarse", help="coarse path from one survey RGBD frame")
     coarse.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
-    coarse.add_argument("--out", type=Path, required=True)
+    coarse.add_argument("--out", type=output_directory, required=True)
     coarse.set_defaults(run=_plan, evaluate=False)
     fine = stages.add_parser("fine", help="fine path from an ultrasound sweep of a coarse path")
     fine.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     fine.add_argument("--coarse", type=Path, required=True, help="coarse path model JSON")
     fine.add_argument("--cloud", type=Path,
                       help="arm point cloud (default: arm_cloud.npz beside --coarse)")
-    fine.add_argument("--out", type=Path, required=True)
+    fine.add_argument("--out", type=output_directory, required=True)
     _add_sweep_arguments(fine)
     fine.set_defaults(run=_plan, evaluate=False)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -55,28 +56,42 @@ def input_file(text: str) -> Path:
 
 
 def output_file(text: str) -> Path:
-    """A file to write: not a directory, in a directory that exists or can be made."""
-    path = Path(text)
+    """A file to write: not a directory, in a directory that exists (writable) or can be made."""
+    path = _output_path(text, "a file name")
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{path}: is a directory, expected a file name")
-    _check_creatable(path.parent)
+    _check_creatable(path.parent, path)
     return path
 
 
 def output_directory(text: str) -> Path:
-    """A directory to write into: an existing directory, or a path where one can be made."""
-    path = Path(text)
+    """A directory to write into: an existing writable directory, or a path where one can be
+    made."""
+    path = _output_path(text, "a directory")
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"{path}: is a file, expected a directory")
-    _check_creatable(path)
+    _check_creatable(path, path)
     return path
 
 
-def _check_creatable(directory: Path) -> None:
+def _output_path(text: str, expected: str) -> Path:
+    # Path("") is ".": an empty option would silently write into the current directory.
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected {expected}, got an empty path")
+    return Path(text)
+
+
+def _check_creatable(directory: Path, output: Path) -> None:
+    """`directory` (where `output` goes) is one, or can be made: its nearest existing ancestor is
+    a directory this process may write into (not on a read-only file system)."""
     for ancestor in (directory, *directory.parents):
         if ancestor.exists():
             if not ancestor.is_dir():
-                raise argparse.ArgumentTypeError(f"{directory}: {ancestor} is a file, not a directory")
+                raise argparse.ArgumentTypeError(f"{output}: {ancestor} is a file, not a directory")
+            if not os.access(ancestor, os.W_OK | os.X_OK):
+                raise argparse.ArgumentTypeError(
+                    f"{output}: {ancestor} is not writable (permissions or a read-only file "
+                    "system)")
             return
 
 

@@ -19,7 +19,7 @@ import argparse
 import json
 from pathlib import Path
 
-from robdvt.runtime.arguments import input_file, integer_in, number_in
+from robdvt.runtime.arguments import input_file, integer_in, number_in, output_file
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.segmentation.settings import DEFAULT_CACHE, TrainSettings
 
@@ -81,7 +81,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     defaults = TrainSettings()
 
     train = seg.add_parser("train", help="train the vein UNet on randomised simulator frames")
-    train.add_argument("--out", type=Path, required=True, help="checkpoint to write (.pt)")
+    train.add_argument("--out", type=output_file, required=True, help="checkpoint to write (.pt)")
     train.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
                        help="where the generated datasets are kept")
     for key, value in vars(defaults).items():
@@ -95,7 +95,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     evaluate.add_argument("--model", type=Path, default=SHIPPED_MODEL)
     evaluate.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     evaluate.add_argument("--n", type=int, required=True, help="frames (per phantom)")
-    evaluate.add_argument("--json", type=Path, required=True, help="report to write")
+    evaluate.add_argument("--json", type=output_file, required=True, help="report to write")
     evaluate.add_argument("--random-phantoms", type=int, default=0,
                           help="evaluate on this many random phantoms drawn around --phantom")
     evaluate.add_argument("--seed", type=int, default=1000,

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from robdvt import _core
+from robdvt.runtime.arguments import output_directory, output_file
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim.dataset import geometry_record, write_dataset
 from robdvt.sim.images import depth_colour, write_grey, write_mask, write_rgb
@@ -188,7 +189,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     actions = phantom.add_subparsers(dest="phantom_command", required=True, metavar="ACTION")
     parser = actions.add_parser("path", help="fit the oracle path above the true vein")
     parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
-    parser.add_argument("--out", type=Path, required=True, help="model JSON to write")
+    parser.add_argument("--out", type=output_file, required=True, help="model JSON to write")
     parser.set_defaults(run=_oracle_path)
 
     parser = commands.add_parser("sim", help="simulated sensors: US frames, RGBD snapshots, datasets")
@@ -200,19 +201,19 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     probe.add_argument("--force", type=float, required=True, help="contact force, N")
     probe.add_argument("--lateral", type=float, default=0.0,
                        help="move the probe this far along y_P over the skin, m (vein off-centre)")
-    probe.add_argument("--out", type=Path, default=Path("out/sim/probe"))
+    probe.add_argument("--out", type=output_directory, default=Path("out/sim/probe"))
     probe.set_defaults(run=_probe)
 
     snapshot = sim.add_parser("snapshot", help="RGB and depth of the arm from the camera survey pose")
     snapshot.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     snapshot.add_argument("--height", type=float, default=0.42, help="camera above the arm, m")
-    snapshot.add_argument("--out", type=Path, default=Path("out/sim/snapshot"))
+    snapshot.add_argument("--out", type=output_directory, default=Path("out/sim/snapshot"))
     snapshot.set_defaults(run=_snapshot)
 
     dataset = sim.add_parser("us-dataset", help="B-mode images and vein masks for segmentation")
     dataset.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     dataset.add_argument("--n", type=int, required=True, help="number of samples")
-    dataset.add_argument("--out", type=Path, required=True)
+    dataset.add_argument("--out", type=output_directory, required=True)
     dataset.add_argument("--randomize", action="store_true",
                          help="draw phantom geometry, depths, radii, stiffness and US appearance "
                               "from robdvt.sim.randomize's documented ranges")
@@ -221,7 +222,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
 
     pictures = sim.add_parser("pictures", help="the pictures of docs/images of the simulated sensors")
     pictures.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
-    pictures.add_argument("--out", type=Path, default=Path("docs/images"))
+    pictures.add_argument("--out", type=output_directory, default=Path("docs/images"))
     pictures.set_defaults(run=_pictures)
 
     operator = sim.add_parser("operator", help="the simulated clinician: hand on the probe handle, "
@@ -234,5 +235,5 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     operator.add_argument("--seed", type=int, default=0, help="run seed, added to the scenario's")
     operator.add_argument("--lcm-url", default=None, help="LCM provider URL (default: LCM's)")
     operator.add_argument("--timeout", type=float, default=600.0, help="wall-clock seconds")
-    operator.add_argument("--log", type=Path, help="write the clinician's phases (JSON) here")
+    operator.add_argument("--log", type=output_file, help="write the clinician's phases (JSON) here")
     operator.set_defaults(run=_operator)

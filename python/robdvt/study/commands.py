@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from robdvt.runtime.arguments import output_directory
+
 
 def _run(args: argparse.Namespace) -> int:
     from robdvt.study.report import build_report
@@ -38,7 +40,7 @@ def register(commands, bench) -> None:
     sub = study.add_subparsers(dest="study_command", required=True, metavar="STUDY_COMMAND")
     run = sub.add_parser("run", help="run (or resume) the study of SPEC.yaml into --out")
     run.add_argument("spec", type=Path, help="the study's YAML (robdvt/study/spec.py)")
-    run.add_argument("--out", type=Path, required=True, help="the study's directory (resumed)")
+    run.add_argument("--out", type=output_directory, required=True, help="the study's directory (resumed)")
     run.add_argument("--address", default=None,
                      help="join this Ray cluster (default: a local Ray on loopback)")
     run.add_argument("--workers", type=int, default=None,
