@@ -1,10 +1,15 @@
 """`robdvt report` on a small exam log written here: two sites with known answers (a healthy vein
 that closes, a thrombosed one that keeps 80 % of its lumen), rendered to report.json and a
-self-contained report.html; a log cut short and a file that is not a log."""
+self-contained report.html; a log cut short and a file that is not a log; damaged records
+(NaN-filled, and the log fuzzer: cut, flipped and zeroed records) are dropped and named, never a
+crash, and the sites they belong to are not vouched for."""
 
 from __future__ import annotations
 
 import json
+import random
+import struct
+import warnings
 from pathlib import Path
 
 import lcm
@@ -14,7 +19,8 @@ from robdvt_lcm import controller_status_t, exam_event_t, us_frame_t, vessel_obs
 
 from robdvt import _core, cli
 from robdvt.exam.compression import CompressionSettings, settings_record
-from robdvt.exam.report import build_report
+from robdvt.exam.recording import cut_torn_tail, read_exam_log
+from robdvt.exam.report import build_report, report_of
 from robdvt.path.io import encode_lcm
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
 from robdvt.sim.oracle import oracle_path_model
@@ -38,7 +44,7 @@ class LogWriter:
         message.s, message.f_d, message.detail = s, f_d, json.dumps(detail or {})
         self.write(CHANNELS.EXAM_EVENT, message, t)
 
-    def observation(self, t, force, area, position):
+    def observation(self, t, force, area, position, nan_filled=False):
         self.frame += 1
         frame = us_frame_t()
         geometry = _core.UltrasoundGeometry()  # the shipped segmenter's
@@ -60,6 +66,13 @@ class LogWriter:
         message.lumen_state = "open" if area > 0 else "closed"
         message.state_probability = [0.0] * 4
         message.rate_divisor, message.cpu_share = 1, 0.3
+        if nan_filled:  # every double of the message NaN
+            nan = float("nan")
+            message.centroid_px, message.centroid_b = [nan] * 2, [nan] * 3
+            message.lumen_area_mm2 = message.confidence = message.force = nan
+            message.latency_ms = message.cpu_share = nan
+            message.position, message.orientation = [nan] * 3, [nan] * 4
+            message.state_probability = [nan] * 4
         self.write(CHANNELS.VESSEL_OBS, message, t)
         status = controller_status_t()
         status.utime, status.tick, status.mode, status.phase = int(t * 1e6), int(t * 1e3), \
@@ -70,12 +83,13 @@ class LogWriter:
 
 
 def site(writer: LogWriter, index: int, s: float, t: float, residual: float,
-         position) -> float:
+         position, nan_filled_observation: bool = False) -> float:
     """One site's events and observations from robot time t; the time after it."""
     writer.event(t, "site_start", index, s)
     writer.event(t + 0.5, "rest", index, s, REST)
     for k in range(8):
-        writer.observation(t + 0.55 + 0.05 * k, REST, REST_AREA, position)
+        writer.observation(t + 0.55 + 0.05 * k, REST, REST_AREA, position,
+                           nan_filled=nan_filled_observation and k == 3)
     t_c = t + 1.0
     writer.event(t_c, "compress", index, s, MAX)
     forces = np.linspace(REST, MAX, 24)
@@ -90,9 +104,7 @@ def site(writer: LogWriter, index: int, s: float, t: float, residual: float,
     return t_r + 0.6
 
 
-@pytest.fixture(scope="module")
-def small_log(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("exam") / "exam.lcmlog"
+def write_small_log(path: Path, nan_filled_site: int | None = None) -> Path:
     writer = LogWriter(path)
     phantom = _core.Phantom.from_file(str(DEFAULT_PHANTOM))
     model = oracle_path_model(DEFAULT_PHANTOM, model_id=4)
@@ -101,12 +113,19 @@ def small_log(tmp_path_factory) -> Path:
         "site_spacing": 0.01, "compression": settings_record(CompressionSettings()), "sites": 2})
     writer.log.write_event(0, CHANNELS.PATH_MODEL, encode_lcm(model, 0))
     writer.event(0.1, "path", detail={"model_id": 4, "source": "oracle", "path_length": 0.29})
-    t = site(writer, 0, 0.3, 1.0, 0.0, np.asarray(model.position(0.3)).tolist())
-    t = site(writer, 1, 0.6, t, 0.8, np.asarray(model.position(0.6)).tolist())
+    t = site(writer, 0, 0.3, 1.0, 0.0, np.asarray(model.position(0.3)).tolist(),
+             nan_filled_site == 0)
+    t = site(writer, 1, 0.6, t, 0.8, np.asarray(model.position(0.6)).tolist(),
+             nan_filled_site == 1)
     writer.event(t, "exam_end", detail={"outcome": "completed", "failure": None,
                                         "wall_time_s": t})
     writer.log.close()
     return path
+
+
+@pytest.fixture(scope="module")
+def small_log(tmp_path_factory) -> Path:
+    return write_small_log(tmp_path_factory.mktemp("exam") / "exam.lcmlog")
 
 
 def test_report_from_the_log_has_the_known_verdicts(small_log, tmp_path):
@@ -151,3 +170,124 @@ def test_file_that_is_not_a_log_is_named(tmp_path, capsys):
     junk.write_bytes(bytes(range(256)) * 10)
     assert cli.main(["report", str(junk), "--out", str(tmp_path / "r")]) == 2
     assert f"{junk}: not an LCM log" in capsys.readouterr().err
+
+
+def test_a_nan_filled_observation_is_dropped_named_and_its_site_not_vouched_for(tmp_path):
+    """Issue 20 finding 12: `robdvt report` died on a NaN-filled VESSEL_OBS."""
+    log = write_small_log(tmp_path / "exam.lcmlog", nan_filled_site=1)
+    with pytest.warns(UserWarning, match="1 records do not decode or are out of range"):
+        report = build_report(log, tmp_path / "out")
+    assert report["log"]["rejected_records"] == {CHANNELS.VESSEL_OBS: 1}
+    assert "field 'force': expected finite numbers" in report["log"]["rejections"][0]["reason"]
+    assert [s["vouched"] for s in report["sites"]] == [True, False]
+    assert report["summary"]["unvouched_sites"] == [1]
+    assert "site 1 were dropped" in report["summary"]["text"]
+    # The other observations still give the known verdicts.
+    assert [s["verdict"] for s in report["sites"]] == ["compressible", "non-compressible"]
+    json.loads((tmp_path / "out" / "report.json").read_text(),
+               parse_constant=lambda constant: pytest.fail(f"report.json holds {constant}"))
+
+
+LCM_SYNC = 0xEDA1DA01
+
+
+def log_records(data: bytes) -> list[tuple[str, int, int, int]]:
+    """(channel, logger timestamp µs, payload offset, payload length) of every record of an LCM
+    log (sync word, event number, timestamp, channel length, data length, channel, data)."""
+    records, offset = [], 0
+    while offset + 28 <= len(data):
+        sync, _, stamp, channel_length, data_length = struct.unpack_from(">IqqII", data, offset)
+        assert sync == LCM_SYNC
+        start = offset + 28 + channel_length
+        channel = data[offset + 28:start].decode()
+        records.append((channel, stamp, start, data_length))
+        offset = start + data_length
+    return records
+
+
+def report_or_named_refusal(path: Path) -> dict | None:
+    """The report of a damaged log, or None when it is refused with a ValueError naming it;
+    any other exception fails the test."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            report = report_of(read_exam_log(path))
+        except ValueError as error:
+            assert str(path) in str(error), error
+            return None
+    json.dumps(report, allow_nan=False)  # a report is valid JSON (no NaN)
+    return report
+
+
+def test_log_fuzzer_cut_flipped_and_zeroed_records_never_crash_the_report(small_log, tmp_path,
+                                                                          capsys):
+    data = small_log.read_bytes()
+    records = log_records(data)
+    site_of_time = {}  # logger µs → the site during which the record arrived
+    current = None
+    for channel, stamp, start, length in records:
+        if channel == CHANNELS.EXAM_EVENT:
+            message = exam_event_t.decode(data[start:start + length])
+            if message.event == "site_start":
+                current = message.site
+        site_of_time[start] = current
+    rng = random.Random(20)
+    mutant = tmp_path / "mutant.lcmlog"
+    counts = {"cut": [0, 0], "flipped": [0, 0], "zeroed": [0, 0]}  # [reports, named refusals]
+    for cut in sorted(rng.sample(range(1, len(data)), 150)):
+        mutant.write_bytes(data[:cut])
+        counts["cut"][report_or_named_refusal(mutant) is None] += 1
+    for _ in range(200):
+        damaged = bytearray(data)
+        for offset in rng.sample(range(len(data)), rng.randint(1, 3)):
+            damaged[offset] ^= 1 << rng.randrange(8)
+        mutant.write_bytes(bytes(damaged))
+        counts["flipped"][report_or_named_refusal(mutant) is None] += 1
+    decoded_channels = {CHANNELS.EXAM_EVENT, CHANNELS.VESSEL_OBS, CHANNELS.CONTROLLER_STATUS}
+    candidates = [r for r in records if r[0] in decoded_channels and site_of_time[r[2]] is not None]
+    for channel, _, start, length in rng.sample(candidates, 100):
+        damaged = bytearray(data)
+        damaged[start:start + length] = bytes(length)
+        mutant.write_bytes(bytes(damaged))
+        report = report_or_named_refusal(mutant)
+        counts["zeroed"][report is None] += 1
+        if report is not None:  # the site of a zeroed record is never vouched for
+            site = site_of_time[start]
+            assert site in report["summary"]["unvouched_sites"], (channel, site, report["log"])
+    with capsys.disabled():
+        print(f"\nlog fuzzer (reports, named refusals): {counts}")
+    assert sum(counts["zeroed"]) == 100 and counts["zeroed"][0] > 0
+
+
+def test_a_torn_tail_is_cut_before_appending_so_the_appended_records_are_read(small_log,
+                                                                           tmp_path):
+    """Issue 20 finding 3: records a resumed exam appended after a part record were read as its
+    rest, and lost."""
+    data = small_log.read_bytes()
+    torn = tmp_path / "torn.lcmlog"
+    last_start = log_records(data)[-1][2]
+    torn.write_bytes(data[:last_start + 3])  # the last record (exam_end) torn in its payload
+
+    def append_exam_start(path: Path) -> None:  # as lcm-logger --append writes a record
+        message = exam_event_t()
+        message.utime, message.event, message.site, message.detail = 0, "exam_start", -1, "{}"
+        data, channel = message.encode(), CHANNELS.EXAM_EVENT.encode()
+        with open(path, "ab") as log:
+            log.write(struct.pack(">IqqII", LCM_SYNC, 10**6, 10**9, len(channel), len(data))
+                      + channel + data)
+
+    def exam_starts(path: Path) -> int:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return sum(e.event == "exam_start" for e in read_exam_log(path).events)
+
+    appended_blindly = tmp_path / "blind.lcmlog"
+    appended_blindly.write_bytes(torn.read_bytes())
+    append_exam_start(appended_blindly)
+    assert exam_starts(appended_blindly) == 1  # what a resume did: the new run's start is lost
+
+    kept = cut_torn_tail(torn)
+    assert kept is not None and kept.read_bytes() == data[len(torn.read_bytes()):last_start + 3]
+    append_exam_start(torn)
+    assert exam_starts(torn) == 2
+    assert cut_torn_tail(torn) is None  # a log ending in a whole record is left as it is

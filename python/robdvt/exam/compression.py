@@ -17,14 +17,15 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from robdvt_lcm import exam_event_t, vessel_obs_t
+from robdvt_lcm import exam_event_t
 
 from robdvt import _core
 from robdvt.exam.recording import (
     ExamEvent,
     SiteObservation,
+    decode_observation,
+    decoded,
     event_from_message,
-    observation_from_message,
 )
 from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import SiteVerdict, closing_observation, site_verdict
@@ -65,16 +66,22 @@ class CompressionSettings:
 
 class LiveExam:
     """The exam's events and the segmenter's observations as the exam sees them: it publishes
-    EXAM_EVENT and keeps every VESSEL_OBS, in the types `robdvt report` reads from the log."""
+    EXAM_EVENT and keeps every VESSEL_OBS, in the types `robdvt report` reads from the log (a
+    VESSEL_OBS that the report would drop is dropped here too, and counted)."""
 
     def __init__(self, client: ControllerClient) -> None:
         self.client = client
         self.events: list[ExamEvent] = []
         self.observations: list[SiteObservation] = []
+        self.rejected_observations = 0
         client.lcm.subscribe(VESSEL_OBS, self._on_observation)
 
     def _on_observation(self, channel: str, data: bytes) -> None:
-        self.observations.append(observation_from_message(vessel_obs_t.decode(data)))
+        observation, _ = decoded(decode_observation, data)
+        if observation is None:
+            self.rejected_observations += 1
+        else:
+            self.observations.append(observation)
 
     def publish(self, event: str, site: int = -1, s: float = 0.0, f_d: float = 0.0,
                 detail: dict | None = None, t: float | None = None) -> ExamEvent:

@@ -7,14 +7,19 @@ the log alone.
                                controller's status at ≤ STATUS_RATE Hz, the path models
                                (PATH_MODEL), the robot's final configuration
     us_frames(path, indices)   the US frames (US_FRAME) with those indices, in a second pass
+    cut_torn_tail(path)        a log ending in a part record (its writer was killed) cut back to
+                               its last whole record before a resumed exam appends to it
 
 A log cut short (the exam was killed) is read up to its last whole event, with a warning; a file
-that is not an LCM log is a ValueError naming it.
+that is not an LCM log is a ValueError naming it. Every record is decoded by code that cannot
+throw (decoded()): one that does not decode, or whose numbers are not finite and in range, is
+dropped, kept in ExamLog.rejected with its channel, logger time and reason, and warned of.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import warnings
 from collections.abc import Iterable, Iterator
@@ -74,6 +79,16 @@ class ExamEvent:
     f_d: float
     detail: dict
     run: int = 0    # which run of the exam (a resumed exam appends a run to the log)
+    logged: float = 0.0  # s, the logger's clock when it received the event (0: not from a log)
+
+
+@dataclass(frozen=True)
+class RejectedRecord:
+    """A log record dropped because it does not decode or its content is out of range."""
+
+    channel: str
+    logged: float   # s, the logger's clock when it received the record
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -98,6 +113,7 @@ class ExamLog:
     us_frame_count: int = 0
     truncated: bool = False
     tick_compute_us: np.ndarray = field(default_factory=lambda: np.empty(0))  # every status
+    rejected: list[RejectedRecord] = field(default_factory=list)
     ticks: int = 0          # the newest status' tick and late-tick count
     late_ticks: int = 0
     fault_union: int = 0    # every fault flag any status carried
@@ -106,16 +122,71 @@ class ExamLog:
         return next((e for e in self.events if e.event == name), None)
 
 
-def event_from_message(message: exam_event_t, run: int = 0) -> ExamEvent:
+def event_from_message(message: exam_event_t, run: int = 0, logged: float = 0.0) -> ExamEvent:
+    detail = json.loads(message.detail or "{}")
+    if not isinstance(detail, dict):
+        raise TypeError(f"field 'detail': expected a JSON object, got {type(detail).__name__}")
+    _require_finite(message, "s", "f_d")
     return ExamEvent(message.utime * 1e-6, message.event, message.site, message.s, message.f_d,
-                     json.loads(message.detail or "{}"), run)
+                     detail, run, logged)
 
 
 def observation_from_message(message: vessel_obs_t, run: int = 0) -> SiteObservation:
+    _require_finite(message, "force", "lumen_area_mm2", "confidence", "position", "centroid_b")
+    if message.lumen_area_mm2 < 0.0:
+        raise ValueError(f"field 'lumen_area_mm2': expected ≥ 0, got {message.lumen_area_mm2:g}")
     return SiteObservation(message.utime * 1e-6, message.force, bool(message.found),
                            message.lumen_area_mm2, message.lumen_state, message.frame_index,
                            tuple(message.position), tuple(message.centroid_b), message.confidence,
                            run)
+
+
+def _require_finite(message, *names: str) -> None:
+    """ValueError naming the first field of `message` (a number or an array) that is not
+    finite."""
+    for name in names:
+        value = getattr(message, name)
+        values = value if isinstance(value, (list, tuple)) else (value,)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            raise ValueError(f"field '{name}': expected finite numbers, got {value!r}")
+
+
+def decode_event(data: bytes, run: int = 0, logged: float = 0.0) -> ExamEvent:
+    return event_from_message(exam_event_t.decode(data), run, logged)
+
+
+def decode_observation(data: bytes, run: int = 0) -> SiteObservation:
+    return observation_from_message(vessel_obs_t.decode(data), run)
+
+
+def decoded(decode, data: bytes, *args):
+    """(decode(data, *args), None), or (None, the reason) for a record that does not decode or
+    is out of range: never raises (the generated decoders raise ValueError, struct.error,
+    UnicodeDecodeError, ...; json.loads raises on a damaged detail)."""
+    try:
+        return decode(data, *args), None
+    except Exception as error:  # noqa: BLE001 (every failure of a record is its rejection)
+        return None, f"{type(error).__name__}: {error}"
+
+
+def _status_row(data: bytes) -> controller_status_t:
+    message = controller_status_t.decode(data)
+    _require_finite(message, "f", "f_d", "s", "tick_compute_us")
+    return message
+
+
+def _robot_q(data: bytes) -> np.ndarray:
+    message = robot_state_t.decode(data)
+    _require_finite(message, "q")
+    return np.asarray(message.q)
+
+
+def _us_frame(data: bytes) -> UsFrame:
+    return UsFrame.from_lcm(us_frame_t.decode(data))
+
+
+def _path_model(data: bytes) -> _core.PathModel:
+    return _core.PathModel(decode_lcm(data))
 
 
 def _events(path: Path) -> Iterator:
@@ -154,6 +225,39 @@ def _events(path: Path) -> Iterator:
         log.close()
 
 
+def _whole_length(path: Path) -> int:
+    """Bytes of the log up to the end of its last whole record."""
+    log = lcm.EventLog(str(path), "r")
+    whole = 0
+    try:
+        while True:
+            try:
+                if log.read_next_event() is None:
+                    return whole
+            except (OSError, ValueError):
+                return whole
+            whole = log.tell()
+    finally:
+        log.close()
+
+
+def cut_torn_tail(path: Path) -> Path | None:
+    """Cuts a log that ends in a part record back to its last whole record (a record appended
+    after a part one would be read as the rest of it, and lost); the part record's bytes are
+    kept in PATH.torn-N. Returns that file, or None if the log ended in a whole record."""
+    path = Path(path)
+    whole, size = _whole_length(path), path.stat().st_size
+    if whole >= size:
+        return None
+    kept = next(path.with_name(f"{path.name}.torn-{n}") for n in range(1, 10_000)
+                if not path.with_name(f"{path.name}.torn-{n}").exists())
+    with open(path, "r+b") as log:
+        log.seek(whole)
+        kept.write_bytes(log.read())
+        log.truncate(whole)
+    return kept
+
+
 def read_exam_log(path: Path) -> ExamLog:
     path = Path(path)
     record = ExamLog(path)
@@ -162,17 +266,22 @@ def read_exam_log(path: Path) -> ExamLog:
     next_status_t = 0.0
     run = -1  # each exam_start begins a run (its own controller, its own robot clock)
     for event in _events(path):
-        channel = event.channel
-        try:
-            if channel == CHANNELS.EXAM_EVENT:
-                message = exam_event_t.decode(event.data)
-                run += message.event == "exam_start"
-                record.events.append(event_from_message(message, max(run, 0)))
-            elif channel == CHANNELS.VESSEL_OBS:
-                record.observations.append(observation_from_message(
-                    vessel_obs_t.decode(event.data), max(run, 0)))
-            elif channel == CHANNELS.CONTROLLER_STATUS:
-                message = controller_status_t.decode(event.data)
+        channel, logged = event.channel, event.timestamp * 1e-6
+        reason = None
+        if channel == CHANNELS.EXAM_EVENT:
+            exam_event, reason = decoded(decode_event, event.data, max(run, 0), logged)
+            if exam_event is not None:
+                if exam_event.event == "exam_start":
+                    run += 1
+                    exam_event.run = run
+                record.events.append(exam_event)
+        elif channel == CHANNELS.VESSEL_OBS:
+            observation, reason = decoded(decode_observation, event.data, max(run, 0))
+            if observation is not None:
+                record.observations.append(observation)
+        elif channel == CHANNELS.CONTROLLER_STATUS:
+            message, reason = decoded(_status_row, event.data)
+            if message is not None:
                 compute.append(message.tick_compute_us)
                 record.ticks, record.late_ticks = message.tick, message.late_ticks
                 record.fault_union |= message.fault_flags
@@ -180,15 +289,23 @@ def read_exam_log(path: Path) -> ExamLog:
                 if t >= next_status_t:
                     status_rows.append((t, message.f, message.f_d, message.s, message.mode))
                     next_status_t = t + 1.0 / STATUS_RATE
-            elif channel == CHANNELS.PATH_MODEL:
-                model = _core.PathModel(decode_lcm(event.data))
+        elif channel == CHANNELS.PATH_MODEL:
+            model, reason = decoded(_path_model, event.data)
+            if model is not None:
                 record.path_models[model.id] = model
-            elif channel == CHANNELS.ROBOT_STATE:
-                record.final_q = np.asarray(robot_state_t.decode(event.data).q)
-            elif channel == CHANNELS.US_FRAME:
-                record.us_frame_count += 1
-        except ValueError as error:
-            raise ValueError(f"{path}: a {channel} message does not decode ({error})") from error
+        elif channel == CHANNELS.ROBOT_STATE:
+            q, reason = decoded(_robot_q, event.data)
+            if q is not None:
+                record.final_q = q
+        elif channel == CHANNELS.US_FRAME:
+            record.us_frame_count += 1
+        if reason is not None:
+            record.rejected.append(RejectedRecord(channel, logged, reason))
+    if record.rejected:
+        first = record.rejected[0]
+        warnings.warn(f"{path}: {len(record.rejected)} records do not decode or are out of "
+                      f"range and were dropped (the first: {first.channel}: {first.reason})",
+                      stacklevel=2)
     if record.first("exam_start") is None:
         raise ValueError(f"{path}: no exam_start event on {CHANNELS.EXAM_EVENT}: not a robdvt "
                          "exam log")
@@ -212,7 +329,7 @@ def us_frames(path: Path, indices: Iterable[int]) -> dict[int, UsFrame]:
             break
         if event.channel != CHANNELS.US_FRAME:
             continue
-        message = us_frame_t.decode(event.data)
-        if message.index in wanted:
-            frames[message.index] = UsFrame.from_lcm(message)
+        frame, _ = decoded(_us_frame, event.data)
+        if frame is not None and frame.index in wanted:
+            frames[frame.index] = frame
     return frames

@@ -7,17 +7,22 @@ DIR/report.html (every image embedded) that a clinician-researcher reads without
 
 report.json: {"phantom", "mode", "path", "outcome", "sites": [{"index", "s", "position_b",
 "rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n",
-"frames_found", "frames", "verdict", "reason"}], "summary": {"suspected_dvt",
-"non_compressible_sites", "inconclusive_sites", "text"}, "timing": {...}, "controller":
-{"late_ticks", "ticks", "tick_compute_us", "faults"}}. compression_ratio = 1 − min/rest area.
+"frames_found", "frames", "verdict", "reason", "attempts", "vouched", "not_vouched_because"}],
+"summary": {"suspected_dvt", "non_compressible_sites", "inconclusive_sites", "unvouched_sites",
+"text"}, "timing": {...}, "controller": {"late_ticks", "ticks", "tick_compute_us", "faults"},
+"log": {..., "rejected_records": {channel: count}, "rejections": [...]}}. compression_ratio =
+1 − min/rest area. A site is vouched for when no record the logger received during it (between
+its first and last event, or next to one of them) was dropped as undecodable or out of range.
 """
 
 from __future__ import annotations
 
 import base64
+import bisect
 import html
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +32,7 @@ from robdvt.exam.compression import verdict_of
 from robdvt.exam.recording import ExamLog, read_exam_log, us_frames
 from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import COMPRESSIBLE, INCONCLUSIVE, NON_COMPRESSIBLE
+from robdvt.runtime.files import write_atomically
 
 VERDICT_COLOURS = {COMPRESSIBLE: "#2e7d32", NON_COMPRESSIBLE: "#c62828", INCONCLUSIVE: "#9e9e9e"}
 SHIPPED_SEGMENTER = Path(__file__).resolve().parents[3] / "models" / "segmentation" / "unet.pt"
@@ -35,6 +41,9 @@ SHIPPED_SEGMENTER = Path(__file__).resolve().parents[3] / "models" / "segmentati
 def _site_records(log: ExamLog, max_force: float) -> list[dict]:
     sites = []
     starts = {e.site: e for e in log.events if e.event == "site_start"}  # the last attempt's
+    for event in log.events:  # a site whose site_start was dropped from a damaged log
+        if event.site >= 0 and event.site not in starts:
+            starts[event.site] = event
     for index, start in sorted(starts.items()):
         verdict = verdict_of(log.observations, log.events, index, max_force)
         rest, _, _ = site_series(log.observations, log.events, index)
@@ -48,6 +57,28 @@ def _site_records(log: ExamLog, max_force: float) -> list[dict]:
             record.update(verdict=INCONCLUSIVE, reason="the exam stopped during this site")
         sites.append(record)
     return sites
+
+
+def _rejections_by_site(log: ExamLog) -> dict[int, list[str]]:
+    """The reasons of the dropped records, by the sites they may belong to: those of the exam
+    events the logger received last before and first after each (both, between two sites)."""
+    events = sorted(log.events, key=lambda e: e.logged)
+    times = [e.logged for e in events]
+    by_site: dict[int, list[str]] = {}
+    for rejected in log.rejected:
+        after = bisect.bisect_right(times, rejected.logged)
+        neighbours = events[max(after - 1, 0):after + 1]
+        for site in sorted({e.site for e in neighbours if e.site >= 0}):
+            by_site.setdefault(site, []).append(f"{rejected.channel}: {rejected.reason}")
+    return by_site
+
+
+def _vouch(sites: list[dict], log: ExamLog) -> None:
+    by_site = _rejections_by_site(log)
+    for site in sites:
+        reasons = by_site.get(site["index"], [])
+        site["vouched"] = not reasons
+        site["not_vouched_because"] = reasons[:5]
 
 
 def _summary(sites: list[dict], outcome: str) -> dict:
@@ -64,8 +95,13 @@ def _summary(sites: list[dict], outcome: str) -> dict:
             f"{len(inconclusive)} inconclusive of {len(sites)} sites."
     if outcome != "completed":
         text += " The exam did not finish: the sites after the last one listed were not tested."
+    unvouched = [s["index"] for s in sites if not s["vouched"]]
+    if unvouched:
+        text += (" The log is damaged: records of site"
+                 f"{'s' if len(unvouched) > 1 else ''} {', '.join(str(i) for i in unvouched)} "
+                 "were dropped, so their verdicts cannot be vouched for.")
     return {"suspected_dvt": bool(non_compressible), "non_compressible_sites": non_compressible,
-            "inconclusive_sites": inconclusive, "text": text}
+            "inconclusive_sites": inconclusive, "unvouched_sites": unvouched, "text": text}
 
 
 def _controller_record(log: ExamLog) -> dict:
@@ -86,21 +122,51 @@ def _runs(log: ExamLog) -> list[dict]:
     for run in sorted({e.run for e in log.events}):
         events = [e for e in log.events if e.run == run]
         end = next((e for e in events if e.event == "exam_end"), None)
+        wall = end.detail.get("wall_time_s") if end else None
         runs.append({"robot_time_s": events[-1].t - events[0].t,
-                     "wall_time_s": end.detail.get("wall_time_s") if end else None,
+                     "wall_time_s": wall if isinstance(wall, (int, float)) and math.isfinite(wall)
+                     else None,
                      "outcome": end.detail.get("outcome", "stopped") if end else "stopped",
                      "failure": end.detail.get("failure") if end
                      else "the log ends before this run did"})
     return runs
 
 
+def _max_force(log: ExamLog) -> float:
+    """The exam's maximum compression force from its exam_start; ValueError if it has none."""
+    try:
+        max_force = float(log.first("exam_start").detail["compression"]["max_force"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ValueError(f"{log.path}: exam_start has no number 'compression.max_force' "
+                         f"({type(error).__name__}: {error})") from error
+    if not 0.0 < max_force < float("inf"):
+        raise ValueError(f"{log.path}: exam_start 'compression.max_force' is {max_force:g}, "
+                         "expected a positive force")
+    return max_force
+
+
 def build_report(log_path: Path, out: Path) -> dict:
+    """Reads the log, writes out/report.json and out/report.html; returns the report."""
     log = read_exam_log(log_path)
+    report = report_of(log)
+    html_page = _html(report, log, log.first("exam_start").detail)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomically(out / "report.json", json.dumps(report, indent=2) + "\n")
+    write_atomically(out / "report.html", html_page)
+    return report
+
+
+def report_of(log: ExamLog) -> dict:
+    """The report's content (report.json) from a log read by read_exam_log."""
     detail = log.first("exam_start").detail
     path_event = log.first("path")
-    max_force = float(detail["compression"]["max_force"])
+    max_force = _max_force(log)
     runs = _runs(log)
     sites = _site_records(log, max_force)
+    _vouch(sites, log)
+    rejected_counts: dict[str, int] = {}
+    for rejected in log.rejected:
+        rejected_counts[rejected.channel] = rejected_counts.get(rejected.channel, 0) + 1
     robot_seconds = sum(run["robot_time_s"] for run in runs)
     walls = [run["wall_time_s"] for run in runs]
     report = {
@@ -116,12 +182,12 @@ def build_report(log_path: Path, out: Path) -> dict:
                    "per_site_s": robot_seconds / len(sites) if sites else None,
                    "sites_planned": detail.get("sites"), "runs": runs},
         "controller": _controller_record(log),
-        "log": {"file": str(log_path), "truncated": log.truncated,
-                "observations": len(log.observations), "us_frames": log.us_frame_count},
+        "log": {"file": str(log.path), "truncated": log.truncated,
+                "observations": len(log.observations), "us_frames": log.us_frame_count,
+                "rejected_records": rejected_counts,
+                "rejections": [{"channel": r.channel, "logged_s": r.logged, "reason": r.reason}
+                               for r in log.rejected[:20]]},
     }
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
-    (out / "report.html").write_text(_html(report, log, detail))
     return report
 
 
@@ -275,7 +341,9 @@ def _html(report: dict, log: ExamLog, detail: dict) -> str:
         f"<td>{_number(s['rest_area_mm2'])}</td><td>{_number(s['min_area_mm2'])}</td>"
         f"<td>{_number(s['compression_ratio'], 2)}</td><td>{_number(s['closing_force_n'])}</td>"
         f"<td>{_number(s['max_force_n'])}</td><td>{s['frames_found']}/{s['frames']}</td>"
-        f"<td>{html.escape(s['reason'])}</td></tr>" for s in report["sites"])
+        f"<td>{html.escape(s['reason'])}"
+        f"{'' if s['vouched'] else ' <b>(not vouched for: records of it were dropped)</b>'}"
+        "</td></tr>" for s in report["sites"])
     site_figures = "".join(
         f"<h3>Site {s['index']} (s = {s['s']:.3f})</h3>"
         f"<img src='data:image/png;base64,{_site_figure(s, log, frames, segmenter)}'>"
