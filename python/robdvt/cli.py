@@ -58,6 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, RuntimeError) as error:
         print(f"robdvt {args.command}: error: {error}", file=sys.stderr)
         return failures.EXIT_BAD_INPUT
+    except OSError as error:  # the work could not write its results (a full disk, ...)
+        print(f"robdvt {args.command}: failed: {error}", file=sys.stderr)
+        return failures.EXIT_WORKFLOW_FAILED
     except KeyboardInterrupt:
         print(f"robdvt {args.command}: interrupted (SIGINT); the controller was stopped",
               file=sys.stderr)

@@ -2,12 +2,14 @@
 in a private network namespace), on the default arm with a short thrombus under its first site:
 a short exam flags that site and not the next; `robdvt report` on the log agrees; `seg serve`
 killed mid-exam stops it (exit 3, the controller retracts, the sites done are reported and the
-log kept) and `--resume` finishes it."""
+log kept) and the command it prints to continue finishes it."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -21,18 +23,27 @@ from robdvt.sim.oracle import oracle_path_model
 PHANTOM = Path(__file__).resolve().parents[1] / "data" / "phantoms" / "thrombus_near_start.yaml"
 
 
+def robdvt(*argv: str) -> subprocess.Popen:
+    """`robdvt ARGV...` as a user runs it (this interpreter's robdvt.cli), output piped."""
+    return subprocess.Popen([sys.executable, "-m", "robdvt.cli", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+
 def exam(out: Path, *extra: str) -> subprocess.Popen:
     """`robdvt exam` along the oracle path (given with --path to keep it short: the exam's own
-    planning is tested in test_plan_exam_path.py and test_plan_lcm.py); --resume keeps the
-    recorded path."""
-    if "--resume" not in extra:
-        path = out.parent / "oracle.json"
-        save_model(oracle_path_model(PHANTOM, model_id=1), path)
-        extra = ("--path", str(path), *extra)
-    return subprocess.Popen(
-        [sys.executable, "-m", "robdvt.cli", "exam", "--phantom", str(PHANTOM), "--out", str(out),
-         *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    planning is tested in test_plan_exam_path.py and test_plan_lcm.py)."""
+    path = out.parent / "oracle.json"
+    save_model(oracle_path_model(PHANTOM, model_id=1), path)
+    return robdvt("exam", "--phantom", str(PHANTOM), "--out", str(out), "--path", str(path),
+                  *extra)
+
+
+def printed_resume_command(stderr: str) -> list[str]:
+    """The arguments of the `robdvt exam ...` command a stopped exam prints to continue it."""
+    found = re.search(r"`(robdvt exam [^`]*)` continues", stderr)
+    assert found, stderr
+    return shlex.split(found.group(1))[1:]
 
 
 def test_short_exam_flags_the_thrombosed_site_and_its_log_rebuilds_the_report(tmp_path):
@@ -62,7 +73,10 @@ def test_assisted_exam_the_clinician_compresses_on_the_fixture_and_the_verdicts_
     assert report["controller"]["faults"] == []
 
 
-def test_segmenter_killed_mid_exam_stops_it_and_resume_finishes_it(tmp_path):
+def test_segmenter_killed_mid_exam_stops_it_and_its_resume_command_finishes_it(tmp_path):
+    """Also issue 20 findings 6 (the printed resume command exited 2: "--out is required") and 3
+    (a log ending in a part record, as when lcm-logger is killed mid-write: the resume appended
+    after it and its rebuilt verdicts never matched)."""
     out_dir = tmp_path / "exam"
     run = exam(out_dir, "--max-sites", "3")
     deadline = time.monotonic() + 300
@@ -75,16 +89,22 @@ def test_segmenter_killed_mid_exam_stops_it_and_resume_finishes_it(tmp_path):
     _, err = run.communicate(timeout=300)
     assert run.returncode == 3, err
     assert "robdvt seg serve killed by SIGKILL" in err
-    assert "--resume" in err
     stopped = json.loads((out_dir / "report.json").read_text())
     assert stopped["outcome"] == "stopped"
     assert stopped["sites"][0]["verdict"] == "non-compressible"
-    assert (out_dir / "exam.lcmlog").stat().st_size > 0
+    log = out_dir / "exam.lcmlog"
+    whole = log.read_bytes()
+    log.write_bytes(whole[:-10])  # its last record torn
 
-    resumed = exam(out_dir, "--resume")
+    resumed = robdvt(*printed_resume_command(err))
     out, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, out + err
     assert "resuming at site 1" in out
+    assert "ended in a part record" in out
+    kept = (out_dir / "exam.lcmlog.torn-1").read_bytes()  # the part record, set aside
+    cut = len(whole) - 10 - len(kept)
+    assert 0 < len(kept) and log.read_bytes()[:cut] == whole[:cut]
+    assert kept == whole[cut:len(whole) - 10]
     report = json.loads((out_dir / "report.json").read_text())
     assert [s["verdict"] for s in report["sites"]] == \
         ["non-compressible", "compressible", "compressible"]

@@ -11,6 +11,7 @@ finish (the report then covers the sites done and says why it stopped).
 from __future__ import annotations
 
 import argparse
+import shlex
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,14 +21,14 @@ import numpy as np
 from robdvt import _core
 from robdvt.exam.assisted import assisted_test
 from robdvt.exam.compression import CompressionSettings, LiveExam, compression_test, settings_record
-from robdvt.exam.recording import ExamLogger, read_exam_log
+from robdvt.exam.recording import ExamLogger, cut_torn_tail, read_exam_log
 from robdvt.exam.report import build_report
 from robdvt.exam.sites import site_parameters
 from robdvt.exam.verdict import SiteVerdict
 from robdvt.path.io import load_model
 from robdvt.runtime import phases
 from robdvt.runtime.controller_process import ControllerProcess
-from robdvt.runtime.failures import WorkflowFailure
+from robdvt.runtime.failures import Terminated, WorkflowFailure
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
 from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness
@@ -47,6 +48,11 @@ class ExamSettings:
 
 class ExamFailed(WorkflowFailure):
     """The exam could not finish (the report covers the sites done)."""
+
+
+def _interruption(signal_exception: BaseException) -> str:
+    return ("interrupted (SIGINT)" if isinstance(signal_exception, KeyboardInterrupt)
+            else "terminated (SIGTERM)")
 
 
 def _wait_for_segmenter(live: LiveExam) -> None:
@@ -143,6 +149,11 @@ def resumed_plan(out: Path) -> ExamPlan:
                     settings, first_site=first, resumed_from=len(done))
 
 
+def resume_command(out: Path) -> str:
+    """The command line that continues the exam recorded in `out` (what a stopped exam prints)."""
+    return f"robdvt exam --resume --out {shlex.quote(str(out))}"
+
+
 def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path | None = None,
              say=print, resume: bool = False) -> dict:
     """Runs the exam (or, with `resume`, continues the one in `out`); returns the report (also
@@ -150,9 +161,13 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
     out.mkdir(parents=True, exist_ok=True)
     plan = resumed_plan(out) if resume else new_plan(phantom, settings, path_file, out, say)
     log_path = out / "exam.lcmlog"
+    if resume and (torn := cut_torn_tail(log_path)) is not None:
+        say(f"exam: {log_path} ended in a part record ({torn.stat().st_size} bytes, kept in "
+            f"{torn}): cut back to its last whole record before appending")
     sites, compression = plan.sites, plan.settings.compression
     live_verdicts: dict[int, SiteVerdict] = {}
     failure: WorkflowFailure | None = None
+    interrupted: BaseException | None = None  # SIGINT or SIGTERM during the sites
     started = time.monotonic()
     set_niceness(WORKFLOW_NICENESS)
     with ExamLogger(log_path, append=resume) as logger, ControllerProcess(plan.phantom) as controller, \
@@ -183,6 +198,11 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
         except WorkflowFailure as error:
             failure = error
             say(f"exam: stopped at site {plan.first_site + len(live_verdicts)}: {error}")
+        except (KeyboardInterrupt, Terminated) as signal_exception:
+            # A second signal during what follows ends the command at once (the children stop).
+            interrupted = signal_exception
+            failure = ExamFailed(_interruption(signal_exception))
+            say(f"exam: {failure} at site {plan.first_site + len(live_verdicts)}: retracting")
         if (retract_failure := retract(client)) is not None:
             failure = failure or retract_failure
         live.publish("exam_end", detail={
@@ -193,7 +213,12 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
         segmenter.stop()
         controller.stop()
         client.close()
-    report = build_report(log_path, out)
+    try:
+        report = build_report(log_path, out)
+    except OSError as error:
+        raise ExamFailed(f"cannot write the report into {out}: {error.strerror or error}; the "
+                         f"exam {'stopped: ' + str(failure) if failure else 'finished'} and "
+                         f"{log_path} keeps what was recorded") from error
     rebuilt = {site["index"]: site["verdict"] for site in report["sites"]}
     differing = [i for i, v in live_verdicts.items() if rebuilt.get(i) != v.verdict]
     if differing:
@@ -201,9 +226,12 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
                          f"sites {differing}: the log lost observations")
     if failure is not None:
         done = plan.resumed_from + len(live_verdicts)
-        raise ExamFailed(f"exam stopped after {done} of {len(sites)} sites: {failure} (report "
-                         f"of the sites done: {out / 'report.html'}; `robdvt exam --resume "
-                         f"{out}` continues)")
+        stopped = (f"exam stopped after {done} of {len(sites)} sites: {failure} (report of the "
+                   f"sites done: {out / 'report.html'}; `{resume_command(out)}` continues)")
+        if interrupted is not None:
+            say(stopped)
+            raise interrupted
+        raise ExamFailed(stopped)
     return report
 
 

@@ -2,8 +2,8 @@
 
 Exit codes of every robdvt command: 0 done; 2 bad input or set-up (the message names the field,
 file or channel); 3 the workflow failed (a fault, a refused path or command, a process that
-ended, a timeout: the probe is not where it should be); 130 interrupted (SIGINT); 143 terminated
-(SIGTERM). On 3, 130 and 143 the controller was stopped before the command returned.
+ended, a timeout: the probe is not where it should be; or its results could not be written, as on
+a full disk); 130 interrupted (SIGINT); 143 terminated (SIGTERM). On 3, 130 and 143 the controller was stopped before the command returned.
 """
 
 from __future__ import annotations

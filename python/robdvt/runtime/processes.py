@@ -1,6 +1,8 @@
 """Child processes of a robdvt command (the controller, `seg serve`, the LCM logger), run one way:
 
 - they die with their parent (PR_SET_PDEATHSIG: SIGTERM when the parent's thread exits);
+- each runs in its own process group, so that a terminal's Ctrl-C (SIGINT to the foreground
+  group) reaches only the workflow, which retracts the probe and records it before it stops them;
 - stop() asks politely and then insists: SIGINT, `grace` s, SIGTERM, `grace` s, SIGKILL;
 - their stdout and stderr are drained by threads (a full pipe never blocks them) and kept:
   stdout whole, stderr as its last lines, for the error message when they fail;
@@ -81,7 +83,8 @@ class ChildProcess:
         try:
             self.process = subprocess.Popen(
                 self.argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                env=self.env, preexec_fn=die_with_parent)  # noqa: PLW1509 (one prctl call)
+                env=self.env, process_group=0,
+                preexec_fn=die_with_parent)  # noqa: PLW1509 (one prctl call)
         except OSError as error:
             raise RuntimeError(f"{self.name}: cannot start {self.argv[0]}: {error.strerror}") from error
         self._readers = [
