@@ -45,6 +45,8 @@ find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+# HMAC-SHA256 of the authenticated commands (lcm/message_auth.h): OpenSSL's libcrypto (libssl-dev).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(OpenGL COMPONENTS OpenGL)
 pkg_check_modules(OSMESA IMPORTED_TARGET osmesa)
 
@@ -120,7 +122,7 @@ if(OSMESA_FOUND)
 endif()
 
 robdvt_library(robdvt_lcm_nodes lcm)
-target_link_libraries(robdvt_lcm_nodes PUBLIC robdvt_control robdvt_lcm)
+target_link_libraries(robdvt_lcm_nodes PUBLIC robdvt_control robdvt_lcm OpenSSL::Crypto)
 
 robdvt_library(robdvt_sim_lcm sim_lcm)
 target_link_libraries(robdvt_sim_lcm PUBLIC robdvt_sim robdvt_lcm_nodes)

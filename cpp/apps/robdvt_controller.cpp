@@ -1,6 +1,6 @@
 // robdvt_controller: the 1 kHz controller process on the simulated robot world.
 //   robdvt_controller --phantom FILE [--realtime|--fast|--lockstep] [--duration S] [--trace FILE.csv]
-//                     [--lcm-url URL] [--config FILE] [--summary FILE.json]
+//                     [--lcm-url URL] [--session-key FILE] [--config FILE] [--summary FILE.json]
 //                     [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ] [--rt-priority N]
 #include <algorithm>
 #include <csignal>
@@ -36,7 +36,8 @@ void onSignal(int) { g_stop = true; }
 
 constexpr const char* kUsage =
     "usage: robdvt_controller --phantom FILE [--realtime | --fast | --lockstep] [--duration S]\n"
-    "                         [--trace FILE.csv] [--lcm-url URL] [--config FILE]\n"
+    "                         [--trace FILE.csv] [--lcm-url URL] [--session-key FILE]\n"
+    "                         [--config FILE]\n"
     "                         [--summary FILE.json] [--no-lcm]\n"
     "                         [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ]\n"
     "\n"
@@ -51,6 +52,10 @@ constexpr const char* kUsage =
     "  --duration S       stop after S seconds of robot time (default: until SIGINT/SIGTERM)\n"
     "  --trace FILE.csv   record every tick (state, command, reference, timing)\n"
     "  --lcm-url URL      LCM provider (default: LCM_DEFAULT_URL or udpm multicast, TTL 0)\n"
+    "  --session-key FILE the session's key (default: $ROBDVT_SESSION_KEY; required with LCM):\n"
+    "                     EXAM_COMMAND, PATH_MODEL, PEDAL and SIM_OPERATOR_WRENCH without its\n"
+    "                     HMAC-SHA256, or replayed, are dropped (`robdvt session-key FILE` writes\n"
+    "                     one; give the same file to every commander)\n"
     "  --config FILE      controller parameters (default: config/controller.yaml)\n"
     "  --summary FILE     write timing statistics as JSON at exit\n"
     "  --no-lcm           do not open LCM (benchmarks of the loop alone)\n"
@@ -71,6 +76,7 @@ struct Options {
   std::string trace;
   std::string summary;
   std::string lcm_url;
+  std::string session_key;  // --session-key; empty: $ROBDVT_SESSION_KEY
   bool use_lcm = true;
   bool sensors = true;
   double us_rate = 30.0;
@@ -107,6 +113,8 @@ Options parseOptions(int argc, char** argv) {
       options.summary = value("--summary");
     } else if (arg == "--lcm-url") {
       options.lcm_url = value("--lcm-url");
+    } else if (arg == "--session-key") {
+      options.session_key = value("--session-key");
     } else if (arg == "--no-lcm") {
       options.use_lcm = false;
     } else if (arg == "--no-sensors") {
@@ -156,6 +164,7 @@ Options parseOptions(int argc, char** argv) {
 struct Inputs {
   robdvt::ControllerConfig config;
   robdvt::PhantomSpec spec;
+  robdvt::SessionKey session_key{};  // with LCM only
 };
 
 // An output file that cannot be written is bad input too, found before anything runs (the
@@ -171,6 +180,17 @@ Inputs loadInputs(const Options& options) {
   Inputs inputs{robdvt::loadControllerConfig(options.config), robdvt::loadPhantomSpec(options.phantom)};
   if (!options.trace.empty()) checkWritable(options.trace, "--trace");
   if (!options.summary.empty()) checkWritable(options.summary, "--summary");
+  if (options.use_lcm) {
+    const std::string path = robdvt::sessionKeyPath(options.session_key);
+    if (path.empty()) {
+      throw std::runtime_error(
+          "no session key: give --session-key FILE or set ROBDVT_SESSION_KEY (with LCM every "
+          "command must be signed with it; `robdvt session-key FILE` writes one)");
+    }
+    auto key = robdvt::readSessionKeyFile(path);
+    if (auto* problem = std::get_if<std::string>(&key)) throw std::runtime_error(*problem);
+    inputs.session_key = std::get<robdvt::SessionKey>(key);
+  }
   return inputs;
 }
 
@@ -209,6 +229,8 @@ std::string summaryJson(const robdvt::ControlLoop& loop, const robdvt::LcmBridge
        << ", \"dropped_pedal_messages\": " << (bridge ? bridge->droppedPedalMessages() : 0)
        << ", \"operator_wrenches\": " << (hand ? hand->received() : 0)
        << ", \"dropped_operator_wrenches\": " << (hand ? hand->dropped() : 0)
+       << ", \"unauthenticated_messages\": " << (bridge ? bridge->authRejections().summary().unauthenticated : 0)
+       << ", \"replayed_messages\": " << (bridge ? bridge->authRejections().summary().replayed : 0)
        << ", \"scheduling\": {\"fifo\": " << (realtime.fifo ? "true" : "false")
        << ", \"priority\": " << realtime.priority
        << ", \"lcm_priority\": " << realtime.lcm_priority
@@ -270,12 +292,13 @@ int main(int argc, char** argv) {
     if (options.use_lcm) {
       constexpr double kFastPublishRate = 1000.0;  // per wall-clock second, see LcmBridge
       bridge = std::make_unique<robdvt::LcmBridge>(
-          *loop, config, options.lcm_url, options.urdf,
+          *loop, config, options.lcm_url, options.urdf, inputs.session_key,
           options.pacing == robdvt::Pacing::kFast ? kFastPublishRate : 0.0, lockstep.get());
     }
     std::unique_ptr<robdvt::OperatorWrenchSubscriber> hand;
     if (options.use_lcm) {
-      hand = std::make_unique<robdvt::OperatorWrenchSubscriber>(hand_input, *loop, options.lcm_url);
+      hand = std::make_unique<robdvt::OperatorWrenchSubscriber>(
+          hand_input, *loop, options.lcm_url, inputs.session_key, bridge->authRejections());
       robot.setHandWrenchInput(&hand_input);
       loop->addFastPacingGate(&hand_input);
     }

@@ -2,13 +2,15 @@
 // world, posed from ROBOT_STATE's joint positions), the controller's s, f_d, f, mode and pedal,
 // and the live B-mode image (US_FRAME) with the segmented vein (VESSEL_OBS) drawn over it.
 //
-//   robdvt_viewer --phantom FILE [--lcm-url URL] [--width W] [--height H]
+//   robdvt_viewer --phantom FILE [--lcm-url URL] [--session-key FILE] [--width W] [--height H]
 //                 [--screenshot FILE.ppm --screenshot-after S] [--duration S]
 //
 // Mouse: press the left button on the probe handle (the window's centre: the camera follows the
 // handle) and drag; the handle is pulled towards the dragged point by a 300 N/m spring (at most
 // 20 N), published as SIM_OPERATOR_WRENCH (wrench_t, B, at the handle site) at 100 Hz with a
-// 0.1 s hold, the same path as the simulated clinician; releasing the button lets go (hold 0).
+// 0.1 s hold, the same path as the simulated clinician, signed with the session's key
+// (--session-key FILE, else $ROBDVT_SESSION_KEY: the controller's; lcm/message_auth.h);
+// releasing the button lets go (hold 0).
 // Space bar held = pedal pressed (PEDAL, pedal_t, on change and at 10 Hz). Esc or the window's
 // close button quits. Decoding every channel cannot throw (lcm/client_decode.h); malformed
 // messages are dropped and counted in the summary printed at exit (one JSON line).
@@ -33,6 +35,7 @@
 
 #include "robdvt/lcm/channels.h"
 #include "robdvt/lcm/client_decode.h"
+#include "robdvt/lcm/message_auth.h"
 #include "robdvt/sim/mujoco_world.h"
 #include "robdvt/sim/phantom_spec.h"
 #include "robdvt_lcm/pedal_t.hpp"
@@ -52,6 +55,7 @@ constexpr double kFramePeriod = 1.0 / 30;  // s between renders
 struct Options {
   std::string phantom;
   std::string lcm_url;
+  std::string session_key;  // empty: $ROBDVT_SESSION_KEY
   int width = 1024;
   int height = 768;
   std::string screenshot;
@@ -61,7 +65,8 @@ struct Options {
 
 [[noreturn]] void usageError(const std::string& problem) {
   std::cerr << "robdvt_viewer: " << problem << "\n"
-            << "usage: robdvt_viewer --phantom FILE [--lcm-url URL] [--width W] [--height H]\n"
+            << "usage: robdvt_viewer --phantom FILE [--lcm-url URL] [--session-key FILE]\n"
+               "                     [--width W] [--height H]\n"
                "                     [--screenshot FILE.ppm --screenshot-after S] [--duration S]\n";
   std::exit(2);
 }
@@ -85,6 +90,8 @@ Options parseOptions(int argc, char** argv) {
       options.phantom = value;
     } else if (arg == "--lcm-url") {
       options.lcm_url = value;
+    } else if (arg == "--session-key") {
+      options.session_key = value;
     } else if (arg == "--width") {
       options.width = static_cast<int>(positiveNumber(arg, value));
     } else if (arg == "--height") {
@@ -159,7 +166,7 @@ Hand* g_hand = nullptr;
 // applies for its hold after that stamp).
 class HandPublisher {
  public:
-  explicit HandPublisher(const std::string& url) : lcm_(url) {
+  HandPublisher(const std::string& url, const robdvt::SessionKey& key) : lcm_(url), signer_(key) {
     if (!lcm_.good()) throw std::runtime_error("LCM: cannot open '" + url + "' to publish");
     lcm_.subscribe(robdvt::kRobotStateChannel, &HandPublisher::onState, this);
     thread_ = std::thread([this] { run(); });
@@ -214,7 +221,9 @@ class HandPublisher {
       const bool due = now - last_wrench >= std::chrono::duration<double>(kWrenchPeriod);
       if (((grabbed || letting) && due) || (was_grabbed && !grabbed && !letting)) {
         wrench.hold = (grabbed || letting) ? kWrenchHold : 0.0;  // hold 0: let go at once
-        lcm_.publish(robdvt::kSimOperatorWrenchChannel, &wrench);
+        const auto signed_wrench = signer_.encodeSigned(robdvt::kSimOperatorWrenchChannel, wrench);
+        lcm_.publish(robdvt::kSimOperatorWrenchChannel, signed_wrench.data(),
+                     static_cast<unsigned int>(signed_wrench.size()));
         ++wrenches_;
         last_wrench = now;
         was_grabbed = grabbed || letting;
@@ -224,7 +233,9 @@ class HandPublisher {
         message.utime = std::chrono::duration_cast<std::chrono::microseconds>(
                             std::chrono::system_clock::now().time_since_epoch()).count();
         message.pressed = pedal;
-        lcm_.publish(robdvt::kPedalChannel, &message);
+        const auto signed_pedal = signer_.encodeSigned(robdvt::kPedalChannel, message);
+        lcm_.publish(robdvt::kPedalChannel, signed_pedal.data(),
+                     static_cast<unsigned int>(signed_pedal.size()));
         ++pedals_;
         pedal_sent = pedal;
         last_pedal = now;
@@ -233,6 +244,7 @@ class HandPublisher {
   }
 
   lcm::LCM lcm_;
+  robdvt::MessageSigner signer_;  // this thread's only
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::mutex mutex_;
@@ -289,6 +301,13 @@ void writePpm(const std::string& path, int width, int height, const std::vector<
 
 int main(int argc, char** argv) {
   const Options options = parseOptions(argc, argv);
+  const std::string key_path = robdvt::sessionKeyPath(options.session_key);
+  if (key_path.empty()) {
+    usageError("no session key: give --session-key FILE or set ROBDVT_SESSION_KEY (the "
+               "controller's, which the hand and pedal are signed with)");
+  }
+  const auto key = robdvt::readSessionKeyFile(key_path);
+  if (const auto* problem = std::get_if<std::string>(&key)) usageError(*problem);
   try {
     robdvt::MujocoWorld world(robdvt::loadPhantomSpec(options.phantom));
     const mjModel* model = world.model();
@@ -366,7 +385,7 @@ int main(int argc, char** argv) {
     auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - started).count(); };
     double last_frame = -1;
     bool screenshot_written = false;
-    HandPublisher publisher(options.lcm_url);
+    HandPublisher publisher(options.lcm_url, std::get<robdvt::SessionKey>(key));
     double max_hand_force = 0;
     mjtNum force[3] = {0, 0, 0};
 

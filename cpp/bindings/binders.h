@@ -11,6 +11,7 @@ void bindPhantom(pybind11::module_& m);     // PhantomSpec, Phantom, tissue law
 void bindRender(pybind11::module_& m);      // OffscreenRenderer
 void bindPath(pybind11::module_& m);        // PathModel, fit helpers, validation, LCM/JSON coding
 void bindController(pybind11::module_& m);  // faults, modes, limits, reachability, channels
+void bindMessageAuth(pybind11::module_& m); // MessageAuthenticator (the commands' MAC check)
 void bindWorld(pybind11::module_& m);       // World (MuJoCo scene) for tools
 void bindSensors(pybind11::module_& m);     // UltrasoundGeometry/Params/Simulator, RgbdCamera
 

@@ -10,6 +10,7 @@ PYBIND11_MODULE(_core, module) {
   bindRender(module);
   bindPath(module);
   bindController(module);
+  bindMessageAuth(module);
   bindWorld(module);
   bindSensors(module);
 }

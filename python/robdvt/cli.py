@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 
@@ -29,6 +30,9 @@ COMMAND_MODULES = [
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="robdvt", description=__doc__.splitlines()[0])
+    parser.add_argument("--session-key", metavar="FILE", help="the session key commands are "
+                        "signed with (sets ROBDVT_SESSION_KEY for the command and its children; "
+                        "`robdvt session-key` writes one)")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     bench_parser = commands.add_parser("bench", help="run a benchmark and write JSON")
     bench = bench_parser.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
@@ -49,6 +53,8 @@ def main(argv: list[str] | None = None) -> int:
         args.arguments = extra  # `robdvt controller ...`: every argument is the controller's
     elif extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    if args.session_key:
+        os.environ["ROBDVT_SESSION_KEY"] = os.path.abspath(args.session_key)
     previous_sigterm = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         return int(args.run(args) or 0)

@@ -8,6 +8,7 @@ import gc
 import os
 
 from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.session_key import SESSION_KEY_ENV, write_session_key
 
 
 def open_descriptors() -> int:
@@ -26,7 +27,10 @@ def test_closed_clients_leak_no_file_descriptors():
     assert open_descriptors() == before  # ... and none is left after 50 of them
 
 
-def test_a_keeper_ends_with_its_client_and_a_dead_keeper_is_named_not_fatal(capsys):
+def test_a_keeper_ends_with_its_client_and_a_dead_keeper_is_named_not_fatal(capsys, tmp_path,
+                                                                          monkeypatch):
+    # Commands are signed with the session's key (the keeper, a child, reads the same file).
+    monkeypatch.setenv(SESSION_KEY_ENV, str(write_session_key(tmp_path / "key" / "session.key")))
     client = ControllerClient("memq://", keep_alive=True)
     keeper = client._keeper.process
     client.send("HOLD")

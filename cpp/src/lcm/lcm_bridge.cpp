@@ -182,14 +182,15 @@ std::variant<ExamCommand, CommandRejection> decodeExamCommand(const void* data, 
 }
 
 LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url,
-                     const std::string& urdf_path, double max_publish_rate,
-                     LockstepGate* lockstep)
+                     const std::string& urdf_path, const SessionKey& session_key,
+                     double max_publish_rate, LockstepGate* lockstep)
     : loop_(loop),
       config_(config),
       planning_model_(urdf_path),
       samples_(loop.attachOutput()),
       lcm_(std::make_unique<lcm::LCM>(url)),
-      arbiter_(config.safety.commander_timeout) {
+      arbiter_(config.safety.commander_timeout),
+      authenticator_(session_key) {
   lockstep_ = lockstep;
   if (!lcm_->good()) {
     throw std::runtime_error("LCM: cannot open provider '" + (url.empty() ? "default" : url) +
@@ -263,6 +264,13 @@ void LcmBridge::onMessage(const lcm::ReceiveBuffer* buffer, const std::string& c
 }
 
 void LcmBridge::handleMessage(const std::string& channel, const void* data, std::size_t size) {
+  if (channel == kExamCommandChannel || channel == kPathModelChannel || channel == kPedalChannel) {
+    const MessageAuthenticator::Result auth = authenticator_.check(channel, data, size);
+    if (auth.kind != RejectionKind::kNone) {
+      rejectUnauthenticated(channel, data, size, auth);
+      return;
+    }
+  }
   if (channel == kExamCommandChannel) {
     onExamCommand(data, size);
   } else if (channel == kPathModelChannel) {
@@ -324,6 +332,22 @@ void LcmBridge::rejectCommand(const CommandRejection& rejection) {
   ++dropped_commands_;
   command_rejection_.record(rejection);
   report(kExamCommandChannel, rejection.reason);
+}
+
+void LcmBridge::rejectUnauthenticated(const std::string& channel, const void* data,
+                                      std::size_t size, const MessageAuthenticator::Result& result) {
+  auth_rejections_.record(channel, result);
+  if (channel != kExamCommandChannel) {
+    ++(channel == kPedalChannel ? dropped_pedal_ : rejected_paths_);
+    report(channel, result.reason);
+    return;
+  }
+  // Named under the owner and command it claims, so that the commander it names learns that
+  // somebody without the key speaks in its name (the bytes are decoded only for that).
+  robdvt_lcm::exam_command_t claimed{};
+  const bool decoded = !decodeLcmMessage(data, size, claimed, "robdvt_lcm.exam_command_t");
+  rejectCommand({result.kind, result.reason, decoded ? claimed.owner_id : 0,
+                 decoded ? claimed.command_id : 0, decoded && claimed.heartbeat != 0});
 }
 
 void LcmBridge::onExamCommand(const void* data, std::size_t size) {
@@ -451,6 +475,11 @@ void LcmBridge::publish(const TickSample& sample) {
   copyTo(status.interaction_force, Eigen::Vector3d(c.interaction_force));
   status.dropped_pedal_messages = dropped_pedal_.load();
   status.lockstep = lockstep_ != nullptr;
+  const AuthRejections::Summary auth = auth_rejections_.summary();
+  status.unauthenticated_messages = auth.unauthenticated;
+  status.replayed_messages = auth.replayed;
+  status.auth_rejection_kind = static_cast<std::int32_t>(auth.kind);
+  status.auth_rejection = auth.reason;
   lcm_->publish(kControllerStatusChannel, &status);
   ++published_samples_;
 }

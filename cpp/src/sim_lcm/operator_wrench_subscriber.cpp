@@ -19,8 +19,14 @@ constexpr std::int64_t kReportedDropsMax = 20;
 }  // namespace
 
 OperatorWrenchSubscriber::OperatorWrenchSubscriber(HandWrenchInput& input, const ControlLoop& loop,
-                                                   const std::string& url)
-    : input_(input), loop_(loop), lcm_(std::make_unique<lcm::LCM>(url)) {
+                                                   const std::string& url,
+                                                   const SessionKey& session_key,
+                                                   AuthRejections& rejections)
+    : input_(input),
+      loop_(loop),
+      authenticator_(session_key),
+      rejections_(rejections),
+      lcm_(std::make_unique<lcm::LCM>(url)) {
   if (!lcm_->good()) {
     throw std::runtime_error("LCM: cannot open provider '" + (url.empty() ? "default" : url) +
                              "' for " + kSimOperatorWrenchChannel);
@@ -50,8 +56,13 @@ void OperatorWrenchSubscriber::onMessage(const lcm::ReceiveBuffer* buffer, const
 
 std::optional<std::string> OperatorWrenchSubscriber::handleMessage(const void* data,
                                                                    std::size_t size) {
-  robdvt_lcm::wrench_t message;
-  std::optional<std::string> problem = decodeLcmMessage(data, size, message, "robdvt_lcm.wrench_t");
+  const MessageAuthenticator::Result auth = authenticator_.check(kSimOperatorWrenchChannel, data, size);
+  if (auth.kind != RejectionKind::kNone) rejections_.record(kSimOperatorWrenchChannel, auth);
+  robdvt_lcm::wrench_t message{};
+  std::optional<std::string> problem =
+      auth.kind != RejectionKind::kNone
+          ? auth.reason
+          : decodeLcmMessage(data, size, message, "robdvt_lcm.wrench_t");
   const Eigen::Vector3d force(message.force[0], message.force[1], message.force[2]);
   const Eigen::Vector3d torque(message.torque[0], message.torque[1], message.torque[2]);
   if (!problem) {

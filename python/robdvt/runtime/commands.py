@@ -1,5 +1,6 @@
-"""`robdvt network up|down` (a shared private LCM network for processes started by hand) and
-`robdvt controller ...` (the C++ controller, on the same network rule as every robdvt command)."""
+"""`robdvt network up|down` (a shared private LCM network for processes started by hand),
+`robdvt session-key` (the key their commands are signed with) and `robdvt controller ...` (the
+C++ controller, on the same network rule as every robdvt command)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,19 @@ def _network(args: argparse.Namespace) -> int:
             raise ValueError(f"robdvt network down: name the namespace (its path or pid, or set "
                              f"{NETNS_ENV})")
         network_down(args.namespace)
+    return 0
+
+
+def _session_key(args: argparse.Namespace) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from robdvt.runtime.session_key import SESSION_KEY_ENV, write_session_key
+
+    path = Path(args.file) if args.file else Path(
+        tempfile.mkdtemp(prefix="robdvt-session-")) / "session.key"  # a new 0700 directory
+    write_session_key(path)
+    print(f"export {SESSION_KEY_ENV}={path.resolve()}   # give it to every terminal of the session")
     return 0
 
 
@@ -42,6 +56,12 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("namespace", nargs="?", default=os.environ.get("ROBDVT_NETNS"),
                         help="down: the namespace path or holder pid (default: $ROBDVT_NETNS)")
     parser.set_defaults(run=_network)
+
+    parser = commands.add_parser("session-key", help="write a new session key (0600) that the "
+                                 "controller and its commanders share (ROBDVT_SESSION_KEY)")
+    parser.add_argument("file", nargs="?", help="where (default: a new private directory "
+                        "under the temporary directory); never overwritten")
+    parser.set_defaults(run=_session_key)
 
     parser = commands.add_parser("controller", help="run robdvt_controller on the LCM network "
                                  "(ROBDVT_NETNS); arguments go to it (try --help)",

@@ -9,6 +9,7 @@ from typing import Self
 
 from robdvt.runtime.failures import ProcessEnded
 from robdvt.runtime.processes import ChildProcess
+from robdvt.runtime.session_key import ensure_session_key
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_PHANTOM = REPO_ROOT / "models" / "phantoms" / "default.yaml"
@@ -46,7 +47,9 @@ def controller_binary() -> Path:
 class ControllerProcess:
     """The controller as a context manager. On leaving it is stopped gracefully (SIGINT: it
     flushes trace and LCM; then SIGTERM, then SIGKILL) and its summary is collected. Pacing:
-    `fast` (--fast), else `pacing`, else the run's (run_pacing())."""
+    `fast` (--fast), else `pacing`, else the run's (run_pacing()). With LCM it takes commands
+    signed with the session's key only (ensure_session_key(): $ROBDVT_SESSION_KEY, else a new
+    one for this process and its children)."""
 
     def __init__(
         self,
@@ -78,7 +81,9 @@ class ControllerProcess:
             argv += ["--trace", str(trace)]
         if lcm_url:
             argv += ["--lcm-url", lcm_url]
-        if not use_lcm:
+        if use_lcm:
+            argv += ["--session-key", str(ensure_session_key())]
+        else:
             argv.append("--no-lcm")
         if config is not None:
             argv += ["--config", str(config)]

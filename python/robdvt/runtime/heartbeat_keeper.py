@@ -16,7 +16,8 @@ to LIVENESS_WINDOW, a hung one loses it LIVENESS_WINDOW plus the watchdog's time
 last record, and one that ends loses it after the watchdog's timeout alone (its end closes the
 pipe and the keeper exits).
 
-`python -m robdvt.runtime.heartbeat_keeper OWNER_ID [LCM_URL]`, for a controller in real time.
+`python -m robdvt.runtime.heartbeat_keeper OWNER_ID [LCM_URL]`, for a controller in real time;
+its heartbeats are signed with the session's key ($ROBDVT_SESSION_KEY, robdvt/runtime/session_key.py).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from robdvt.runtime.lcm_client import (
     open_lcm,
 )
 from robdvt.runtime.processes import set_fifo
+from robdvt.runtime.session_key import publish_signed
 
 KEEPER_PRIORITY = 30
 LIVENESS_WINDOW = 2.0  # s of wall clock a record vouches for the workflow
@@ -64,7 +66,7 @@ def keep(owner_id: int, url: str | None, records: int) -> None:
         now = time.monotonic()
         if (command_id != KEEPER_NO_COMMAND and now - heard <= LIVENESS_WINDOW
                 and now - last_sent >= HEARTBEAT_PERIOD):
-            connection.publish(EXAM_COMMAND, heartbeat_message(owner_id, command_id))
+            publish_signed(connection, EXAM_COMMAND, heartbeat_message(owner_id, command_id))
             last_sent = now
 
 

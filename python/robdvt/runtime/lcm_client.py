@@ -41,6 +41,7 @@ from robdvt_lcm import controller_status_t, exam_command_t, lockstep_ack_t, robo
 from robdvt import _core
 from robdvt.runtime.failures import ProcessEnded, WorkflowFailure
 from robdvt.runtime.processes import describe_exit, die_with_parent
+from robdvt.runtime.session_key import publish_signed
 
 ROBOT_STATE = _core.channels.ROBOT_STATE
 CONTROLLER_STATUS = _core.channels.CONTROLLER_STATUS
@@ -110,6 +111,10 @@ class ControllerFault(WorkflowFailure):
 
 
 REJECTION_KIND_NAMES = {kind.value: kind.name for kind in _core.REJECTION_KINDS}
+# The kinds of a message dropped before it was judged: not this session's MAC, or a copy. Named
+# under the owner and command id the message claims, which its sender may have forged.
+AUTHENTICATION_REJECTIONS = {kind.value for kind in _core.REJECTION_KINDS
+                             if kind.name in ("unauthenticated", "replayed")}
 
 
 class CommandRejected(WorkflowFailure):
@@ -127,6 +132,12 @@ class PathRefused(WorkflowFailure):
 
 class ControllerTakenOver(WorkflowFailure):
     """Another commander took the controller (a HOLD or RETRACT with takeover)."""
+
+
+class CommandsForged(CommandRejected):
+    """The controller dropped EXAM_COMMANDs under this client's owner id that were not signed with
+    the session's key, or were copies (`rejection_kind` unauthenticated or replayed): another
+    process speaks in its name, or this client's key is not the controller's."""
 
 
 class ControllerTimeout(WorkflowFailure):
@@ -272,6 +283,7 @@ class ControllerClient:
         self._last_heartbeat_wall = 0.0
         self._last_heartbeat_robot = 0.0
         self._owned = False  # the controller has reported this client as its owner
+        self._forgery_known = False  # CommandsForged was raised (once per client)
         self._acknowledged = False  # ... and taken one of its commands
         self._acked_utime: int | None = None  # lockstep: the robot time this client last acked
         self._watched: list = []  # processes whose end fails every wait (exit_problem())
@@ -428,7 +440,8 @@ class ControllerClient:
         status = self.status
         if self._last_command_id is not None and status is not None and (
                 (status.rejected_owner_id == self.owner_id
-                 and status.rejected_command_id == self._last_command_id)
+                 and status.rejected_command_id == self._last_command_id
+                 and status.command_rejection_kind not in AUTHENTICATION_REJECTIONS)
                 or (self._owned and status.owner_id not in (0, self.owner_id))):
             self._last_command_id = None
         if self._keeper is not None:
@@ -440,7 +453,7 @@ class ControllerClient:
         if (now - self._last_heartbeat_wall < HEARTBEAT_PERIOD
                 and self.robot_time - self._last_heartbeat_robot < HEARTBEAT_ROBOT_PERIOD):
             return
-        self.lcm.publish(EXAM_COMMAND, heartbeat_message(self.owner_id, self._last_command_id))
+        publish_signed(self.lcm, EXAM_COMMAND, heartbeat_message(self.owner_id, self._last_command_id))
         self._last_heartbeat_wall = now
         self._last_heartbeat_robot = self.robot_time
 
@@ -468,6 +481,16 @@ class ControllerClient:
         status = self.status
         if status is None:
             return
+        if (status.rejected_owner_id == self.owner_id and not self._forgery_known
+                and status.command_rejection_kind in AUTHENTICATION_REJECTIONS):
+            self._forgery_known = True
+            kind = REJECTION_KIND_NAMES[status.command_rejection_kind]
+            raise CommandsForged(
+                f"the controller dropped an EXAM_COMMAND under this client's owner id "
+                f"{self.owner_id} (command {status.rejected_command_id}) as {kind}: "
+                f"{status.command_rejection}; another process is sending commands in its name, "
+                f"or this client's session key is not the controller's (while waiting for {what})",
+                kind)
         if status.owner_id == self.owner_id:
             self._owned = True
             # The loop's last command lags the owner the bridge names: only once it has shown
@@ -493,7 +516,7 @@ class ControllerClient:
         """Publishes an EXAM_COMMAND (fields of command_message); returns its command id."""
         self._next_command_id += 1
         message = command_message(self.owner_id, self._next_command_id, mode, **fields)
-        self.lcm.publish(EXAM_COMMAND, message.encode())
+        publish_signed(self.lcm, EXAM_COMMAND, message.encode())
         self._last_command_id = message.command_id
         self._last_heartbeat_wall = time.monotonic()
         self._last_heartbeat_robot = self.robot_time
@@ -515,7 +538,7 @@ class ControllerClient:
             if time.monotonic() > deadline:
                 raise ControllerTimeout(f"controller: {what} not seen within {timeout:g} s")
             self.check_liveness(what)
-            self.lcm.publish(PATH_MODEL, encoded_model)
+            publish_signed(self.lcm, PATH_MODEL, encoded_model)
             self.handle(0.2, what)
 
     def _check(self, mode: str, command_id: int) -> controller_status_t | None:
@@ -523,7 +546,8 @@ class ControllerClient:
         status = self.status
         if status is None:
             return None
-        if status.rejected_owner_id == self.owner_id and status.rejected_command_id == command_id:
+        if (status.rejected_owner_id == self.owner_id and status.rejected_command_id == command_id
+                and status.command_rejection_kind not in AUTHENTICATION_REJECTIONS):
             raise CommandRejected(f"controller rejected {mode} (command {command_id}): "
                                   f"{status.command_rejection}",
                                   REJECTION_KIND_NAMES.get(status.command_rejection_kind, "unknown"))

@@ -4,7 +4,8 @@ its own LCM instance (the benchmark: the ControllerClient's, so one loop dispatc
 OperatorNode answers ROBOT_STATE: every `period` s of robot time it gives the Clinician the
 newest state and status and publishes its hand on SIM_OPERATOR_WRENCH (wrench_t, stamped with
 that state's robot time, applying for `hold` s) and the pedal on PEDAL (pedal_t, on change, at
-10 Hz of wall clock and every 0.1 s of robot time). A --fast controller waits at the end of each
+10 Hz of wall clock and every 0.1 s of robot time), both signed with the session's key
+(runtime/session_key.py). A --fast controller waits at the end of each
 hold for the next answer (lockstep); in real time `hold` must cover the answer's jitter.
 
     robdvt sim operator --scenario scenarios/paper-phri.yaml [--phantom P | --path MODEL.json]
@@ -30,6 +31,7 @@ from robdvt_lcm import controller_status_t, pedal_t, robot_state_t, wrench_t
 
 from robdvt import _core
 from robdvt.runtime.lcm_client import open_lcm
+from robdvt.runtime.session_key import publish_signed
 from robdvt.sim.operator import Clinician, Hand, Observation, load_scenario
 
 ROBOT_STATE = _core.channels.ROBOT_STATE
@@ -114,7 +116,7 @@ class OperatorNode:
         message.force = [float(v) for v in hand.force]
         message.torque = [float(v) for v in hand.torque]
         message.hold = hold
-        self.lc.publish(SIM_OPERATOR_WRENCH, message.encode())
+        publish_signed(self.lc, SIM_OPERATOR_WRENCH, message.encode())
         now = time.monotonic()
         robot = utime * 1e-6
         if (hand.pedal != self.pedal_sent or now - self.last_pedal_wall >= PEDAL_WALL_PERIOD
@@ -122,7 +124,7 @@ class OperatorNode:
             pedal = pedal_t()
             pedal.utime = int(time.time() * 1e6)
             pedal.pressed = hand.pedal
-            self.lc.publish(PEDAL, pedal.encode())
+            publish_signed(self.lc, PEDAL, pedal.encode())
             self.pedal_sent, self.last_pedal_wall, self.last_pedal_robot = hand.pedal, now, robot
 
     def release(self) -> None:

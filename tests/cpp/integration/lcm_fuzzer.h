@@ -1,16 +1,36 @@
 // Fuzzing helpers for the input channels' tests: LCM encoding to bytes, and a seeded source of
 // random and mutated messages (bytes flipped, an int32 length or count set to an extreme, cut or
-// padded) from valid templates.
+// padded) from valid templates; the tests' session key and a signer with it.
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
+
+#include "robdvt/lcm/message_auth.h"
 
 namespace robdvt::testing {
 
 using Bytes = std::vector<std::uint8_t>;
+
+inline constexpr SessionKey kTestSessionKey = {
+    0x52, 0x6f, 0x62, 0x64, 0x76, 0x74, 0x20, 0x74, 0x65, 0x73, 0x74, 0x20, 0x6b, 0x65, 0x79, 0x21,
+    0x0f, 0x1e, 0x2d, 0x3c, 0x4b, 0x5a, 0x69, 0x78, 0x87, 0x96, 0xa5, 0xb4, 0xc3, 0xd2, 0xe1, 0xf0};
+
+// One commander's signing: `bytes` (mutated or not) signed for `channel` with the next counter,
+// as a process with the session key sends them (too short for a trailer: left as they are).
+class TestSigner {
+ public:
+  Bytes operator()(const std::string& channel, Bytes bytes) {
+    signer_.sign(channel, bytes);
+    return bytes;
+  }
+
+ private:
+  MessageSigner signer_{kTestSessionKey};
+};
 
 template <typename Message>
 Bytes encode(const Message& message) {

@@ -46,12 +46,13 @@ robdvt_lcm::exam_command_t commandMessage(std::int64_t owner, std::int64_t id, c
 
 TEST(InputFuzz, HundredThousandMessagesDuringASweepCrashNothingAndBreakNoLimit) {
   ClosedLoop loop;
-  LcmBridge bridge(*loop.loop_, loop.config_, "memq://", testing::kUrdf);
+  LcmBridge bridge(*loop.loop_, loop.config_, "memq://", testing::kUrdf, testing::kTestSessionKey);
+  testing::TestSigner sign;  // the fuzzed messages are signed: the decoders behind the MAC check are the target
   const PathModel oracle(loadPathModelJson("tests/data/oracle_path_default.json"));
   const Bytes path_bytes = encode(pathModelDataToLcm(oracle.data(), 1));
   std::int64_t id = 0;
   const auto send = [&](const robdvt_lcm::exam_command_t& m) {
-    const Bytes b = encode(m);
+    const Bytes b = sign(kExamCommandChannel, encode(m));
     bridge.handleMessage(kExamCommandChannel, b.data(), b.size());
   };
   const auto heartbeat = [&] {
@@ -63,7 +64,8 @@ TEST(InputFuzz, HundredThousandMessagesDuringASweepCrashNothingAndBreakNoLimit) 
     loop.tick();
     bridge.publishQueued();
   };
-  bridge.handleMessage(kPathModelChannel, path_bytes.data(), path_bytes.size());
+  const Bytes signed_path = sign(kPathModelChannel, path_bytes);
+  bridge.handleMessage(kPathModelChannel, signed_path.data(), signed_path.size());
   loop.heartbeats(false);  // the owner's heartbeats go through the bridge
   tick();
   ASSERT_EQ(loop.loop_->path().id(), oracle.id());
@@ -98,11 +100,11 @@ TEST(InputFuzz, HundredThousandMessagesDuringASweepCrashNothingAndBreakNoLimit) 
     for (int m = 0; m < kPerTick && n < kMessages; ++m, ++n) {
       const int channel = command_fuzz.pick(20);
       if (channel < 17) {
-        const Bytes b = command_fuzz.next();
+        const Bytes b = sign(kExamCommandChannel, command_fuzz.next());
         bridge.handleMessage(kExamCommandChannel, b.data(), b.size());
         ++sent_commands;
       } else if (channel < 18) {  // 5 %: a path that still validates is IK-planned (~3 ms)
-        const Bytes b = path_fuzz.next();
+        const Bytes b = sign(kPathModelChannel, path_fuzz.next());
         bridge.handleMessage(kPathModelChannel, b.data(), b.size());
         ++sent_paths;
       } else {

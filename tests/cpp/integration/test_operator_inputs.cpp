@@ -43,21 +43,24 @@ robdvt_lcm::wrench_t wrenchMessage(double robot_time, const Eigen::Vector3d& for
 
 TEST(PedalInput, EveryMessageStampsThePedalAndAMalformedOneIsDroppedAndCounted) {
   ClosedLoop loop;
-  LcmBridge bridge(*loop.loop_, loop.config_, "memq://", testing::kUrdf);
-  const Bytes pressed = pedalBytes(true);
+  LcmBridge bridge(*loop.loop_, loop.config_, "memq://", testing::kUrdf, testing::kTestSessionKey);
+  testing::TestSigner sign;
+  const Bytes pressed = sign(kPedalChannel, pedalBytes(true));
   bridge.handleMessage(kPedalChannel, pressed.data(), pressed.size());
   loop.tick();
   EXPECT_TRUE(loop.status().pedal_pressed);
-  const Bytes truncated(pressed.begin(), pressed.end() - 1);
+  // Signed after they were cut or padded: the decoder, not the MAC check, drops them.
+  const Bytes truncated = sign(kPedalChannel, Bytes(pressed.begin(), pressed.end() - 1));
   Bytes padded = pressed;
   padded.push_back(0);
+  padded = sign(kPedalChannel, padded);
   for (const Bytes& bad : {truncated, padded, Bytes{}}) {
     bridge.handleMessage(kPedalChannel, bad.data(), bad.size());
   }
   EXPECT_EQ(bridge.droppedPedalMessages(), 3);
   loop.tick();
   EXPECT_TRUE(loop.status().pedal_pressed);  // the bad ones changed nothing
-  const Bytes released = pedalBytes(false);
+  const Bytes released = sign(kPedalChannel, pedalBytes(false));
   bridge.handleMessage(kPedalChannel, released.data(), released.size());
   loop.tick();
   EXPECT_FALSE(loop.status().pedal_pressed);
@@ -67,11 +70,14 @@ TEST(PedalInput, EveryMessageStampsThePedalAndAMalformedOneIsDroppedAndCounted) 
 TEST(OperatorWrench, AValidWrenchIsPostedUntilItsHoldAndABadOneIsDroppedNamingTheField) {
   ClosedLoop loop;
   HandWrenchInput input;
-  OperatorWrenchSubscriber subscriber(input, *loop.loop_, "memq://");
+  AuthRejections rejections;
+  OperatorWrenchSubscriber subscriber(input, *loop.loop_, "memq://", testing::kTestSessionKey,
+                                      rejections);
+  testing::TestSigner sign;
   loop.run(0.1);
   const double now = loop.loop_->robotTime();
   const auto send = [&](const robdvt_lcm::wrench_t& m) {
-    const Bytes b = encode(m);
+    const Bytes b = sign(kSimOperatorWrenchChannel, encode(m));
     return subscriber.handleMessage(b.data(), b.size());
   };
   EXPECT_FALSE(send(wrenchMessage(now, {1.0, 2.0, 3.0}, 0.01)));
@@ -92,7 +98,7 @@ TEST(OperatorWrench, AValidWrenchIsPostedUntilItsHoldAndABadOneIsDroppedNamingTh
   message = wrenchMessage(now, {std::nan(""), 0.0, 0.0}, 0.01);
   EXPECT_NE(send(message).value_or("").find("NaN"), std::string::npos);
   const Bytes good = encode(wrenchMessage(now, {1.0, 0.0, 0.0}, 0.01));
-  const Bytes cut(good.begin(), good.end() - 3);
+  const Bytes cut = sign(kSimOperatorWrenchChannel, Bytes(good.begin(), good.end() - 3));
   EXPECT_NE(subscriber.handleMessage(cut.data(), cut.size()).value_or("").find("wrench_t"), std::string::npos);
   EXPECT_EQ(subscriber.dropped(), 5);
   EXPECT_EQ(subscriber.received(), 2);
@@ -131,8 +137,10 @@ TEST(OperatorInputsFuzz, FortyThousandPedalAndWrenchMessagesDuringInteractCrashN
   loop.usePlannedPath("tests/data/oracle_path_default.json");
   HandWrenchInput input;
   loop.robot_->setHandWrenchInput(&input);
-  LcmBridge bridge(*loop.loop_, loop.config_, "memq://", testing::kUrdf);
-  OperatorWrenchSubscriber subscriber(input, *loop.loop_, "memq://");
+  LcmBridge bridge(*loop.loop_, loop.config_, "memq://", testing::kUrdf, testing::kTestSessionKey);
+  OperatorWrenchSubscriber subscriber(input, *loop.loop_, "memq://", testing::kTestSessionKey,
+                                      bridge.authRejections());
+  testing::TestSigner sign;  // the fuzzed messages are signed: the decoders are the target
   loop.command(ClosedLoop::land(4.0, 0.3));
   ASSERT_LT(loop.runUntilDone(30.0), 30.0);
   ExamCommand interact;
@@ -151,11 +159,11 @@ TEST(OperatorInputsFuzz, FortyThousandPedalAndWrenchMessagesDuringInteractCrashN
   loop.resetWatch();
   for (int n = 0; n < kMessages; ++n) {
     if (n % 2 == 0) {
-      const Bytes b = pedal_fuzz.next();
+      const Bytes b = sign(kPedalChannel, pedal_fuzz.next());
       bridge.handleMessage(kPedalChannel, b.data(), b.size());
       ++pedals;
     } else {
-      const Bytes b = wrench_fuzz.next();
+      const Bytes b = sign(kSimOperatorWrenchChannel, wrench_fuzz.next());
       subscriber.handleMessage(b.data(), b.size());
       ++wrenches;
     }

@@ -17,6 +17,7 @@ from robdvt import _core
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, controller_binary
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.processes import ChildProcess
+from robdvt.runtime.session_key import ensure_session_key
 
 
 def wait_for_stdout(child: ChildProcess, text: str, timeout: float) -> None:
@@ -32,7 +33,8 @@ def wait_for_stdout(child: ChildProcess, text: str, timeout: float) -> None:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         controller = ChildProcess([controller_binary(), "--phantom", DEFAULT_PHANTOM,
-                                   "--realtime"], "robdvt_controller")
+                                   "--realtime", "--session-key", ensure_session_key()],
+                                  "robdvt_controller")
         segmentation = ChildProcess([sys.executable, "-m", "robdvt.cli", "seg", "serve",
                                      "--quiet"], "robdvt seg serve")
         sweep = ChildProcess([sys.executable, "-u", "-m", "robdvt.cli", "sweep", "--attach",

@@ -3,7 +3,8 @@
 The controller (--fast, real process) sweeps the default phantom's oracle path for commander A
 while this process sends it the issue-9 datagrams (a HOLD whose `mode` length field is 0,
 0xFFFFFFFF or 0x80000000) and RANDOM_MESSAGES random or mutated messages on every input
-channel. Then commander B tries to take over without and with `takeover`, and sweeps back to
+channel, signed with the session's key when they can carry a MAC (so that they reach the
+decoders behind the MAC check; the rest are dropped as unauthenticated). Then commander B tries to take over without and with `takeover`, and sweeps back to
 s = 0 from where the probe is. Prints one JSON object.
 """
 
@@ -28,6 +29,7 @@ from robdvt.runtime.lcm_client import (
     ControllerClient,
     ControllerTakenOver,
 )
+from robdvt.runtime.session_key import FINGERPRINT_BYTES, TRAILER_BYTES, publish_signed
 from robdvt.runtime.trace import load_trace, stack
 from robdvt.sim.oracle import oracle_path_model
 
@@ -81,7 +83,10 @@ def main() -> None:
             templates = [command.encode(), encode_lcm(model, 1)]
             for message in corrupted_holds() + random_messages(rng, templates):
                 channel = EXAM_COMMAND if rng.random() < 0.7 else rng.choice([PATH_MODEL, channels.CAMERA_REQUEST])
-                a.lcm.publish(channel, message)
+                if channel != channels.CAMERA_REQUEST and len(message) >= FINGERPRINT_BYTES + TRAILER_BYTES:
+                    publish_signed(a.lcm, channel, message)
+                else:
+                    a.lcm.publish(channel, message)
                 a.handle(0.0005)
             a.handle(0.5)
             s_before_takeover = a.status.s

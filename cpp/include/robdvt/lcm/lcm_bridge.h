@@ -1,6 +1,8 @@
 // The LCM side of the controller, on its own thread: publishes every tick's ROBOT_STATE and
 // CONTROLLER_STATUS from the loop's output queue, and turns received messages into inputs of the
-// loop. Every input is decoded by code that cannot throw (lcm_decode.h), validated, and then:
+// loop. EXAM_COMMAND, PATH_MODEL and PEDAL must carry this session's MAC and a fresh counter
+// (lcm/message_auth.h; otherwise dropped, counted and named: kUnauthenticated, kReplayed).
+// Every input is decoded by code that cannot throw (lcm_decode.h), validated, and then:
 //   EXAM_COMMAND  judged by the CommandArbiter (one owner at a time, increasing ids, heartbeats
 //                 that cannot be taken for commands); commands go to the loop's inbox, and the
 //                 owner's every message stamps the robot-time watchdog (ControlLoop::noteCommander).
@@ -24,6 +26,7 @@
 #include <variant>
 
 #include "robdvt/lcm/channels.h"
+#include "robdvt/lcm/message_auth.h"
 #include "robdvt/loop/command_arbiter.h"
 #include "robdvt/loop/command_rejection.h"
 #include "robdvt/loop/control_loop.h"
@@ -69,6 +72,7 @@ class LcmBridge {
  public:
   // `url`: an LCM provider URL; empty = LCM's default (LCM_DEFAULT_URL or udpm multicast).
   // `urdf_path`: the robot model for the reachability check of path models.
+  // `session_key`: the key every command must be signed with (readSessionKeyFile).
   // `max_publish_rate`: 0 publishes every tick (--realtime: 1 kHz); > 0 caps ROBOT_STATE and
   // CONTROLLER_STATUS at that many per wall-clock second, skipping ticks in between (--fast runs
   // 20–40× real time, and 60k datagrams/s would drown every receiver's socket buffer). The newest
@@ -77,7 +81,8 @@ class LcmBridge {
   // The trace still records every tick.
   // `lockstep`: the gate of a --lockstep loop (nullptr: none; it must outlive the bridge).
   LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url,
-            const std::string& urdf_path, double max_publish_rate = 0.0,
+            const std::string& urdf_path, const SessionKey& session_key,
+            double max_publish_rate = 0.0,
             LockstepGate* lockstep = nullptr);
   ~LcmBridge();
 
@@ -103,6 +108,9 @@ class LcmBridge {
   std::int64_t droppedPedalMessages() const { return dropped_pedal_.load(); }
   std::int64_t pedalMessages() const { return pedal_messages_.load(); }
   std::int64_t droppedLockstepAcks() const { return dropped_lockstep_acks_.load(); }
+  // Every receiver's authentication failures (the simulated hand's subscriber records here too).
+  AuthRejections& authRejections() { return auth_rejections_; }
+  const AuthRejections& authRejections() const { return auth_rejections_; }
 
  private:
   void run();
@@ -113,6 +121,8 @@ class LcmBridge {
   void onPedal(const void* data, std::size_t size);
   void onLockstepAck(const void* data, std::size_t size);
   void rejectCommand(const CommandRejection& rejection);
+  void rejectUnauthenticated(const std::string& channel, const void* data, std::size_t size,
+                             const MessageAuthenticator::Result& result);
   void report(const std::string& channel, const std::string& reason);
 
   ControlLoop& loop_;
@@ -137,6 +147,8 @@ class LcmBridge {
   TickSample newest_;            // the newest sample popped ...
   bool newest_pending_ = false;  // ... not yet published (skipped by the rate cap)
   CommandArbiter arbiter_;
+  MessageAuthenticator authenticator_;
+  AuthRejections auth_rejections_;
   // Configuration of the newest sample popped (before the first: the start configuration).
   Vector7d latest_q_ = toVector7d(kPandaReadyPose);
   // The rejections CONTROLLER_STATUS names.

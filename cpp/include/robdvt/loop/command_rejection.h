@@ -20,6 +20,9 @@ enum class RejectionKind : std::int32_t {
   kUnknownHeartbeat = 6,   // the owner's heartbeat names a command other than its last accepted one
                            // (that command was lost or refused)
   kInboxFull = 7,          // the loop's command inbox was full
+  kUnauthenticated = 8,    // no valid HMAC under this session's key (lcm/message_auth.h): sent
+                           // by a process without the key, or altered on the way
+  kReplayed = 9,           // an authentic message whose auth_counter its sender used already
 };
 
 struct RejectionKindInfo {
@@ -28,7 +31,7 @@ struct RejectionKindInfo {
   const char* description;  // one line for a person
 };
 
-inline constexpr std::array<RejectionKindInfo, 8> kRejectionKinds{{
+inline constexpr std::array<RejectionKindInfo, 10> kRejectionKinds{{
     {RejectionKind::kNone, "none", "no command was rejected"},
     {RejectionKind::kMalformed, "malformed", "the message is not a well-formed exam_command_t"},
     {RejectionKind::kInvalidField, "invalid_field",
@@ -42,6 +45,10 @@ inline constexpr std::array<RejectionKindInfo, 8> kRejectionKinds{{
     {RejectionKind::kUnknownHeartbeat, "unknown_heartbeat",
      "a heartbeat for a command the controller did not accept"},
     {RejectionKind::kInboxFull, "inbox_full", "the controller's command inbox was full"},
+    {RejectionKind::kUnauthenticated, "unauthenticated",
+     "the message has no valid MAC under this session's key (a process without the key sent it)"},
+    {RejectionKind::kReplayed, "replayed",
+     "the message's auth_counter was used already (a copy of an earlier message)"},
 }};
 
 const char* rejectionKindName(RejectionKind kind);

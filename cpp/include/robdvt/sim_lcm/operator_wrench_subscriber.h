@@ -1,7 +1,9 @@
 // The simulated clinician's hand over LCM: SIM_OPERATOR_WRENCH (wrench_t) received on a thread of
 // its own and posted to the HandWrenchInput the simulated robot applies every step.
 //
-// Each message is decoded by code that cannot throw (lcm_decode.h) and checked: finite, |force|
+// Each message must carry this session's MAC and a fresh counter (lcm/message_auth.h; otherwise
+// dropped and recorded in the AuthRejections CONTROLLER_STATUS names), and is decoded by code
+// that cannot throw (lcm_decode.h) and checked: finite, |force|
 // ≤ kMaxForce, |torque| ≤ kMaxTorque, hold in [0, kMaxHold]. A malformed or invalid message is
 // dropped, counted and reported on stderr (rate-limited). A valid one applies until robot time
 // min(utime, now) + hold (now: the loop's robot time, so a stamp from the future cannot make a
@@ -17,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "robdvt/lcm/message_auth.h"
 #include "robdvt/loop/control_loop.h"
 #include "robdvt/sim/hand_wrench_input.h"
 
@@ -34,7 +37,10 @@ class OperatorWrenchSubscriber {
   static constexpr double kMaxHold = 1.0;     // s of robot time
 
   // `url`: LCM provider (empty: LCM's default). Throws std::runtime_error if LCM cannot open.
-  OperatorWrenchSubscriber(HandWrenchInput& input, const ControlLoop& loop, const std::string& url);
+  // `session_key`: the key every wrench must be signed with; `rejections`: where an
+  // unauthenticated or replayed one is recorded (LcmBridge::authRejections()).
+  OperatorWrenchSubscriber(HandWrenchInput& input, const ControlLoop& loop, const std::string& url,
+                           const SessionKey& session_key, AuthRejections& rejections);
   ~OperatorWrenchSubscriber();
   OperatorWrenchSubscriber(const OperatorWrenchSubscriber&) = delete;
   OperatorWrenchSubscriber& operator=(const OperatorWrenchSubscriber&) = delete;
@@ -56,6 +62,8 @@ class OperatorWrenchSubscriber {
 
   HandWrenchInput& input_;
   const ControlLoop& loop_;
+  MessageAuthenticator authenticator_;
+  AuthRejections& rejections_;
   std::unique_ptr<lcm::LCM> lcm_;
   std::thread thread_;
   std::atomic<bool> running_{false};
