@@ -111,6 +111,7 @@ class ControllerFault(WorkflowFailure):
 
 
 REJECTION_KIND_NAMES = {kind.value: kind.name for kind in _core.REJECTION_KINDS}
+NOT_ACKNOWLEDGED = "not_acknowledged"  # this client's kind: no answer within ACKNOWLEDGE_TIMEOUT
 # The kinds of a message dropped before it was judged: not this session's MAC, or a copy. Named
 # under the owner and command id the message claims, which its sender may have forged.
 AUTHENTICATION_REJECTIONS = {kind.value for kind in _core.REJECTION_KINDS
@@ -119,7 +120,8 @@ AUTHENTICATION_REJECTIONS = {kind.value for kind in _core.REJECTION_KINDS
 
 class CommandRejected(WorkflowFailure):
     """The controller dropped a command; `rejection_kind` names why (robdvt._core.REJECTION_KINDS:
-    invalid_field, owned_by_another, not_owner, unknown_heartbeat, ...)."""
+    invalid_field, owned_by_another, not_owner, unknown_heartbeat, ...; or NOT_ACKNOWLEDGED: the
+    controller never answered it)."""
 
     def __init__(self, message: str, rejection_kind: str) -> None:
         self.rejection_kind = rejection_kind
@@ -577,7 +579,7 @@ class ControllerClient:
                 if status_is_before(client.status, command_id) and polled.tick() > ACKNOWLEDGE_TIMEOUT:
                     raise CommandRejected(
                         f"controller did not acknowledge {mode} (command {command_id}) within "
-                        f"{ACKNOWLEDGE_TIMEOUT:g} s")
+                        f"{ACKNOWLEDGE_TIMEOUT:g} s", NOT_ACKNOWLEDGED)
                 return False
             # A RETRACT keeps retracting through a force or joint-limit finding: it fails only
             # when it cannot go on (the controller then holds in FAULT).
