@@ -46,6 +46,7 @@ std::optional<std::string> checkEncodedLayout(const void* buffer, std::size_t si
     if (!reader.skip(8 + 8 + 3 * 8 * static_cast<std::size_t>(count))) return truncated;  // h, theta, weights
   }
   if (!reader.skip(4 * 3 * 8 + 4 * 8)) return truncated;  // x0, xg, eq0, eqg, qg
+  if (!reader.skip(8 + 8 + 32)) return truncated;         // auth_sender, auth_counter, auth_mac
   return std::nullopt;
 }
 

@@ -181,14 +181,14 @@ namespace {
 
 // Issue 9 finding 1: a 142-byte HOLD whose `mode` length field is overwritten with 0 or
 // 0xFFFFFFFF made the generated decoder throw std::length_error in the LCM thread (rc 134).
-// (152 bytes now: owner_id and the two flags were added.)
+// (200 bytes now: owner_id and the two flags, then the 48-byte authentication trailer were added.)
 TEST(DecodeExamCommand, SurvivesAnyLengthInTheModeStringField) {
   robdvt_lcm::exam_command_t hold{};
   hold.owner_id = 9;
   hold.command_id = 1;
   hold.mode = "HOLD";
   std::vector<uint8_t> bytes = encode(hold);
-  ASSERT_EQ(bytes.size(), 152u);
+  ASSERT_EQ(bytes.size(), 200u);
   constexpr std::size_t kModeLengthAt = 8 + 8 + 8 + 8 + 1 + 1;  // fingerprint, utime, ids, flags
   for (const std::uint32_t length : {0u, 0xFFFFFFFFu, 0x7FFFFFFFu, 0x80000000u, 6u}) {
     std::vector<uint8_t> corrupted = bytes;
