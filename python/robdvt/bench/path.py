@@ -117,7 +117,7 @@ def spacing_noise_table(seeds: int) -> list[dict]:
     for name, reference in TABLE_PATHS.items():
         length = reference.length()
         for spacing_mm in TABLE_SPACINGS_MM:
-            count = int(round(length / (spacing_mm * 1e-3))) + 1
+            count = round(length / (spacing_mm * 1e-3)) + 1
             for noise_mm in TABLE_NOISE_MM:
                 fit, spline = [], []
                 for seed in range(TABLE_SEED_BASE, TABLE_SEED_BASE + (seeds if noise_mm else 1)):
