@@ -59,10 +59,11 @@ test-cpp:
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
 # pytest exits 5 when it collected no test: that fails here like any other failure.
-# PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first).
-PYTEST_WORKERS ?= 1
+# PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first;
+# an idle worker takes tests queued on a busy one: --dist worksteal).
+PYTEST_WORKERS ?= 3
 test-python:
-	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS)
+	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 
 # Benchmarks (not tests): each writes out/bench/NAME.json and prints its docs/results.md table line.
 bench: setup

@@ -4,6 +4,10 @@ through a 10 s answer timeout. Every wait now ends with a failure naming why."""
 
 from __future__ import annotations
 
+import pytest
+
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+
 
 def test_every_wait_ends_on_a_dead_child_or_a_stopped_robot_clock(run_scenario):
     result = run_scenario("client_liveness", timeout=240.0)
