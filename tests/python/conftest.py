@@ -9,6 +9,7 @@ workers run them side by side without hearing each other."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -45,3 +46,10 @@ def pytest_collection_modifyitems(config, items):
     once and spread the short tests around them (a stable sort: the order within each kind is the
     collection's, the same on every worker)."""
     items.sort(key=lambda item: item.get_closest_marker("process") is None)
+
+
+def pytest_configure(config):
+    """pytest-xdist starts its workers with SIGINT ignored, and a process started with SIGINT
+    ignored keeps ignoring it (a Python child never raises KeyboardInterrupt): the tests that
+    interrupt a workflow need what a terminal gives, SIGINT's default."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
