@@ -61,7 +61,7 @@ test-cpp:
 # pytest exits 5 when it collected no test: that fails here like any other failure.
 # PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first;
 # an idle worker takes tests queued on a busy one: --dist worksteal). One by default: three on
-# 2 cores starve the real-time tests' seg serve (docs/results.md, "Set-up and test suite").
+# 2 cores starve the real-time tests' seg serve (docs/results.md, "The test suite in parallel").
 PYTEST_WORKERS ?= 1
 test-python:
 	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist worksteal

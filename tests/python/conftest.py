@@ -42,9 +42,9 @@ def run_scenario():
 
 
 def pytest_collection_modifyitems(config, items):
-    """Real-process tests first: they are the long ones, so pytest-xdist's workers start them at
-    once and spread the short tests around them (a stable sort: the order within each kind is the
-    collection's, the same on every worker)."""
+    """Real-process tests first: they are the long ones, so pytest-xdist's workers start on them
+    before the short tests (a stable sort: the order within each kind is the collection's, the
+    same on every worker)."""
     items.sort(key=lambda item: item.get_closest_marker("process") is None)
 
 

@@ -109,7 +109,6 @@ def main() -> None:
         "frames": len(frames),
         "us_rate_hz": len(frames) / wall,
         "us_robot_rate_hz": (len(frames) - 1) / robot_span if robot_span > 0 else 0.0,
-        "us_spacings_ms": [(b.utime - a.utime) * 1e-3 for a, b in itertools.pairwise(frames)],
         "us_received_fraction": len(frames) / index_span if index_span else 0.0,
         "in_contact": sum(frame.in_contact for frame in frames),
         "mean_force": float(np.mean([frame.force for frame in frames])) if frames else 0.0,
