@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,12 +11,13 @@ from robdvt.bench.path import SmoothingSplinePath
 from robdvt.geometry import quaternion_to_matrix
 from robdvt import _core
 from robdvt.path import FitSettings, fit_path, fit_path_samples
-from robdvt.path.fit import GroupFit, _fit_group, _penalty, design
+from robdvt.path.fit import GroupFit, _fit_group, _penalty, density_weights, design
 from robdvt.path.reference import REFERENCE_PATHS, ReferencePath, distance_to_polyline, path_errors
 
 WAYPOINTS = 300
 NOISE_SIGMA = 0.5e-3  # m per axis
 NOISE_SEEDS = (0, 1, 2)
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 @pytest.mark.parametrize("name", REFERENCE_PATHS)
@@ -306,3 +309,28 @@ def test_noisy_waypoints_tilt_the_probe_axis_by_the_given_angle():
         assert np.mean(offset[interior] ** 2) == pytest.approx(3 * sigma**2, rel=0.1)
         ends_exact = tilt[[0, -1]].max() == 0.0 and offset[[0, -1]].max() == 0.0
         assert ends_exact == exact_ends
+
+
+def test_waypoints_share_their_weight_within_a_millimetre_of_path():
+    # Along x (mm): 0, 0.2, 0.4, 0.8 and 5.8; each counts the waypoints within ±0.5 mm of it.
+    points = np.array([[0.0, 0, 0], [0.0002, 0, 0], [0.0004, 0, 0], [0.0008, 0, 0], [0.0058, 0, 0]])
+    np.testing.assert_allclose(density_weights(points, 1e-3), [1 / 3, 1 / 3, 1 / 4, 1 / 2, 1.0])
+    np.testing.assert_allclose(density_weights(points, 0.0), 1.0)
+
+
+def test_a_planned_fine_path_of_dense_vein_centres_is_not_overfitted():
+    """861 vein centres of a planning sweep of the default phantom (with their skin-normal probe
+    axes), 0.3 mm apart and clustered where the sweep slowed: unbinned, GCV overfits their
+    correlated errors (orientation weights beyond the controller's ±100 rad); weighted by their
+    density (a millimetre of path counts as one waypoint), the weights stay within 10 rad (measured 8.4) and the frame turns by at most
+    3° per mm of path (measured 1.6°)."""
+    table = np.loadtxt(DATA / "fine_vein_centres.csv", delimiter=",", skiprows=1)
+    points, axes = table[:, :3], table[:, 3:]
+    with pytest.raises(ValueError, match="weights_orientation"):
+        fit_path(points, axes, settings=FitSettings(correlation_length=0.0))
+    model = fit_path(points, axes)
+    assert np.abs(np.asarray(model.data().weights_orientation)).max() <= 10.0
+    s = np.linspace(0.0, 1.0, 3001)
+    q = model.orientation(s)
+    turn = np.degrees(2.0 * np.arccos(np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=1)), 0.0, 1.0)))
+    assert (turn / (np.diff(s) * model.path_length * 1e3)).max() <= 3.0

@@ -24,7 +24,9 @@ turned). ρ is searched on a log grid and refined by golden section; of the kern
 penalty orders (the second or the third derivative) the candidate of least GCV wins.
 
 Steps:
-1. s: normalised chord length of the waypoints (Eq. 3 with distances, not squared distances).
+1. s: the waypoints' normalised chord length (Eq. 3 with distances, not squared distances);
+   each waypoint weighted by 1 / the waypoints within a millimetre of it (density_weights).
+   The criterion above is then Σ_k ω_k·|y_k − F(s_k)|² and GCV counts K = Σ_k ω_k.
 2. Position F_p by the GCV fit. Then the waypoints are re-parameterised (ours): each gets the
    normalised arc length of its foot point on the fitted curve, and F_p is fitted again. Noise along
    the path then no longer jitters s, the polyline's zigzag no longer inflates s_N, and
@@ -91,6 +93,8 @@ class FitSettings:
     smoothing: float | None = None  # ρ for both groups; None: chosen by GCV
     penalty_orders: tuple[int, ...] = (2, 3)  # candidates k of the penalty ∫|d^k F/ds^k|² ds
     parameterisation_passes: int = 2  # foot-point re-parameterisations of the waypoints
+    # m of polyline over which waypoints share one waypoint's weight (density_weights); 0: none.
+    correlation_length: float = 1e-3
 
 
 @dataclass(frozen=True)
@@ -152,15 +156,16 @@ def fit_path_samples(
         raise ValueError(
             f"waypoints span {polyline_length * 1e3:.2f} mm, less than the minimum path length"
         )
+    weights = density_weights(waypoints, cfg.correlation_length)
     s = chord_parameter(waypoints)
-    position = GroupFit.choose(s, waypoints, cfg, counts=(min(cfg.kernel_counts),))
+    position = GroupFit.choose(s, waypoints, cfg, weights, counts=(min(cfg.kernel_counts),))
     for step in range(cfg.parameterisation_passes):
         s = position.foot_parameter(waypoints, cfg)
         # The first re-parameterised fit chooses among every candidate; later passes move s by
         # far less than a kernel spacing and keep its kernel count and penalty order.
         chosen = position.smoothing
         position = GroupFit.choose(
-            s, waypoints, cfg,
+            s, waypoints, cfg, weights,
             counts=(chosen.kernels,) if step else (),
             orders=(chosen.penalty_order,) if step else (),
         )
@@ -171,7 +176,7 @@ def fit_path_samples(
     waypoint_q = sign_continuous(matrix_to_quaternion(frames))
     goal = waypoint_q[-1]
     e_q = 2.0 * quaternion_log(quaternion_multiply(goal, quaternion_conjugate(waypoint_q)))
-    orientation = GroupFit.choose(s, e_q, cfg)
+    orientation = GroupFit.choose(s, e_q, cfg, weights)
 
     data = _core.PathModelData()
     data.id = model_id
@@ -207,6 +212,8 @@ def _check_settings(cfg: FitSettings) -> None:
         raise ValueError(f"penalty_orders: each must be 2 or 3, got {cfg.penalty_orders}")
     if cfg.smoothing is not None and not cfg.smoothing > 0.0:
         raise ValueError(f"smoothing: must be > 0 (or None: GCV), got {cfg.smoothing}")
+    if not cfg.correlation_length >= 0.0:
+        raise ValueError(f"correlation_length: must be ≥ 0 m, got {cfg.correlation_length}")
     if cfg.parameterisation_passes < 0:
         raise ValueError(
             f"parameterisation_passes: must be ≥ 0, got {cfg.parameterisation_passes}"
@@ -264,6 +271,24 @@ def workspace_problem(point: np.ndarray, workspace: _core.WorkspaceBox) -> str:
     )
 
 
+def density_weights(points: np.ndarray, length: float) -> np.ndarray:
+    """Each waypoint's weight in the fit (N,): 1 / the number of waypoints within ±length/2 of it
+    along their polyline (0: all 1). GCV assumes independent errors; the vein centres of
+    consecutive US frames (0.3 mm apart at 10 mm/s, denser where a sweep slowed) share their
+    segmentation error, and on 861 such centres unweighted GCV spent 255 of 258 degrees of freedom
+    on the orientation (weights beyond 100 rad, the frame swinging 10° within a millimetre).
+    Weighted, a millimetre of path counts as about one observation, the paper's resampling
+    distance and about the frames' error correlation length; waypoints ≥ `length` apart keep
+    weight 1, and unlike averaging them, weighting moves no end of the path."""
+    if length <= 0.0:
+        return np.ones(len(points))
+    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    within = np.searchsorted(chord, chord + 0.5 * length, side="right") - np.searchsorted(
+        chord, chord - 0.5 * length, side="left"
+    )
+    return 1.0 / within
+
+
 def chord_parameter(points: np.ndarray) -> np.ndarray:
     """Normalised cumulative chord length of points (N, 3): 0 … 1."""
     cumulative = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
@@ -299,10 +324,12 @@ class Design:
         """X·β for β (size, c): (K, c)."""
         return np.einsum("km,kmc->kc", self.values, coefficients[self.columns])
 
-    def gram(self) -> np.ndarray:
-        """XᵀX, (size, size)."""
+    def gram(self, weights: np.ndarray | None = None) -> np.ndarray:
+        """XᵀWX, (size, size), W = diag(weights) (K,) or the identity."""
         pairs = self.columns[:, :, None] * self.size + self.columns[:, None, :]
         products = self.values[:, :, None] * self.values[:, None, :]
+        if weights is not None:
+            products = products * weights[:, None, None]
         return np.bincount(
             pairs.ravel(), products.ravel(), minlength=self.size * self.size
         ).reshape(self.size, self.size)
@@ -400,6 +427,7 @@ class GroupFit:
         s: np.ndarray,
         values: np.ndarray,
         cfg: FitSettings,
+        weights: np.ndarray | None = None,
         counts: tuple[int, ...] = (),
         orders: tuple[int, ...] = (),
     ) -> GroupFit:
@@ -409,7 +437,7 @@ class GroupFit:
         # More kernel spacings than twice the waypoint gaps only give the penalty more to bridge.
         useful = [n for n in candidates if n - 1 <= 2 * (len(s) - 1)] or candidates[:1]
         fits = [
-            _fit_group(s, values, _core.PathKernelLayout(n, cfg.h, cfg.theta), order, cfg)
+            _fit_group(s, values, _core.PathKernelLayout(n, cfg.h, cfg.theta), order, cfg, weights)
             for n in useful
             for order in orders or cfg.penalty_orders
         ]
@@ -489,12 +517,18 @@ def foot_points(
 
 
 def _fit_group(
-    s: np.ndarray, values: np.ndarray, layout: _core.PathKernelLayout, order: int, cfg: FitSettings
+    s: np.ndarray,
+    values: np.ndarray,
+    layout: _core.PathKernelLayout,
+    order: int,
+    cfg: FitSettings,
+    weights: np.ndarray | None = None,
 ) -> GroupFit:
     """Penalised least squares of values (K, c) at s on the basis of `layout` with the penalty
     ∫|d^order F/ds^order|² ds, ρ by GCV (module docstring)."""
     x = design(s, layout, cfg.modulation_a)
-    gram = x.gram()
+    w = np.ones(len(s)) if weights is None else weights
+    gram = x.gram(w)
     penalty = _penalty(layout.count, layout.h, layout.theta, cfg.modulation_a, order)
     scale = np.trace(gram) / np.trace(penalty)
     # Values relative to the chord between the first and last waypoint: the fit is the same (that
@@ -503,10 +537,11 @@ def _fit_group(
     target = values - chord
     mu, v = scipy.linalg.eigh(gram, gram + scale * penalty, driver="gvd")
     mu = np.clip(mu, 0.0, 1.0)
-    z = v.T @ x.transposed_times(target)  # (n + 2, c)
+    z = v.T @ x.transposed_times(w[:, None] * target)  # (n + 2, c)
     z2 = np.sum(z * z, axis=1)
-    total = float(np.sum(target * target))
-    k, columns = values.shape
+    total = float(np.sum(w[:, None] * target * target))
+    columns = values.shape[1]
+    k = float(w.sum())  # the observations GCV counts
 
     def score(rho: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """GCV and trace H at each ρ (R,)."""
@@ -529,7 +564,8 @@ def _fit_group(
     coefficients[:2] += values[[0, -1]]  # the chord back on v_0, v_g
     residual = values - x @ coefficients
     return GroupFit(
-        gcv_terms=np.sum(residual * residual, axis=1) / columns / (1.0 - GCV_INFLATION * dof / k) ** 2,
+        gcv_terms=len(w) * w * np.sum(residual * residual, axis=1)
+        / (columns * k * (1.0 - GCV_INFLATION * dof / k) ** 2),
         layout=layout,
         modulation_a=cfg.modulation_a,
         coefficients=coefficients,
