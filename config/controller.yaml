@@ -32,6 +32,11 @@ contact:                 # LAND / SWEEP: hybrid force/motion control (paper Eq. 
   landing_law: spring_lead                        # paper: Eq. 4–5 alone; spring_lead: Eq. 4–5 with the
                                                   # reference kept where the spring holds the measured force
                                                   # while landing short of f_d (control/force_law.h)
+  tracking_law: feed_forward                      # paper: Eq. 3–5 act on e_f alone; feed_forward: ḟ_d fed forward
+                                                  # through the estimated tissue stiffness, and INTERACT's hand
+                                                  # push along the probe axis held off the tissue (force_law.h)
+  tissue_stiffness_prior: 1500.0                  # N/m, the tissue stiffness estimate before any motion in contact
+  stiffness_memory_depth: 0.002                   # m of indentation over which the estimate forgets
   settle_error: 0.3                               # LAND done when |e_f| < 0.3 N ...
   settle_time: 0.5                                # ... for 0.5 s
 
@@ -113,6 +118,10 @@ virtual_fixture:         # INTERACT: the 6D path virtual fixture (paper Sec. IV-
   force_gain: 2.0                  # N/s per N, 1/k_fi: at most 2·(4 − 1.5) = 5 N/s (the f_d ramp)
   f_min: 2.0                       # N, f_d bounds (authors': [1, 15]); f_min ≥ contact_filter.f_high
   f_max: 12.0                      # N  (no limit cycle); 15 N is the ceiling: f_max keeps 3 N below
+  detent_width: 0.003              # m of arc length either side of a planned site (INTERACT with detent) that it
+                                   # captures: the hand inside the path dead zone, s moves to the site ...
+  detent_speed: 0.005              # m/s ... at most this fast (≤ max_path_speed) ...
+  detent_time: 0.1                 # s ... with this time constant near it; a push beyond the dead zone goes through
   stiffness: [15000, 15000, 1200, 150, 150, 150]   # K_p^c in P: N/m ×3, N·m/rad ×3; 15 000 N/m
                                    # across the path holds a 10 N push within 0.67 mm
   damping_ratio: 0.8

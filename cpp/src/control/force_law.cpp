@@ -73,6 +73,48 @@ double springLeadDepth(double z_f, double probe_depth, double probe_speed, doubl
   return std::max(z_f, probe_depth + f / k_z);
 }
 
+const char* trackingLawName(TrackingLaw law) {
+  switch (law) {
+    case TrackingLaw::kPaper: return "paper";
+    case TrackingLaw::kFeedForward: return "feed_forward";
+  }
+  return "unknown";
+}
+
+double forceRateFeedForward(double f_d_rate, double k_tissue, double k_spring) {
+  return f_d_rate * (1.0 / k_tissue + 1.0 / k_spring);
+}
+
+void TissueStiffnessEstimator::reset() {
+  sum_fz_ = sum_zz_ = since_ = 0.0;
+  have_sample_ = false;
+  stiffness_ = params_.prior;
+}
+
+double TissueStiffnessEstimator::update(double f, double depth, double dt) {
+  if (f < params_.f_low) {
+    have_sample_ = false;  // an increment spans contact only
+    return stiffness_;
+  }
+  since_ += dt;
+  if (have_sample_ && since_ + 0.5 * dt < params_.sample_period) return stiffness_;
+  if (have_sample_) {
+    const double df = f - last_f_;
+    const double dz = depth - last_depth_;
+    const double keep = std::exp(-std::abs(dz) / params_.memory_depth);
+    sum_fz_ = keep * sum_fz_ + df * dz;
+    sum_zz_ = keep * sum_zz_ + dz * dz;
+    const double w0 = params_.prior_depth * params_.prior_depth;
+    stiffness_ = std::clamp((sum_fz_ + w0 * params_.prior) / (sum_zz_ + w0), params_.k_min,
+                            params_.k_max);
+  }
+  have_sample_ = true;
+  since_ = 0.0;
+  last_f_ = f;
+  last_depth_ = depth;
+  return stiffness_;
+}
+
 double ContactEstablishmentFilter::clampForce(double f, double f_low, double f_high) {
   if (f < f_low) return 0.0;
   return std::min(f, f_high);

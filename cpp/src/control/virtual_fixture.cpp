@@ -19,6 +19,12 @@ double pathSpeed(double f_along, const VirtualFixtureParams& params, double spee
   return std::clamp(params.path_gain * deadZone(limited, params.path_dead_zone), -cap, cap);
 }
 
+double detentSpeed(double offset, const VirtualFixtureParams& params, double speed_limit) {
+  if (std::abs(offset) > params.detent_width) return 0.0;
+  const double cap = std::max(0.0, std::min({params.detent_speed, params.max_path_speed, speed_limit}));
+  return std::clamp(-offset / params.detent_time, -cap, cap);
+}
+
 double desiredForceRate(double f_axial, const VirtualFixtureParams& params) {
   const double limited = std::clamp(f_axial, -params.force_force_limit, params.force_force_limit);
   return params.force_gain * deadZone(limited, params.force_dead_zone);
@@ -39,6 +45,15 @@ void VirtualFixture::reset(double s, double f_d, const Eigen::Vector3d& f_i) {
   f_d_rate_ = 0.0;
 }
 
+void VirtualFixture::setDesiredForce(double f_d) {
+  f_d_ = std::clamp(f_d, params_.f_min, params_.f_max);
+}
+
+void VirtualFixture::setDetent(bool on, double s_site) {
+  has_detent_ = on;
+  detent_s_ = std::clamp(s_site, 0.0, 1.0);
+}
+
 void VirtualFixture::update(const Eigen::Vector3d& f_i, const Eigen::Vector3d& tangent,
                             const Eigen::Vector3d& axis, bool pedal_pressed, double path_length,
                             double speed_limit, double dt) {
@@ -52,6 +67,9 @@ void VirtualFixture::update(const Eigen::Vector3d& f_i, const Eigen::Vector3d& t
     f_d_ = f_d;
   } else if (path_length > 0.0) {
     commanded_speed_ = robdvt::pathSpeed(tangent.dot(f_i_), params_, speed_limit);
+    if (commanded_speed_ == 0.0 && has_detent_) {
+      commanded_speed_ = detentSpeed((s_ - detent_s_) * path_length, params_, speed_limit);
+    }
   }
   // s moves at the commanded speed within the acceleration limit (pedal held: it stops).
   const double dv = params_.max_path_acceleration * dt;

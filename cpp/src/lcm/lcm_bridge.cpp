@@ -76,6 +76,7 @@ std::variant<ExamCommand, std::string> validatedCommand(const robdvt_lcm::exam_c
   command.v_s = message.v_s;
   command.s_start = message.s_start;
   command.s_end = message.s_end;
+  command.detent = message.detent != 0;
   if (message.takeover && *mode != ExamMode::kHold && *mode != ExamMode::kRetract) {
     return "field 'takeover': only a HOLD or RETRACT may take over, not " + message.mode;
   }

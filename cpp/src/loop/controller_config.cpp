@@ -1,6 +1,8 @@
 #include "robdvt/loop/controller_config.h"
 
 #include <algorithm>
+#include <array>
+#include <string>
 
 #include "robdvt/core/yaml_fields.h"
 
@@ -8,6 +10,22 @@ namespace robdvt {
 namespace {
 
 constexpr double kDampingRatio = 0.8;  // paper Sec. III-A
+
+// The enumerator of `choices` named by field `key` (default `fallback`); an error listing the
+// names otherwise.
+template <typename Enum, std::size_t N>
+Enum namedChoice(YamlFields& fields, const std::string& key, Enum fallback,
+                 const std::array<Enum, N>& choices, const char* (*name)(Enum)) {
+  const std::string text = fields.text(key, name(fallback));
+  const auto found = std::find_if(choices.begin(), choices.end(),
+                                  [&](Enum choice) { return text == name(choice); });
+  if (found == choices.end()) {
+    std::string expected;
+    for (std::size_t k = 0; k < N; ++k) expected += (k == 0 ? "" : k + 1 == N ? " or " : ", ") + std::string(name(choices[k]));
+    fields.fail(key, "must be " + expected);
+  }
+  return *found;
+}
 
 ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   ControllerConfig config;
@@ -60,12 +78,14 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   config.contact.nullspace_damping = criticalDamping(
       Vector7d(config.contact.nullspace_stiffness), kDampingRatio);
   config.approach_speed = contact.number("approach_speed", 0.015, 0.001, 0.05);
-  const std::string landing_law = contact.text("landing_law", landingLawName(config.landing_law));
-  const auto law = std::find_if(kLandingLaws.begin(), kLandingLaws.end(), [&](LandingLaw l) {
-    return landing_law == landingLawName(l);
-  });
-  if (law == kLandingLaws.end()) contact.fail("landing_law", "must be paper or spring_lead");
-  config.landing_law = *law;
+  config.landing_law =
+      namedChoice(contact, "landing_law", config.landing_law, kLandingLaws, landingLawName);
+  config.tracking_law =
+      namedChoice(contact, "tracking_law", config.tracking_law, kTrackingLaws, trackingLawName);
+  StiffnessEstimatorParams& stiffness = config.stiffness_estimate;
+  stiffness.prior = contact.number("tissue_stiffness_prior", stiffness.prior, 100.0, 20000.0);
+  stiffness.memory_depth =
+      contact.number("stiffness_memory_depth", stiffness.memory_depth, 0.0002, 0.05);
   config.settle_error = contact.number("settle_error", 0.3, 0.01, 5.0);
   config.settle_time = contact.number("settle_time", 0.5, 0.0, 10.0);
   contact.rejectUnknown();
@@ -111,6 +131,7 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
     force.fail("f_high", "must be greater than f_low");
   }
   config.contact_filter.k_alpha = force.number("k_alpha", 10.0, 0.1, 1000.0);
+  config.stiffness_estimate.f_low = config.contact_filter.f_low;
   config.impedance_axis_stiffness = force.number("impedance_axis_stiffness", 100.0, 1.0, 5000.0);
   config.impedance_offset = force.number("impedance_offset", 0.006, 0.0, 0.05);
   force.rejectUnknown();
@@ -192,6 +213,9 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
     fixture.fail("f_max", "must be below safety.max_contact_force (a desired force at the ceiling "
                           "retracts at its first overshoot)");
   }
+  vf.detent_width = fixture.number("detent_width", 0.003, 0.0, 0.05);
+  vf.detent_speed = fixture.number("detent_speed", 0.005, 0.0, vf.max_path_speed);
+  vf.detent_time = fixture.number("detent_time", 0.1, 0.01, 10.0);
   Vector6d fixture_stiffness;
   fixture_stiffness << 15000, 15000, 1200, 150, 150, 150;
   i.gains.stiffness = fixture.numbers("stiffness", fixture_stiffness, 0.0, 30000.0);

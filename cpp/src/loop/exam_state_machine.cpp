@@ -124,8 +124,8 @@ void ExamStateMachine::accept(const TickContext& context, const ExamCommand& com
       active_ = &sweep_;
       break;
     case ExamMode::kInteract:
-      interact_.enter(*context.plan, std::clamp(command.s_start, 0.0, 1.0), command.f_d, in,
-                      status_);
+      interact_.enter(*context.plan, std::clamp(command.s_start, 0.0, 1.0), command.f_d,
+                      command.detent, active_ == &interact_, in, status_);
       active_ = &interact_;
       break;
     case ExamMode::kRetract:

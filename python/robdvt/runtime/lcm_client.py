@@ -320,8 +320,10 @@ class ControllerClient:
         controller: str = "",
         controller_gain: float = 0.0,
         takeover: bool = False,
+        detent: bool = False,
     ) -> int:
-        """Publishes an EXAM_COMMAND; returns its command id. Orientation is w, x, y, z."""
+        """Publishes an EXAM_COMMAND; returns its command id. Orientation is w, x, y, z;
+        detent: INTERACT's fixture holds a detent at s_start."""
         message = exam_command_t()
         message.utime = int(time.time() * 1e6)
         message.owner_id = self.owner_id
@@ -339,6 +341,7 @@ class ControllerClient:
         message.v_s = v_s
         message.s_start = s_start
         message.s_end = s_end
+        message.detent = detent
         self.lcm.publish(EXAM_COMMAND, message.encode())
         self._last_command_id = message.command_id
         self._last_heartbeat_wall = time.monotonic()

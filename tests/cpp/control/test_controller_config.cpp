@@ -37,6 +37,23 @@ TEST(ControllerConfig, TheLandingLawIsSelectedByNameAndTheShippedOneIsTheDefault
   EXPECT_NE(bad.find("paper or spring_lead"), std::string::npos) << bad;
 }
 
+TEST(ControllerConfig, TheTrackingLawIsSelectedByNameAndTheShippedOneIsTheDefault) {
+  const ControllerConfig shipped = loadControllerConfig("config/controller.yaml");
+  EXPECT_EQ(shipped.tracking_law, defaultControllerConfig().tracking_law);
+  EXPECT_EQ(defaultControllerConfig().tracking_law, TrackingLaw::kFeedForward);
+  EXPECT_EQ(shipped.stiffness_estimate.prior, defaultControllerConfig().stiffness_estimate.prior);
+  EXPECT_EQ(shipped.stiffness_estimate.memory_depth,
+            defaultControllerConfig().stiffness_estimate.memory_depth);
+  EXPECT_EQ(shipped.stiffness_estimate.f_low, shipped.contact_filter.f_low);
+  EXPECT_EQ(loadError("contact: {tracking_law: paper}"), "");
+  EXPECT_EQ(loadError("contact: {tracking_law: feed_forward}"), "");
+  const std::string bad = loadError("contact: {tracking_law: ff}");
+  EXPECT_NE(bad.find("contact.tracking_law"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("paper or feed_forward"), std::string::npos) << bad;
+  const std::string soft = loadError("contact: {tissue_stiffness_prior: 10}");
+  EXPECT_NE(soft.find("contact.tissue_stiffness_prior"), std::string::npos) << soft;
+}
+
 TEST(ControllerConfig, TheShippedVirtualFixtureIsTheDefaultsAndTheAuthorsValues) {
   const InteractParams shipped = loadControllerConfig("config/controller.yaml").interact;
   const InteractParams defaults = defaultControllerConfig().interact;
@@ -52,6 +69,10 @@ TEST(ControllerConfig, TheShippedVirtualFixtureIsTheDefaultsAndTheAuthorsValues)
   EXPECT_EQ(f.max_path_speed, defaults.fixture.max_path_speed);
   EXPECT_EQ(f.force_gain, defaults.fixture.force_gain);
   EXPECT_EQ(f.interaction_bandwidth, defaults.fixture.interaction_bandwidth);
+  EXPECT_EQ(f.detent_width, defaults.fixture.detent_width);
+  EXPECT_EQ(f.detent_speed, defaults.fixture.detent_speed);
+  EXPECT_EQ(f.detent_time, defaults.fixture.detent_time);
+  EXPECT_LE(f.detent_speed, f.max_path_speed);
   EXPECT_EQ(shipped.gains.stiffness, defaults.gains.stiffness);
   EXPECT_EQ(shipped.gains.damping, defaults.gains.damping);
   EXPECT_EQ(shipped.stiffness_ramp, defaults.stiffness_ramp);

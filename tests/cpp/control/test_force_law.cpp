@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "robdvt/control/force_law.h"
 
@@ -142,6 +143,69 @@ TEST(LandingLaw, SpringLeadPutsAStalledReferenceWhereTheSpringHoldsTheMeasuredFo
 TEST(LandingLaw, NamesAreTheConfigValues) {
   EXPECT_STREQ(landingLawName(LandingLaw::kPaper), "paper");
   EXPECT_STREQ(landingLawName(LandingLaw::kSpringLead), "spring_lead");
+}
+
+TEST(TrackingLaw, NamesAreTheConfigValues) {
+  EXPECT_STREQ(trackingLawName(TrackingLaw::kPaper), "paper");
+  EXPECT_STREQ(trackingLawName(TrackingLaw::kFeedForward), "feed_forward");
+}
+
+TEST(TrackingLaw, TheFeedForwardIsTheRateThroughBothSpringsInSeries) {
+  // 5 N/s into 1500 N/m tissue through a 1200 N/m spring: 5 (1/1500 + 1/1200) = 7.5 mm/s.
+  EXPECT_NEAR(forceRateFeedForward(5.0, 1500.0, 1200.0), 0.0075, 1e-15);
+  EXPECT_NEAR(forceRateFeedForward(-2.0, 1000.0, 1000.0), -0.004, 1e-15);
+  EXPECT_EQ(forceRateFeedForward(0.0, 1500.0, 1200.0), 0.0);
+}
+
+// f = f_0 + k δ on a ramp of the depth, sampled at 1 kHz: the estimate's known answer is k.
+double estimateOnARamp(TissueStiffnessEstimator& estimator, double k, double speed, double seconds,
+                       double noise, unsigned seed, double f_0 = 0.0) {
+  std::mt19937 random(seed);
+  std::normal_distribution<double> white(0.0, noise);
+  double depth = 0.002;  // m
+  for (int tick = 0; tick < static_cast<int>(seconds * 1000); ++tick) {
+    depth += speed * 0.001;
+    estimator.update(f_0 + k * depth + white(random), depth, 0.001);
+  }
+  return estimator.stiffness();
+}
+
+TEST(TissueStiffnessEstimator, FindsTheStiffnessOfARampFromItsPrior) {
+  const StiffnessEstimatorParams params;  // prior 1500 N/m
+  TissueStiffnessEstimator estimator(params);
+  EXPECT_EQ(estimator.stiffness(), params.prior);
+  // Exact data, 6 mm/s for 1 s (6 mm: three memory depths). What is left of the prior then
+  // weighs w_0 / (w_0 + v T m) = (0.05 mm)² / ((0.05 mm)² + 60 µm · 2 mm) = 2.0 %: k̂ within
+  // 2.5 % of 900 N/m (12 N/m towards the prior).
+  EXPECT_NEAR(estimateOnARamp(estimator, 900.0, 0.006, 1.0, 0.0, 1), 900.0, 22.5);
+  // With the F/T's 0.02 N white noise per tick, the same ramp on 2500 N/m tissue: within 5 %.
+  estimator.reset();
+  EXPECT_EQ(estimator.stiffness(), params.prior);
+  EXPECT_NEAR(estimateOnARamp(estimator, 2500.0, 0.006, 1.0, 0.02, 2), 2500.0, 125.0);
+}
+
+TEST(TissueStiffnessEstimator, KeepsItsEstimateWhileStillAndOutOfContact) {
+  TissueStiffnessEstimator estimator(StiffnessEstimatorParams{});
+  const double k = estimateOnARamp(estimator, 1000.0, 0.006, 1.0, 0.0, 3);
+  // Held still with noise: increments of no depth carry no information.
+  std::mt19937 random(4);
+  std::normal_distribution<double> white(0.0, 0.02);
+  for (int tick = 0; tick < 5000; ++tick) estimator.update(8.0 + white(random), 0.008, 0.001);
+  EXPECT_NEAR(estimator.stiffness(), k, 0.02 * k);
+  // Out of contact (below f_low): nothing counts, and a jump in depth across it is no increment.
+  estimator.update(0.5, 0.0, 0.001);
+  estimator.update(0.5, -0.01, 0.001);
+  estimator.update(2.0, 0.002, 0.001);
+  estimator.update(2.0, 0.002, 0.01);
+  EXPECT_NEAR(estimator.stiffness(), k, 0.02 * k);
+}
+
+TEST(TissueStiffnessEstimator, StaysWithinItsLimits) {
+  StiffnessEstimatorParams params;
+  TissueStiffnessEstimator estimator(params);
+  EXPECT_NEAR(estimateOnARamp(estimator, 50000.0, 0.006, 1.0, 0.0, 5), params.k_max, 1e-9);
+  estimator.reset();
+  EXPECT_NEAR(estimateOnARamp(estimator, -500.0, 0.006, 1.0, 0.0, 6, 10.0), params.k_min, 1e-9);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // switch between them, and the low-pass of the interaction force.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "robdvt/control/virtual_fixture.h"
@@ -175,6 +176,53 @@ TEST(VirtualFixture, TheSpeedOfSFollowsEq7WithinTheAccelerationLimit) {
   EXPECT_NEAR(fixture.pathSpeed(), p.max_path_speed - p.max_path_acceleration * kDt, 1e-9);
   for (int k = 0; k < 300; ++k) fixture.update(none, kTangent, kAxis, false, kPathLength, 1.0, kDt);
   EXPECT_EQ(fixture.pathSpeed(), 0.0);
+}
+
+TEST(DetentSpeed, PullsTowardsTheSiteWithinItsWidthAndCaps) {
+  const VirtualFixtureParams p = authors();  // 3 mm wide, 5 mm/s, 0.1 s
+  EXPECT_EQ(detentSpeed(0.0, p, 1.0), 0.0);
+  EXPECT_NEAR(detentSpeed(0.0002, p, 1.0), -0.002, 1e-15);  // 0.2 mm / 0.1 s, towards the site
+  EXPECT_NEAR(detentSpeed(-0.0002, p, 1.0), 0.002, 1e-15);
+  EXPECT_NEAR(detentSpeed(0.002, p, 1.0), -p.detent_speed, 1e-15);  // capped at 5 mm/s
+  EXPECT_NEAR(detentSpeed(0.002, p, 0.003), -0.003, 1e-15);          // and by the plan's profile
+  EXPECT_EQ(detentSpeed(0.0031, p, 1.0), 0.0);                       // beyond its width
+  VirtualFixtureParams none = p;
+  none.detent_width = 0.0;
+  EXPECT_EQ(detentSpeed(0.001, none, 1.0), 0.0);
+}
+
+TEST(VirtualFixture, ADetentLeavesAnIdleHandsProbeOnItsSiteAndAPushGoesThrough) {
+  const VirtualFixtureParams p = authors();
+  VirtualFixture fixture(p);
+  const double site = 0.5;
+  const double off = 0.002 / kPathLength;  // 2 mm past the site
+  fixture.reset(site + off, 4.0, Eigen::Vector3d::Zero());
+  const Eigen::Vector3d idle = 0.8 * kTangent;  // inside the 1 N dead zone
+  for (int k = 0; k < 1000; ++k) fixture.update(idle, kTangent, kAxis, false, kPathLength, 1.0, kDt);
+  EXPECT_EQ(fixture.s(), site + off);  // no detent: the dead zone holds s
+  fixture.setDetent(true, site);
+  EXPECT_TRUE(fixture.hasDetent());
+  double fastest = 0.0;
+  for (int k = 0; k < 1500; ++k) {
+    fixture.update(idle, kTangent, kAxis, false, kPathLength, 1.0, kDt);
+    fastest = std::max(fastest, std::abs(fixture.pathSpeed()));
+  }
+  EXPECT_NEAR((fixture.s() - site) * kPathLength, 0.0, 1e-5);  // on the site within 10 µm
+  EXPECT_LE(fastest, p.detent_speed + 1e-12);
+  // The pedal held: s stays where it is, detent or not.
+  fixture.reset(site + off, 4.0, Eigen::Vector3d::Zero());
+  for (int k = 0; k < 1000; ++k) fixture.update(idle, kTangent, kAxis, true, kPathLength, 1.0, kDt);
+  EXPECT_EQ(fixture.s(), site + off);
+  // A push beyond the dead zone moves s through the detent by Eq. 7.
+  fixture.reset(site, 4.0, Eigen::Vector3d::Zero());
+  const Eigen::Vector3d push = 1.5 * kTangent;
+  for (int k = 0; k < 1000; ++k) fixture.update(push, kTangent, kAxis, false, kPathLength, 1.0, kDt);
+  EXPECT_GT((fixture.s() - site) * kPathLength, 0.01);  // 35 mm/s asked, 20 mm/s cap, 1 s
+  // Off: reset() keeps the detent, setDetent(false) removes it.
+  fixture.setDetent(false, site);
+  fixture.reset(site + off, 4.0, Eigen::Vector3d::Zero());
+  for (int k = 0; k < 1000; ++k) fixture.update(idle, kTangent, kAxis, false, kPathLength, 1.0, kDt);
+  EXPECT_EQ(fixture.s(), site + off);
 }
 
 }  // namespace

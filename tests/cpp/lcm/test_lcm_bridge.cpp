@@ -173,14 +173,14 @@ namespace {
 
 // Issue 9 finding 1: a 142-byte HOLD whose `mode` length field is overwritten with 0 or
 // 0xFFFFFFFF made the generated decoder throw std::length_error in the LCM thread (rc 134).
-// (152 bytes now: owner_id and the two flags were added.)
+// (153 bytes now: owner_id, the two flags and INTERACT's detent flag were added.)
 TEST(DecodeExamCommand, SurvivesAnyLengthInTheModeStringField) {
   robdvt_lcm::exam_command_t hold{};
   hold.owner_id = 9;
   hold.command_id = 1;
   hold.mode = "HOLD";
   std::vector<uint8_t> bytes = encode(hold);
-  ASSERT_EQ(bytes.size(), 152u);
+  ASSERT_EQ(bytes.size(), 153u);
   constexpr std::size_t kModeLengthAt = 8 + 8 + 8 + 8 + 1 + 1;  // fingerprint, utime, ids, flags
   for (const std::uint32_t length : {0u, 0xFFFFFFFFu, 0x7FFFFFFFu, 0x80000000u, 6u}) {
     std::vector<uint8_t> corrupted = bytes;
@@ -188,6 +188,23 @@ TEST(DecodeExamCommand, SurvivesAnyLengthInTheModeStringField) {
     const auto result = decodeExamCommand(corrupted.data(), static_cast<int>(corrupted.size()), kConfig);
     ASSERT_TRUE(std::holds_alternative<CommandRejection>(result)) << length;
     EXPECT_NE(std::get<CommandRejection>(result).reason.find("exam_command_t"), std::string::npos);
+  }
+}
+
+TEST(DecodeExamCommand, CarriesInteractsDetentFlag) {
+  robdvt_lcm::exam_command_t interact{};
+  interact.owner_id = 3;
+  interact.command_id = 1;
+  interact.mode = "INTERACT";
+  interact.f_d = 3.0;
+  interact.s_start = 0.4;
+  for (const bool detent : {true, false}) {
+    interact.detent = detent;
+    const std::vector<uint8_t> bytes = encode(interact);
+    const auto result = decodeExamCommand(bytes.data(), static_cast<int>(bytes.size()), kConfig);
+    ASSERT_TRUE(std::holds_alternative<ExamCommand>(result));
+    EXPECT_EQ(std::get<ExamCommand>(result).detent, detent);
+    EXPECT_EQ(std::get<ExamCommand>(result).s_start, 0.4);
   }
 }
 

@@ -261,5 +261,36 @@ TEST_F(InteractTest, APedalThatFallsSilentCountsAsReleased) {
   EXPECT_GT(loop_.status().f_d - f_d, 0.5 * rate * timeout);  // it did press while heard
 }
 
+TEST_F(InteractTest, ADetentLeavesTheProbeOnThePlannedSiteAndAPushGoesThroughIt) {
+  // INTERACT commanded again while it holds the probe, now with a detent at a planned site 2 mm
+  // further on: the fixture carries on where it is (no jolt, s unchanged at once), the idle
+  // hand's probe moves onto the site, and a firm push along the path goes through the detent.
+  const double length = loop_.path_.pathLength();
+  const double s_here = loop_.status().s;
+  const double site = s_here + 0.002 / length;
+  ExamCommand interact;
+  interact.mode = ExamMode::kInteract;
+  interact.f_d = kForce;
+  interact.s_start = site;
+  interact.detent = true;
+  loop_.resetWatch();
+  loop_.command(interact);
+  EXPECT_EQ(loop_.status().mode, ExamMode::kInteract);
+  EXPECT_TRUE(loop_.status().motion_done);
+  EXPECT_NEAR(loop_.status().s, s_here, 1e-5 / length);  // one tick of the detent at most
+  push(2.0, [](double) { return Eigen::Vector3d::Zero(); }, Pedal::kReleased);
+  const double placed = loop_.path_.closestPoint(loop_.world_->probePose().position).s;
+  std::printf("detent 2 mm ahead: s %.4f → %.4f (site %.4f), the probe %.3f mm from the site, "
+              "probe speed %.2f mm/s max\n", s_here, loop_.status().s, site,
+              (placed - site) * length * 1e3, loop_.watch().max_probe_speed * 1e3);
+  EXPECT_NEAR(loop_.status().s, site, 0.0001 / length);  // s on the site within 0.1 mm
+  EXPECT_NEAR(placed, site, 0.0003 / length);           // the probe within 0.3 mm
+  EXPECT_LT(loop_.watch().max_probe_speed, fixture().detent_speed + 0.003);
+  const PathFrame frame = frameHere();
+  push(1.0, [&](double t) { return 2.0 * minimumJerk(t, 0.3) * frame.tangent; }, Pedal::kReleased);
+  EXPECT_GT((loop_.status().s - site) * length, fixture().detent_width);  // through it
+  EXPECT_EQ(loop_.status().mode, ExamMode::kInteract);
+}
+
 }  // namespace
 }  // namespace robdvt

@@ -134,4 +134,69 @@ const char* landingLawName(LandingLaw law);
 double springLeadDepth(double z_f, double probe_depth, double probe_speed, double v_f, double f,
                        double f_d, double f_low, double k_z);
 
+// How a velocity-type force law follows a changing f_d (config contact.tracking_law).
+//   kPaper        Eq. 3–5 alone: v_f' acts on e_f only. While f_d ramps at ḟ_d the reference must
+//                 move at ḟ_d (1/k_e + 1/k_z) along n_z (k_e the tissue, k_z the Cartesian
+//                 spring in series), and the law lags by the e_f at which v_f'(e_f) asks that
+//                 speed: 0.52 N for the proposed law at 5 N/s on 1500 N/m tissue under a
+//                 1200 N/m spring (beyond ±k_c, v_f' = −(k_mf + k_f) e_f).
+//   kFeedForward  Eq. 5 with what the controller knows of ḟ_d fed forward:
+//                   v_f = α (v_f'(e_f) + v_ff) + (1 − α) v_0,  v_ff = forceRateFeedForward(ḟ_d, k̂_e, k_z),
+//                 k̂_e from TissueStiffnessEstimator; in INTERACT besides, the hand's own push
+//                 along n_z (f_i·n_z, which the F/T does not see) is held off the tissue by the
+//                 arm (ContactController::setHandForce): the hand changes f_d through Eq. 8, not
+//                 the contact force directly. Eq. 3's feedback is left as it is.
+enum class TrackingLaw { kPaper, kFeedForward };
+
+inline constexpr std::array<TrackingLaw, 2> kTrackingLaws{TrackingLaw::kPaper, TrackingLaw::kFeedForward};
+
+const char* trackingLawName(TrackingLaw law);
+
+// The reference speed along n_z (m/s, into the tissue positive) that changes the contact force
+// at f_d_rate (N/s) against tissue of tangent stiffness k_tissue (N/m) pressed through a spring
+// of stiffness k_spring (N/m) in series: f_d_rate (1/k_tissue + 1/k_spring). Both > 0.
+double forceRateFeedForward(double f_d_rate, double k_tissue, double k_spring);
+
+// Online estimate of the tissue's tangent stiffness k_e = ∂f/∂δ (N/m) along the probe axis, from
+// the measured contact force f (N) and the probe's depth δ along n_z (m, any origin fixed over a
+// contact): a least-squares fit of the increments (Δf, Δδ) between samples sample_period apart,
+//   k̂_e = (Σ w Δf Δδ + w_0 k_prior) / (Σ w Δδ² + w_0),   w_0 = prior_depth²,
+// with each older increment's weight w multiplied by exp(−|Δδ| / memory_depth) at every new one:
+// the fit forgets over depth travelled, not over time (stiffening tissue's k_e is a function of
+// the indentation; a probe held still keeps its estimate). Only samples in contact (f ≥ f_low)
+// count; k̂_e is limited to [k_min, k_max]. White force noise is uncorrelated with Δδ and
+// averages out; the tissue's damping (∝ δ̈ over a ramp) and relaxation enter as the apparent
+// stiffness of the recent motion, which is what a feed-forward of ḟ_d needs. Real-time safe.
+struct StiffnessEstimatorParams {
+  double prior = 1500.0;           // N/m, k̂_e before any motion in contact
+  double prior_depth = 0.00005;    // m: the prior weighs as one increment of this depth
+  double memory_depth = 0.002;     // m of depth over which old increments are forgotten (1/e)
+  double sample_period = 0.01;     // s between the increments' samples
+  double k_min = 200.0;            // N/m
+  double k_max = 20000.0;          // N/m
+  double f_low = 1.0;              // N: contact (the contact filter's f_low)
+};
+
+class TissueStiffnessEstimator {
+ public:
+  explicit TissueStiffnessEstimator(const StiffnessEstimatorParams& params) : params_(params) {
+    reset();
+  }
+  // Forgets every increment (k̂_e back to the prior).
+  void reset();
+  // One tick: force f (N), probe depth (m), dt (s). Returns k̂_e (N/m).
+  double update(double f, double depth, double dt);
+  double stiffness() const { return stiffness_; }
+
+ private:
+  StiffnessEstimatorParams params_;
+  double sum_fz_ = 0.0;    // Σ w Δf Δδ, N·m
+  double sum_zz_ = 0.0;    // Σ w Δδ², m²
+  double since_ = 0.0;     // s since the last sample
+  bool have_sample_ = false;
+  double last_f_ = 0.0;    // N
+  double last_depth_ = 0.0;  // m
+  double stiffness_ = 0.0;    // N/m, k̂_e
+};
+
 }  // namespace robdvt

@@ -24,6 +24,15 @@
 // (its speed comes down within max_path_acceleration).
 // Pressing the handle into the skin raises f_d, lifting it lowers f_d.
 //
+// A detent (setDetent: the planned site s_site, INTERACT's s_start with the command's detent
+// flag): pedal released and the hand inside the path dead zone (Eq. 7 gives 0), s within
+// detent_width of arc length of the site moves to it at
+//   v = −Lim(x / detent_time, ±min(detent_speed, max_path_speed, the plan's speed limit)),
+//   x = (s − s_site) s_N (m),
+// within max_path_acceleration like every other motion of s: a hand that lets go near a site
+// leaves the probe on it. A push beyond the dead zone moves s by Eq. 7 as anywhere else (the
+// hand pushes through the detent); with the pedal held s stays where it is.
+//
 // f_i is low-passed (first order, interaction_bandwidth) before both laws: on the default plant
 // the estimate's friction residual while the probe moves reaches 0.9 N along x_P and its joint
 // torque noise 0.06–0.25 N (1σ) (tests/cpp/sim/test_plant_estimate.cpp); the dead zones are
@@ -49,6 +58,9 @@ struct VirtualFixtureParams {
   double force_gain = 2.0;             // N/s per N, g_z = 1 / k_fi
   double f_min = 1.0;                  // N, bounds of f_d
   double f_max = 12.0;                 // N
+  double detent_width = 0.003;         // m of arc length on either side of the site it captures
+  double detent_speed = 0.005;         // m/s, the most a detent moves s at
+  double detent_time = 0.1;            // s, time constant of its pull near the site
 };
 
 // The paper's Dzone(f, d): 0 for |f| ≤ d, else f ∓ d (continuous, odd). d ≥ 0.
@@ -57,6 +69,11 @@ double deadZone(double f, double d);
 // Eq. 7: the speed along the path (m/s, positive towards s = 1) for the hand's force along the
 // path tangent `f_along` (N), capped at ±min(max_path_speed, speed_limit).
 double pathSpeed(double f_along, const VirtualFixtureParams& params, double speed_limit);
+
+// The detent's speed along the path (m/s, positive towards s = 1) at `offset` m of arc length
+// from its site (s − s_site, times s_N), capped at ±min(detent_speed, max_path_speed,
+// speed_limit); 0 beyond detent_width.
+double detentSpeed(double offset, const VirtualFixtureParams& params, double speed_limit);
 
 // Eq. 8: the rate of the desired force (N/s) for the hand's force along the probe axis
 // `f_axial` (N, positive into the skin).
@@ -75,6 +92,12 @@ class VirtualFixture {
   // Starts at path parameter s with desired force f_d (clamped to [f_min, f_max]); the filter
   // starts at `f_i` (B).
   void reset(double s, double f_d, const Eigen::Vector3d& f_i);
+  // A new desired force (clamped to [f_min, f_max]); nothing else changes.
+  void setDesiredForce(double f_d);
+  // The detent at path parameter s_site (the planned site), or none; reset() keeps it.
+  void setDetent(bool on, double s_site);
+  bool hasDetent() const { return has_detent_; }
+  double detentSite() const { return detent_s_; }
 
   // One tick of `dt` s: f_i (B), the unit path tangent at s and the unit probe axis (B), the
   // pedal, the path length s_N (m) and the plan's speed limit at s (m/s).
@@ -85,7 +108,7 @@ class VirtualFixture {
   double s() const { return s_; }
   double sRate() const { return s_rate_; }          // 1/s
   double pathSpeed() const { return path_speed_; }  // m/s along the path (0 at a path end)
-  double commandedSpeed() const { return commanded_speed_; }  // m/s, Eq. 7's (before the slew)
+  double commandedSpeed() const { return commanded_speed_; }  // m/s, Eq. 7's or the detent's (before the slew)
   double desiredForce() const { return f_d_; }      // N
   double desiredForceRate() const { return f_d_rate_; }  // N/s (0 at a bound)
   const Eigen::Vector3d& filteredForce() const { return f_i_; }  // N, B
@@ -99,6 +122,8 @@ class VirtualFixture {
   double commanded_speed_ = 0.0;
   double f_d_ = 0.0;
   double f_d_rate_ = 0.0;
+  bool has_detent_ = false;
+  double detent_s_ = 0.0;
 };
 
 }  // namespace robdvt

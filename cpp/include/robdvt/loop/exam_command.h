@@ -31,6 +31,7 @@ struct ExamCommand {
   double v_s = 0.0;            // m/s
   double s_start = 0.0;        // LAND, SWEEP, INTERACT (where it lands when not in contact)
   double s_end = 1.0;
+  bool detent = false;         // INTERACT: a detent at s_start (VirtualFixture::setDetent)
   bool sets_controller = false;  // false keeps the active force controller
   ForceControllerType controller = ForceControllerType::kProposed;
   double controller_gain = 0.0;  // fundamental k, m/s per N (0 = configured default)

@@ -75,6 +75,7 @@ struct ControllerStatus {
   double e_f = 0.0;    // N
   double alpha = 0.0;  // contact-establishment filter
   double v_f = 0.0;    // m/s along n_z
+  double tissue_stiffness = 0.0;     // N/m, the contact controller's estimate k̂_e (contact modes)
   double probe_speed = 0.0;          // m/s, |linear velocity of P|
   double joint_limit_distance = 0.0; // rad, smallest distance of a joint to its limit
   bool probe_flipped = false;        // the path is followed turned 180° about z_P

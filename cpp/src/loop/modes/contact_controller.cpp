@@ -8,7 +8,8 @@ namespace robdvt {
 ContactController::ContactController(const ControllerConfig& config)
     : config_(config),
       force_law_(ForceControllerType::kProposed, config.force_law),
-      contact_filter_(config.contact_filter) {}
+      contact_filter_(config.contact_filter),
+      stiffness_(config.stiffness_estimate) {}
 
 void ContactController::setForceLaw(ForceControllerType type, double fundamental_gain) {
   if (engaged_) return;
@@ -47,6 +48,8 @@ void ContactController::engage(const PathPlan& plan, double s, double f_d, const
   orientation_offset_ = Eigen::AngleAxisd(in.kinematics.pose.orientation * sample.orientation.conjugate());
   f_d_target_ = f_d;
   f_d_ = in.contact.touching ? in.contact.f : f_d;
+  stiffness_.reset();
+  hand_force_ = 0.0;
   engaged_ = true;
   landing_ = false;
 }
@@ -62,14 +65,20 @@ Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate
   const double dt = in.context.dt;
   s_ = s;
   const double ramp = config_.approach.max_force_rate * dt;
-  f_d_ += std::clamp(f_d_target_ - f_d_, -ramp, ramp);
+  const double f_d_step = std::clamp(f_d_target_ - f_d_, -ramp, ramp);
+  f_d_ += f_d_step;
   e_f_ = in.contact.f - f_d_;
+  const bool feed_forward = config_.tracking_law == TrackingLaw::kFeedForward;
+  const double hand_force = feed_forward ? hand_force_ : 0.0;
+  hand_force_ = 0.0;
 
   const PathSample sample = plan.sample(s);
   const Eigen::Vector3d n_z = in.kinematics.pose.orientation * Eigen::Vector3d::UnitZ();
+  const double probe_depth = n_z.dot(in.kinematics.pose.position - sample.position);
+  const double k_tissue = stiffness_.update(in.contact.f, probe_depth, dt);
   const double alpha = contact_filter_.update(in.contact.f, dt);
   CartesianImpedanceGains gains = contact_gains;
-  Vector6d feed_forward = Vector6d::Zero();  // wrench on the environment, B
+  Vector6d feed_forward_wrench = Vector6d::Zero();  // wrench on the environment, B
   if (isImpedanceController(force_law_.type())) {
     // Baselines after Dyck et al. 2022 with Huang et al.'s parameters: a soft spring along n_z
     // (impedance_axis_stiffness, 100 N/m) towards the path pushed impedance_offset (6 mm) into
@@ -82,19 +91,21 @@ Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate
     if (force_law_.type() == ForceControllerType::kImpedance) {
       depth += f_d_ / config_.impedance_axis_stiffness;
     } else {
-      feed_forward.head<3>() = alpha * f_d_ * n_z;
+      feed_forward_wrench.head<3>() = alpha * f_d_ * n_z;
     }
     gains.stiffness[2] = config_.impedance_axis_stiffness;
     gains.damping[2] = 2.0 * 0.8 * std::sqrt(config_.impedance_axis_stiffness);
     v_f_ = std::clamp((depth - z_f_) / dt, -config_.approach_speed, config_.approach_speed);
   } else {
-    v_f_ = blendedForceVelocity(alpha, force_law_.velocity(e_f_), config_.approach_speed);
+    double v_prime = force_law_.velocity(e_f_);  // Eq. 2–3
+    if (feed_forward) v_prime += forceRateFeedForward(f_d_step / dt, k_tissue, gains.stiffness[2]);
+    v_f_ = blendedForceVelocity(alpha, v_prime, config_.approach_speed);  // Eq. 4–5
+    feed_forward_wrench.head<3>() -= hand_force * n_z;
   }
   z_f_ += v_f_ * dt;
   if (landing_ && in.contact.f >= f_d_) landing_ = false;  // the landing reached f_d once
   if (landing_ && config_.landing_law == LandingLaw::kSpringLead &&
       !isImpedanceController(force_law_.type())) {
-    const double probe_depth = n_z.dot(in.kinematics.pose.position - sample.position);
     const double probe_speed = n_z.dot(in.kinematics.twist.head<3>());
     z_f_ = springLeadDepth(z_f_, probe_depth, probe_speed, v_f_, in.contact.f, f_d_,
                            config_.contact_filter.f_low, gains.stiffness[2]);
@@ -138,7 +149,8 @@ Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate
   status.pose_error = output.pose_error;
   status.alpha = alpha;
   status.v_f = v_f_;
-  return output.torque + in.kinematics.jacobian.transpose() * feed_forward;
+  status.tissue_stiffness = k_tissue;
+  return output.torque + in.kinematics.jacobian.transpose() * feed_forward_wrench;
 }
 
 }  // namespace robdvt

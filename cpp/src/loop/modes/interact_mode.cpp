@@ -13,10 +13,20 @@ Eigen::Vector3d handForce(const ModeInputs& in) {
 
 }  // namespace
 
-void InteractMode::enter(const PathPlan& plan, double s_start, double f_d, const ModeInputs& in,
-                         ControllerStatus& status) {
+void InteractMode::enter(const PathPlan& plan, double s_start, double f_d, bool detent,
+                         bool continuing, const ModeInputs& in, ControllerStatus& status) {
   const VirtualFixtureParams& limits = config_.interact.fixture;
   f_d_start_ = std::clamp(f_d, limits.f_min, limits.f_max);
+  fixture_.setDetent(detent, s_start);
+  if (continuing && !approach_.handingOver() && contact_.engaged()) {
+    // The fixture goes on as it is (s, its speed, the hand's filter, the stiffness): only f_d's
+    // target and the detent are new.
+    fixture_.setDesiredForce(f_d_start_);
+    status.phase = in.context.pedal_pressed ? ModePhase::kPressing : ModePhase::kGuiding;
+    status.s = fixture_.s();
+    status.motion_done = true;
+    return;
+  }
   const std::optional<double> taken_over = approach_.takeOverOrStart(plan, s_start, f_d_start_, in);
   if (taken_over) startFixture(*taken_over, in);
   status.phase = taken_over ? ModePhase::kGuiding : approach_.phase();
@@ -54,6 +64,8 @@ Vector7d InteractMode::run(const ModeInputs& in, ControllerStatus& status, ModeR
   fixture_.update(handForce(in), tangent, axis, in.context.pedal_pressed, plan.path.pathLength(),
                   plan.speedLimitAt(fixture_.s()), in.context.dt);
   contact_.setTargetForce(fixture_.desiredForce());
+  const double c_z = config_.interact.fixture.force_force_limit;
+  contact_.setHandForce(std::clamp(axis.dot(handForce(in)), -c_z, c_z));
   const Vector7d torque =
       contact_.torque(plan, fixture_.s(), fixture_.sRate(), in, status, gains(in.context.t));
   status.phase = in.context.pedal_pressed ? ModePhase::kPressing : ModePhase::kGuiding;

@@ -20,6 +20,9 @@
 // top of Eq. 5. Once: applied again whenever f dipped below f_d, it ratcheted the reference in
 // on stick-slip and the force limit-cycled 6.0–6.3 N at 6 N without settling for 8 s
 // (test_input_fuzz, an untared landing).
+// config contact.tracking_law decides whether ḟ_d (the ramp of f_d this tick) is fed forward
+// through the estimated tissue stiffness (force_law.h, TrackingLaw::kFeedForward), and whether a
+// hand force set for the tick (setHandForce, INTERACT) is held off the tissue.
 // The null space follows the plan's posture at s with the contact null-space stiffness, plus the
 // joint-limit avoidance. Real-time safe.
 #pragma once
@@ -41,6 +44,11 @@ class ContactController {
   bool engaged() const { return engaged_; }
 
   void setTargetForce(double f_d) { f_d_target_ = f_d; }
+  // The hand's push on the probe along n_z this tick (N, into the skin positive; INTERACT's f_i·n_z,
+  // which the F/T sensor does not see). With contact.tracking_law feed_forward the arm presses
+  // −hand n_z on top of the law, so the hand moves f_d (Eq. 8), not the tissue force; with
+  // paper it is ignored, as in Eq. 1. Applies to the next torque() only.
+  void setHandForce(double hand) { hand_force_ = hand; }
   // LAND lands: config landing_law applies until the force first reaches f_d (or LAND settles,
   // or setLanding(false)). engage() clears it.
   void setLanding(bool landing) { landing_ = landing; }
@@ -57,6 +65,7 @@ class ContactController {
   double s() const { return s_; }
   double forceError() const { return e_f_; }
   double forceVelocity() const { return v_f_; }
+  double tissueStiffness() const { return stiffness_.stiffness(); }  // k̂_e, N/m
   // m descended along n_z since engaging.
   double descent() const { return z_f_ - z_f_engaged_; }
   double engagedAt() const { return t_engaged_; }
@@ -65,6 +74,7 @@ class ContactController {
   const ControllerConfig& config_;
   ForceLaw force_law_;
   ContactEstablishmentFilter contact_filter_;
+  TissueStiffnessEstimator stiffness_;
   bool engaged_ = false;
   bool landing_ = false;
   double s_ = 0.0;
@@ -75,6 +85,7 @@ class ContactController {
   double f_d_target_ = 0.0;    // N
   double e_f_ = 0.0;
   double v_f_ = 0.0;
+  double hand_force_ = 0.0;    // N along n_z, this tick's (setHandForce)
   Eigen::Vector3d lateral_offset_ = Eigen::Vector3d::Zero();  // δ_p at engage, B, m
   Eigen::AngleAxisd orientation_offset_{0.0, Eigen::Vector3d::UnitZ()};  // δ_q at engage, B
 };
