@@ -2,13 +2,19 @@
 // world, posed from ROBOT_STATE's joint positions), the controller's s, f_d, f, mode and pedal,
 // and the live B-mode image (US_FRAME) with the segmented vein (VESSEL_OBS) drawn over it.
 //
-//   robdvt_viewer --phantom FILE [--lcm-url URL] [--width W] [--height H]
+//   robdvt_viewer --phantom FILE [--config FILE] [--lcm-url URL] [--width W] [--height H]
 //                 [--screenshot FILE.ppm --screenshot-after S] [--duration S]
 //
 // Mouse: press the left button on the probe handle (the window's centre: the camera follows the
-// handle) and drag; the handle is pulled towards the dragged point by a 300 N/m spring (at most
-// 20 N), published as SIM_OPERATOR_WRENCH (wrench_t, B, at the handle site) at 100 Hz with a
-// 0.1 s hold, the same path as the simulated clinician; releasing the button lets go (hold 0).
+// handle) and drag; the handle is pulled towards the dragged point by a 300 N/m spring,
+// published as SIM_OPERATOR_WRENCH (wrench_t, B, at the handle site) at 100 Hz with a 0.1 s
+// hold, the same path as the simulated clinician; releasing the button lets go (over 0.3 s).
+// Pedal up, the drag is in the camera's plane (left–right is along the path: Eq. 7 moves s), at
+// most 10 N. Pedal held, the drag presses into the skin: down the window is along the probe
+// axis n_z (ROBOT_STATE's orientation), pressing in, up lifts; at most the fixture's
+// force_force_limit (config virtual_fixture, 4 N: Eq. 8 reads no more, a harder push would only
+// press the tissue against the controller). A press changes f_d at up to 5 N/s within
+// [f_min, f_max]. Switching the pedal mid-drag starts the drag afresh from where the pointer is.
 // Space bar held = pedal pressed (PEDAL, pedal_t, on change and at 10 Hz). Esc or the window's
 // close button quits. Decoding every channel cannot throw (lcm/client_decode.h); malformed
 // messages are dropped and counted in the summary printed at exit (one JSON line).
@@ -31,8 +37,10 @@
 #include <thread>
 #include <vector>
 
+#include "robdvt/core/data_paths.h"
 #include "robdvt/lcm/channels.h"
 #include "robdvt/lcm/client_decode.h"
+#include "robdvt/loop/controller_config.h"
 #include "robdvt/sim/mujoco_world.h"
 #include "robdvt/sim/phantom_spec.h"
 #include "robdvt_lcm/pedal_t.hpp"
@@ -51,6 +59,7 @@ constexpr double kFramePeriod = 1.0 / 30;  // s between renders
 
 struct Options {
   std::string phantom;
+  std::string config = robdvt::dataPath("config/controller.yaml");
   std::string lcm_url;
   int width = 1024;
   int height = 768;
@@ -61,7 +70,7 @@ struct Options {
 
 [[noreturn]] void usageError(const std::string& problem) {
   std::cerr << "robdvt_viewer: " << problem << "\n"
-            << "usage: robdvt_viewer --phantom FILE [--lcm-url URL] [--width W] [--height H]\n"
+            << "usage: robdvt_viewer --phantom FILE [--config FILE] [--lcm-url URL] [--width W] [--height H]\n"
                "                     [--screenshot FILE.ppm --screenshot-after S] [--duration S]\n";
   std::exit(2);
 }
@@ -83,6 +92,8 @@ Options parseOptions(int argc, char** argv) {
     const char* value = argv[++i];
     if (arg == "--phantom") {
       options.phantom = value;
+    } else if (arg == "--config") {
+      options.config = value;
     } else if (arg == "--lcm-url") {
       options.lcm_url = value;
     } else if (arg == "--width") {
@@ -148,6 +159,7 @@ struct Hand {
   mjtNum up[3] = {0, 0, 0};
   mjtNum metres_per_pixel = 0;
   bool pedal = false;
+  bool pressing = false;              // the drag started with the pedal held: along the probe axis
   bool quit = false;
 };
 
@@ -290,6 +302,9 @@ void writePpm(const std::string& path, int width, int height, const std::vector<
 int main(int argc, char** argv) {
   const Options options = parseOptions(argc, argv);
   try {
+    // The most a press along the probe axis reads in Eq. 8 (the fixture's c_z), N.
+    const double press_limit =
+        robdvt::loadControllerConfig(options.config).interact.fixture.force_force_limit;
     robdvt::MujocoWorld world(robdvt::loadPhantomSpec(options.phantom));
     const mjModel* model = world.model();
     mjData* data = mj_makeData(model);  // the viewer's own pose of the world
@@ -331,6 +346,7 @@ int main(int argc, char** argv) {
       glfwGetWindowSize(w, &width, &height);
       if (action == GLFW_PRESS && std::hypot(x - 0.5 * width, y - 0.5 * height) <= kGrabRadiusPx) {
         g_hand->grabbed = true;
+        g_hand->pressing = g_hand->pedal;
         g_hand->press_x = x;
         g_hand->press_y = y;
         g_hand->metres_per_pixel = -1;  // set from the camera at the next frame
@@ -399,7 +415,26 @@ int main(int argc, char** argv) {
         hand.metres_per_pixel =
             2.0 * camera.distance * std::tan(0.5 * model->vis.global.fovy * M_PI / 180) / height;
       }
-      if (hand.grabbed) {
+      if (hand.grabbed && hand.pressing != hand.pedal) {
+        // The pedal changed mid-drag: the drag starts afresh where the pointer is.
+        hand.pressing = hand.pedal;
+        hand.press_x = hand.x;
+        hand.press_y = hand.y;
+        mju_copy3(hand.grab_point, site);
+      }
+      if (hand.grabbed && hand.pressing && inputs.state) {
+        // Down the window presses along the probe axis n_z (into the skin), at most c_z.
+        const double* q = inputs.state->orientation;  // w x y z
+        const mjtNum axis[3] = {2 * (q[1] * q[3] + q[0] * q[2]), 2 * (q[2] * q[3] - q[0] * q[1]),
+                                1 - 2 * (q[1] * q[1] + q[2] * q[2])};
+        mjtNum offset[3];
+        mju_sub3(offset, hand.grab_point, site);
+        const mjtNum press = std::clamp<mjtNum>(
+            kSpringStiffness * (hand.metres_per_pixel * (hand.y - hand.press_y) + mju_dot3(offset, axis)),
+            -press_limit, press_limit);
+        mju_scl3(force, axis, press);
+        max_hand_force = std::max<double>(max_hand_force, std::abs(press));
+      } else if (hand.grabbed) {
         for (int k = 0; k < 3; ++k) {
           const mjtNum target = hand.grab_point[k] +
                                 hand.metres_per_pixel * ((hand.x - hand.press_x) * hand.right[k] -
@@ -437,7 +472,8 @@ int main(int argc, char** argv) {
         std::snprintf(text, sizeof text,
                       "%s %s\ns %.3f\nf_d %.2f N\nf %.2f N\npedal %s\nhand %.1f N%s", s.mode.c_str(),
                       s.phase.c_str(), s.s, s.f_d, s.f, s.pedal_pressed ? "held" : "up",
-                      mju_norm3(force), hand.grabbed ? " (dragging)" : "");
+                      mju_norm3(force),
+                      hand.grabbed ? (hand.pressing ? " (pressing)" : " (dragging)") : "");
       } else {
         std::snprintf(text, sizeof text, "waiting for CONTROLLER_STATUS");
       }

@@ -1,7 +1,8 @@
 """build/robdvt_viewer, the window a person can push, under Xvfb against a real-time controller in
 INTERACT (private network): its screenshot shows the scene with the controller's figures, the
 live B-mode image and the vein outline; a scripted mouse drag on the handle moves s along the
-path; the space bar is the pedal."""
+path; the space bar is the pedal; a drag down the window with the pedal held presses into the
+skin, raising f_d without reaching the force ceiling."""
 
 import shutil
 from pathlib import Path
@@ -69,3 +70,15 @@ def test_a_scripted_drag_on_the_handle_moves_s_along_the_path(result):
 def test_the_space_bar_is_the_pedal(result):
     assert result["pedal_seen"] and result["pedal_released_at_end"]
     assert result["after_pedal"]["s"] == result["after_drag"]["s"]  # held: s does not move
+
+
+def test_a_press_into_the_skin_with_the_pedal_held_raises_f_d_below_the_ceiling(result):
+    press = result["press"]
+    # Pedal held, the drag presses along the probe axis: the controller felt it and f_d rose
+    # (at up to 5 N/s for 3 s, within [f_min, f_max] = [2, 12] N from 3 N).
+    assert press["hand_along_axis_max_n"] > 2.0
+    assert result["after_press"]["f_d"] > result["after_pedal"]["f_d"] + 3.0
+    # The tissue force never reached the ceiling (the watch would have raised on a retract).
+    assert press["contact_force_max_n"] < result["max_contact_force"]
+    # The pedal held, s stayed where the press began.
+    assert press["s_range"][1] - press["s_range"][0] < 1e-6

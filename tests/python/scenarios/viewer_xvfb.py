@@ -1,10 +1,14 @@
 """Scenario (run in a private network namespace): the window a person can push, under Xvfb.
 A real-time controller with its sensors (US_FRAME) lands at s = 0.3 and enters INTERACT; a
 VESSEL_OBS is published for the viewer's outline; build/robdvt_viewer opens on a virtual display
-and writes a screenshot; xdotool then drags the probe handle sideways (along the path) for 4 s,
-and holds the space bar (the pedal) for 1 s. Prints one JSON object: s and f_d before and after,
-the pedal as the controller saw it, the hand's force as the controller estimated it, the viewer's
-summary, and the screenshot's path.
+and writes a screenshot; xdotool then drags the probe handle sideways (along the path) for 4 s
+once the viewer pushes, and holds the space bar (the pedal) for 1 s; then, the pedal held,
+presses the handle into the skin (a drag down the window) until f_d has risen 3 N. Each step
+waits for the viewer's own SIM_OPERATOR_WRENCH and PEDAL messages (a loaded machine starves the
+niced viewer: a fixed wait let go before the viewer had pushed). Prints one JSON object: s and
+f_d before and after each step, the pedal as the controller saw it, the hand's force as the
+controller estimated it, the contact force during the press, the viewer's summary, and the
+screenshot's path.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from pathlib import Path
 
 import lcm
 import numpy as np
-from robdvt_lcm import vessel_obs_t
+from robdvt_lcm import pedal_t, vessel_obs_t, wrench_t
 
 from robdvt import _core
 from robdvt.exam import phases
@@ -35,6 +39,7 @@ from robdvt.runtime.lcm_client import ControllerClient
 CONFIG = REPO_ROOT / "config" / "controller.yaml"
 WIDTH, HEIGHT = 800, 600
 SITE = 0.3
+WAIT_LIMIT = 120.0  # s of wall clock for the viewer to act on a scripted input
 
 
 def start_display() -> tuple[subprocess.Popen, str]:
@@ -90,11 +95,11 @@ def main() -> None:
             viewer = subprocess.Popen(
                 ["nice", "-n", "10", str(controller_binary().parent / "robdvt_viewer"), "--phantom",
                  str(DEFAULT_PHANTOM), "--width", str(WIDTH), "--height", str(HEIGHT),
-                 "--screenshot", str(screenshot), "--screenshot-after", "4", "--duration", "40"],
+                 "--screenshot", str(screenshot), "--screenshot-after", "4"],
                 env={**os.environ, "DISPLAY": display, "LP_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE, text=True)
             started = time.monotonic()
-            record: list[tuple[float, float, float, bool, list[float]]] = []
+            record: list[tuple[float, float, float, bool, list[float], float]] = []
 
             def watch(seconds: float) -> None:
                 end = time.monotonic() + seconds
@@ -108,7 +113,7 @@ def main() -> None:
                                            f"after {time.monotonic() - started:.2f} s; "
                                            f"longest gap {max(gaps, default=0):.3f} s")
                     record.append((time.monotonic() - started, status.s, status.f_d,
-                                   status.pedal_pressed, list(status.interaction_force)))
+                                   status.pedal_pressed, list(status.interaction_force), status.f))
                     publisher.publish(_core.channels.VESSEL_OBS, vessel_message(0))
 
             def xdotool(*args: str) -> None:
@@ -119,22 +124,72 @@ def main() -> None:
                 if tool.returncode != 0:
                     raise RuntimeError(f"xdotool {' '.join(args)}: exit {tool.returncode}")
 
+            # What the viewer sends, as the controller gets it: each step waits for it (however
+            # late a loaded machine lets the niced viewer act on a scripted input).
+            wrenches: list[tuple[float, float]] = []  # (|force| N, hold s) of SIM_OPERATOR_WRENCH
+            pedal_heard: list[bool] = []
+
+            def on_wrench(channel: str, data: bytes) -> None:
+                message = wrench_t.decode(data)
+                wrenches.append((float(np.linalg.norm(message.force)), message.hold))
+
+            client.lcm.subscribe(_core.channels.SIM_OPERATOR_WRENCH, on_wrench)
+            client.lcm.subscribe(_core.channels.PEDAL,
+                                 lambda channel, data: pedal_heard.append(pedal_t.decode(data).pressed))
+
+            def wait_until(condition, what: str) -> None:
+                end = time.monotonic() + WAIT_LIMIT
+                while not condition():
+                    if time.monotonic() > end:
+                        raise RuntimeError(f"the viewer's {what} not seen within {WAIT_LIMIT:g} s")
+                    watch(0.02)
+
+            def drag(moves: list[tuple[int, int]], what: str, hold: float = 0.0,
+                     until=lambda: True) -> None:
+                """Presses the button on the handle and moves the pointer; once the viewer
+                pushes, keeps pushing for `hold` s and until `until()`; lets go and waits for the
+                viewer's hold-0 message."""
+                since = len(wrenches)
+                xdotool("mousemove", "--sync", str(cx), str(cy), "mousedown", "1")
+                for x, y in moves:
+                    xdotool("mousemove", str(x), str(y))
+                    watch(0.05)
+                wait_until(lambda: any(force > 2.0 for force, _ in wrenches[since:]), what)
+                pushing_since = time.monotonic()
+                wait_until(lambda: time.monotonic() - pushing_since >= hold and until(), what)
+                since = len(wrenches)
+                xdotool("mouseup", "1")
+                wait_until(lambda: any(hold == 0.0 for _, hold in wrenches[since:]), "letting go")
+                watch(1.0)
+
+            def pedal(down: bool) -> None:
+                xdotool("keydown" if down else "keyup", "space")
+                wait_until(lambda: pedal_heard and pedal_heard[-1] == down
+                           and client.status.pedal_pressed == down, "pedal")
+                watch(1.0)
+
             watch(5.0)  # the viewer opens, poses the robot, writes its screenshot
             out["before"] = {"s": client.status.s, "f_d": client.status.f_d}
             cx, cy = WIDTH // 2, HEIGHT // 2
-            xdotool("mousemove", "--sync", str(cx), str(cy), "mousedown", "1")
-            for step in range(1, 11):
-                xdotool("mousemove", str(cx + 4 * step), str(cy))
-                watch(0.05)
-            watch(4.0)
-            xdotool("mouseup", "1")
-            watch(1.0)
+            drag([(cx - 4 * step, cy) for step in range(1, 11)], "drag on the handle", hold=4.0)
             out["after_drag"] = {"s": client.status.s, "f_d": client.status.f_d}
-            xdotool("keydown", "space")
-            watch(1.0)
-            xdotool("keyup", "space")
-            watch(1.0)
+            pedal(True)
+            pedal(False)
             out["after_pedal"] = {"s": client.status.s, "f_d": client.status.f_d}
+            # The press: the pedal held, the handle dragged 80 px down the window (into the skin)
+            # until f_d has risen 3 N.
+            press_from = len(record)
+            pedal(True)
+            f_d_before = client.status.f_d
+            drag([(cx, cy + 8 * step) for step in range(1, 11)], "press raising f_d",
+                 until=lambda: client.status.f_d > f_d_before + 3.0)
+            out["after_press"] = {"s": client.status.s, "f_d": client.status.f_d}
+            pedal(False)
+            pressed = record[press_from:]
+            out["press"] = {"contact_force_max_n": max(entry[5] for entry in pressed),
+                            "f_d_max_n": max(entry[2] for entry in pressed),
+                            "hand_along_axis_max_n": max(abs(entry[4][2]) for entry in pressed),
+                            "s_range": [min(e[1] for e in pressed), max(e[1] for e in pressed)]}
             out["pedal_seen"] = any(entry[3] for entry in record)
             out["interaction_force_max_n"] = max(float(np.linalg.norm(entry[4])) for entry in record)
             out["pedal_released_at_end"] = not record[-1][3]
@@ -148,6 +203,7 @@ def main() -> None:
             out["controller"] = {k: v for k, v in controller.stop().items()
                                  if k in ("operator_wrenches", "dropped_operator_wrenches",
                                           "pedal_messages", "dropped_pedal_messages")}
+            out["max_contact_force"] = _core.controller_limits(str(config)).max_contact_force
     finally:
         if viewer is not None and viewer.poll() is None:
             viewer.kill()
