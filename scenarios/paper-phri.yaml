@@ -4,17 +4,20 @@
 # compression–release test at three sites a, b, c, twice each (Fig. 10).
 name: paper-phri
 seed: 2024
+style: expert                  # expert | novice | hurried (robdvt bench vf --styles runs each)
 start: {s: 0.15, force: 3.0}   # landed here; INTERACT starts with f_d = 3 N
 hand:
-  push_force: 2.0              # N along the path: Eq. 7 then asks more than the 20 mm/s cap
-  push_spread: 0.1
-  lateral_fraction: 0.15       # 0.3 N across the path per 2 N push
-  twist_per_newton: 0.01       # 0.02 N·m about the probe axis per 2 N push
-  press_force: 3.5             # N into the skin with the pedal held: f_d rises at 4 N/s
-  lift_force: 3.5              # N out of the skin: f_d falls at 4 N/s
-  rise_time: 0.4
-  anticipation: 0.3
-  correction_scale: 0.6
+  cruise_speed: 0.012          # m/s along the path between sites
+  cruise_spread: 0.1
+  approach_time: 0.6           # s: slows down as remaining / 0.6 s near a site
+  force_rate: 3.0              # N/s the clinician raises and lowers f_d at
+  force_approach_time: 0.4
+  threshold_margin: 0.15       # N above each dead zone of its first push
+  push_force: 3.0              # N, the most it pushes along the path
+  press_force: 4.0             # N, the most it presses along the probe axis (Eq. 8 reads ±4 N)
+  lateral_fraction: 0.15       # of every push, across the path
+  twist_per_newton: 0.01       # N·m about the probe axis per N of push
+  rise_time: 0.4               # s, 10–90 % of the hand's response: corrections at about 1 Hz
   reaction_delay: 0.15
   site_tolerance: 0.002
   force_tolerance: 0.3

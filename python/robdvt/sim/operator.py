@@ -2,47 +2,68 @@
 INTERACT (the 6D path virtual fixture, paper Sec. IV-B). A library (the benchmark, the exam
 workflow) and, through robdvt.sim.operator_lcm, the process `robdvt sim operator`.
 
-The hand (all forces on the handle, in B; frames from the path model at the s the clinician sees):
-  * pushes are minimum-jerk ramps up to a peak force, held, and ramped back down, never steps;
-  * a push along the path tangent (Eq. 7) carries a lateral component across the path,
-    `lateral_fraction` of the push with a random sign per push, and a twist about the probe axis,
-    `twist_per_newton` N·m per N of push; a press along the probe axis (Eq. 8) carries the same
-    lateral fraction;
+The hand (all forces on the handle, in B; frames from the path model at the s the clinician sees)
+is a closed loop on what the clinician sees, `reaction_delay` s late, along one axis at a time:
+the path tangent (pedal released: the force moves s, Eq. 7) or the probe axis (pedal held: the
+force changes f_d, Eq. 8). Along that axis (HandServo):
+  * the clinician predicts where the quantity (s in m of arc length, or f_d in N) will be once
+    its own loop has acted, e_pred = e_seen − rate_seen · anticipation, and wants the rate
+    sign(e_pred) · min(cruise, (|e_pred| − tolerance/2) / approach_time) (none within half its
+    tolerance): it cruises, slows down near the target and stops short of overshooting;
+  * it pushes with the force that gives that rate through the fixture's law as it feels it,
+    F = sign · (d̂ + |rate| / g), g the fixture's gain and d̂ the threshold (dead zone) it has
+    learned: d̂ starts at the fixture's dead zone plus `threshold_margin` and adapts while it
+    pushes, rising while the quantity moves slower than wanted (a push that moves nothing grows
+    until it moves) and falling while faster, within [dead zone, dead zone + push limit], so
+    every correction clears the dead zone, whatever the estimate's friction residual adds;
+  * the hand's force follows that intent through a critically damped second-order response with
+    10–90 % rise time `rise_time` (smooth, no steps), capped at push_force (along the path) or
+    press_force (along the probe axis);
+  * a push along the path carries a lateral component across the path, `lateral_fraction` of the
+    push with a random sign drawn each time a push starts from rest, and a twist about the probe axis,
+    `twist_per_newton` N·m per N of push; a press along the probe axis carries the same lateral
+    fraction;
   * physiological tremor on every axis throughout: a sinusoid of `tremor.amplitude` N per axis
-    at a frequency drawn in `tremor.band` (8–12 Hz) with a random phase;
-  * a reaction delay: the clinician acts on what the robot was doing `reaction_delay` s ago;
-  * closed-loop intent: a push along the path is let go once the probe (as seen, plus what it
-    covers in the delay and `anticipation` of the ramp down) reaches the target site, and
-    repeated, `correction_scale` softer, if it stopped further than `site_tolerance` from it; a
-    press is let go once f_d (as seen, plus its rise in the delay and the ramp down) reaches the
-    target force within `force_tolerance`, and repeated likewise, the other way (a lift) if f_d
-    coasted past the target;
-  * a push that moves nothing (the probe, or f_d, still for `stall_time` s after the push
-    peaked: a soft correction inside the fixture's dead zone) is let go and repeated at full
-    force; after MAX_ATTEMPTS pushes towards one target the clinician gives up (ClinicianStuck).
-At a compression site: move there, hold the pedal, press along the probe axis to raise f_d to
-`peak`, let go and dwell, lift to lower f_d to `rest`, dwell, `cycles` times, release the pedal.
+    at a frequency drawn in `tremor.band` (8–12 Hz) with a random phase.
+An action is done once the quantity, as seen, sits within `tolerance` of its target and has been
+still for reaction_delay; a press with `until_closed` also ends as soon as the clinician sees the
+lumen closed on the image (Observation.lumen_closed). An action not done after `give_up_after`
+s raises ClinicianStuck.
+
+At a compression site: move there, dwell, hold the pedal, press along the probe axis to raise f_d
+to `peak` (or until the lumen closes), dwell, lift to lower f_d to `rest`, dwell, `cycles` times,
+release the pedal.
+
+Styles (scenario `style`, applied to the scenario's hand; robdvt.sim.operator.styled):
+    expert   the hand as given: smooth, corrections at about 1 Hz (rise_time 0.4 s, approach 0.6 s)
+    novice   twice the tremor, reactions 0.3 s later, and pushes that overshoot: it anticipates
+             its loop as the expert does, 0.3 s short of its own
+    hurried  twice the speed: cruise and force rate doubled, rise, approach, dwell and pedal
+             delay halved
 
 Scenarios are YAML (scenarios/paper-phri.yaml; every field below, validated, unknown fields are
 errors naming the file and field):
 
     name: paper-phri
-    seed: 1                       # tremor, lateral signs, push spread; a run seed is added
+    seed: 1                       # tremor, lateral signs, cruise spread; a run seed is added
+    style: expert                 # expert | novice | hurried
     start: {s: 0.1, force: 3.0}   # where the exam lands and INTERACT's starting f_d, N
-    hand: {push_force: 2.0, ...}  # HandModel's fields, below
+    hand: {cruise_speed: 0.012, ...}  # HandModel's fields, below
     steps:
       - move: 0.35                # push the probe along the path to s = 0.35
-      - compress: {at: 0.3, peak: 8.0, rest: 3.0, cycles: 2}
+      - compress: {at: 0.3, peak: 8.0, rest: 3.0, cycles: 2, until_closed: false}
 
 Units SI (N, N·m, s, m); s is normalised arc length on the path.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -50,8 +71,10 @@ import yaml
 from robdvt import _core
 
 PHASES = ("moving", "compression", "release", "still")
+STYLES = ("expert", "novice", "hurried")
 STILL_SPEED = 1e-4       # m/s along the path (as seen): the probe is not moving
 STILL_FORCE_RATE = 0.05  # N/s of f_d (as seen): f_d is not moving
+RATE_WINDOW = 0.05       # s over which the clinician judges a rate (what it sees move)
 
 
 class ScenarioError(ValueError):
@@ -59,7 +82,7 @@ class ScenarioError(ValueError):
 
 
 class ClinicianStuck(RuntimeError):
-    """The clinician pushed towards a site or a force MAX_ATTEMPTS times without reaching it."""
+    """The clinician did not bring the probe to a site or f_d to a force within give_up_after."""
 
 
 @dataclass(frozen=True)
@@ -70,23 +93,46 @@ class Tremor:
 
 @dataclass(frozen=True)
 class HandModel:
-    push_force: float = 2.0           # N, peak of a push along the path
-    push_spread: float = 0.1          # each push's peak is push_force · (1 ± spread), uniform
+    cruise_speed: float = 0.012       # m/s along the path the clinician moves the probe at
+    cruise_spread: float = 0.1        # each move's cruise speed is cruise_speed · (1 ± spread)
+    approach_time: float = 0.6        # s: near a site the wanted speed is remaining / approach_time
+    force_rate: float = 3.0           # N/s the clinician raises or lowers f_d at
+    force_approach_time: float = 0.4  # s: near a target force, remaining / this
+    anticipation_shortfall: float = 0.0  # s of its own loop delay (reaction, hand and fixture
+                                      # lag) the clinician does not allow for when it judges an error
+    threshold_margin: float = 0.15    # N above the fixture's dead zone of its first push
+    learning_rate: float = 2.0        # 1/s: how fast d̂ follows the threshold the clinician sees
+    stall_force_rate: float = 1.0     # N/s d̂ rises while a push moves nothing
+    push_force: float = 3.0           # N, the most it pushes along the path
+    press_force: float = 4.0          # N, the most it presses (or lifts) along the probe axis
     lateral_fraction: float = 0.15    # of every push, across the path
     twist_per_newton: float = 0.01    # N·m about the probe axis per N of a push along the path
-    press_force: float = 3.5          # N along the probe axis into the skin (raises f_d)
-    lift_force: float = 3.5           # N along the probe axis out of the skin (lowers f_d)
-    rise_time: float = 0.4            # s of each minimum-jerk ramp up or down
-    anticipation: float = 0.3         # the probe (or f_d) keeps going this fraction of rise_time
-                                      # after the clinician begins to let go, as they expect
-    correction_scale: float = 0.6     # a further push towards the same target is this much softer
+    rise_time: float = 0.4            # s, 10–90 % of the hand's response to a change of intent
     reaction_delay: float = 0.15      # s
     site_tolerance: float = 0.002     # m along the path: close enough to a site
     force_tolerance: float = 0.3      # N: close enough to a target f_d
     dwell: float = 1.0                # s of stillness after reaching a site or a force
-    stall_time: float = 0.5           # s a push may peak with nothing moving before it is let go
     pedal_delay: float = 0.3          # s between the foot and the hand
+    give_up_after: float = 30.0       # s on one action before ClinicianStuck
     tremor: Tremor = field(default_factory=Tremor)
+
+
+def styled(hand: HandModel, style: str) -> HandModel:
+    """`hand` as a clinician of `style` (module docstring) handles it."""
+    if style == "expert":
+        return hand
+    if style == "novice":
+        return dataclasses.replace(
+            hand, reaction_delay=hand.reaction_delay + 0.3,
+            anticipation_shortfall=hand.anticipation_shortfall + 0.3,
+            tremor=Tremor(2.0 * hand.tremor.amplitude, hand.tremor.band))
+    if style == "hurried":
+        return dataclasses.replace(
+            hand, cruise_speed=2.0 * hand.cruise_speed, force_rate=2.0 * hand.force_rate,
+            approach_time=0.5 * hand.approach_time,
+            force_approach_time=0.5 * hand.force_approach_time, rise_time=0.5 * hand.rise_time,
+            dwell=0.5 * hand.dwell, pedal_delay=0.5 * hand.pedal_delay)
+    raise ValueError(f"style: expected one of {', '.join(STYLES)}, got {style!r}")
 
 
 @dataclass(frozen=True)
@@ -100,6 +146,7 @@ class Compress:
     peak: float                       # N, f_d to press up to
     rest: float                       # N, f_d to lift back to
     cycles: int = 2
+    until_closed: bool = False        # stop pressing as soon as the lumen is seen closed
 
 
 @dataclass(frozen=True)
@@ -108,8 +155,18 @@ class Scenario:
     seed: int
     start_s: float
     start_force: float
-    hand: HandModel
+    base_hand: HandModel              # the scenario's hand, before its style
     steps: tuple[Move | Compress, ...]
+    style: str = "expert"
+
+    @property
+    def hand(self) -> HandModel:
+        """The hand the clinician uses: base_hand in the scenario's style."""
+        return styled(self.base_hand, self.style)
+
+    def with_style(self, style: str) -> Scenario:
+        styled(self.base_hand, style)  # ValueError for an unknown style
+        return dataclasses.replace(self, style=style)
 
 
 class _Fields:
@@ -158,6 +215,14 @@ class _Fields:
                 self.fail(str(key), "unknown field")
 
 
+    def boolean(self, key: str, default: bool) -> bool:
+        self.known.add(key)
+        value = self.node.get(key, default)
+        if not isinstance(value, bool):
+            self.fail(key, f"expected true or false, got {value!r}")
+        return value
+
+
 def _hand(fields_: _Fields) -> HandModel:
     d = HandModel()
     tremor_fields = fields_.child("tremor")
@@ -170,32 +235,48 @@ def _hand(fields_: _Fields) -> HandModel:
         tremor_fields.fail("band", f"expected [low, high] Hz with 0 < low ≤ high ≤ 50, got {band!r}")
     tremor_fields.reject_unknown()
     hand = HandModel(
+        cruise_speed=fields_.number("cruise_speed", d.cruise_speed, 0.001, 0.05),
+        cruise_spread=fields_.number("cruise_spread", d.cruise_spread, 0.0, 0.5),
+        approach_time=fields_.number("approach_time", d.approach_time, 0.05, 5.0),
+        force_rate=fields_.number("force_rate", d.force_rate, 0.1, 20.0),
+        force_approach_time=fields_.number("force_approach_time", d.force_approach_time, 0.05, 5.0),
+        anticipation_shortfall=fields_.number("anticipation_shortfall", d.anticipation_shortfall,
+                                              0.0, 2.0),
+        threshold_margin=fields_.number("threshold_margin", d.threshold_margin, 0.0, 2.0),
+        learning_rate=fields_.number("learning_rate", d.learning_rate, 0.0, 50.0),
+        stall_force_rate=fields_.number("stall_force_rate", d.stall_force_rate, 0.0, 20.0),
         push_force=fields_.number("push_force", d.push_force, 0.0, 20.0),
-        push_spread=fields_.number("push_spread", d.push_spread, 0.0, 0.5),
+        press_force=fields_.number("press_force", d.press_force, 0.0, 30.0),
         lateral_fraction=fields_.number("lateral_fraction", d.lateral_fraction, 0.0, 2.0),
         twist_per_newton=fields_.number("twist_per_newton", d.twist_per_newton, 0.0, 0.1),
-        press_force=fields_.number("press_force", d.press_force, 0.0, 30.0),
-        lift_force=fields_.number("lift_force", d.lift_force, 0.0, 30.0),
         rise_time=fields_.number("rise_time", d.rise_time, 0.05, 5.0),
-        anticipation=fields_.number("anticipation", d.anticipation, 0.0, 2.0),
-        correction_scale=fields_.number("correction_scale", d.correction_scale, 0.1, 1.0),
         reaction_delay=fields_.number("reaction_delay", d.reaction_delay, 0.0, 1.0),
         site_tolerance=fields_.number("site_tolerance", d.site_tolerance, 0.0002, 0.05),
         force_tolerance=fields_.number("force_tolerance", d.force_tolerance, 0.01, 5.0),
         dwell=fields_.number("dwell", d.dwell, 0.0, 30.0),
-        stall_time=fields_.number("stall_time", d.stall_time, 0.05, 10.0),
         pedal_delay=fields_.number("pedal_delay", d.pedal_delay, 0.0, 5.0),
+        give_up_after=fields_.number("give_up_after", d.give_up_after, 1.0, 600.0),
         tremor=Tremor(amplitude, (float(band[0]), float(band[1]))),
     )
     fields_.reject_unknown()
     return hand
 
 
+def check_hand(hand: HandModel, fixture: _core.VirtualFixtureParams, fail) -> None:
+    """`fail(field, problem)` unless the hand can clear the fixture's dead zones with room to
+    move: its most force along each axis is above the dead zone plus its first push's margin."""
+    for key, limit, dead_zone in (("push_force", hand.push_force, fixture.path_dead_zone),
+                                  ("press_force", hand.press_force, fixture.force_dead_zone)):
+        if limit <= dead_zone + hand.threshold_margin:
+            fail(f"hand.{key}", f"must exceed the fixture's dead zone ({dead_zone:g} N) plus "
+                 f"hand.threshold_margin ({hand.threshold_margin:g} N)")
+
+
 def parse_scenario(document: object, source: str,
                    fixture: _core.VirtualFixtureParams | None = None) -> Scenario:
     """A Scenario from a parsed YAML document, checked against the controller's virtual fixture
-    (`fixture`, default config/controller.yaml's): every push must pass its dead zones and every
-    target force lie within [f_min, f_max]."""
+    (`fixture`, default config/controller.yaml's): the hand can clear its dead zones and every
+    target force lies within [f_min, f_max]."""
     fixture = fixture or _core.virtual_fixture_params()
     root = _Fields(document, source, "")
     root.known.add("name")
@@ -203,17 +284,17 @@ def parse_scenario(document: object, source: str,
     if not isinstance(name, str) or not name:
         root.fail("name", f"expected a name, got {name!r}")
     seed = root.integer("seed", 0, 0, 2**31 - 1)
+    root.known.add("style")
+    style = root.node.get("style", "expert")
+    if style not in STYLES:
+        root.fail("style", f"expected one of {', '.join(STYLES)}, got {style!r}")
     start = root.child("start")
     start_s = start.number("s", None, 0.0, 1.0)
     start_force = start.number("force", None, fixture.f_min, fixture.f_max)
     start.reject_unknown()
     hand = _hand(root.child("hand"))
-    if hand.push_force * (1.0 - hand.push_spread) <= fixture.path_dead_zone:
-        root.fail("hand.push_force", f"pushes must exceed the path dead zone "
-                  f"({fixture.path_dead_zone:g} N) even at the low end of push_spread")
-    for key, value in (("press_force", hand.press_force), ("lift_force", hand.lift_force)):
-        if value <= fixture.force_dead_zone:
-            root.fail(f"hand.{key}", f"must exceed the force dead zone ({fixture.force_dead_zone:g} N)")
+    for candidate in STYLES:
+        check_hand(styled(hand, candidate), fixture, root.fail)
     root.known.add("steps")
     raw_steps = root.node.get("steps")
     if not isinstance(raw_steps, list) or not raw_steps:
@@ -228,7 +309,8 @@ def parse_scenario(document: object, source: str,
             compress = Compress(at=c.number("at", None, 0.0, 1.0),
                                 peak=c.number("peak", None, fixture.f_min, fixture.f_max),
                                 rest=c.number("rest", None, fixture.f_min, fixture.f_max),
-                                cycles=c.integer("cycles", 2, 1, 20))
+                                cycles=c.integer("cycles", 2, 1, 20),
+                                until_closed=c.boolean("until_closed", False))
             if compress.peak <= compress.rest + hand.force_tolerance:
                 c.fail("peak", f"must be above rest + hand.force_tolerance ({compress.rest:g} + "
                        f"{hand.force_tolerance:g} N)")
@@ -237,7 +319,7 @@ def parse_scenario(document: object, source: str,
         else:
             step.fail("", f"expected one key, 'move' or 'compress', got {sorted(step.node)}")
     root.reject_unknown()
-    return Scenario(name, seed, start_s, start_force, hand, tuple(steps))
+    return Scenario(name, seed, start_s, start_force, hand, tuple(steps), style)
 
 
 def load_scenario(path: Path, fixture: _core.VirtualFixtureParams | None = None) -> Scenario:
@@ -252,11 +334,15 @@ def load_scenario(path: Path, fixture: _core.VirtualFixtureParams | None = None)
     return parse_scenario(document, str(path), fixture)
 
 
-def minimum_jerk(x: float) -> float:
-    """The minimum-jerk blend 10x³ − 15x⁴ + 6x⁵ of x clamped to [0, 1]: 0 → 1 with zero
-    velocity and acceleration at both ends."""
-    x = min(max(x, 0.0), 1.0)
-    return x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+def scenario_document(scenario: Scenario) -> dict:
+    """The YAML document of `scenario` (parse_scenario gives it back)."""
+    hand = dataclasses.asdict(scenario.base_hand)
+    hand["tremor"]["band"] = list(scenario.base_hand.tremor.band)
+    steps = [{"move": step.to} if isinstance(step, Move) else {"compress": dataclasses.asdict(step)}
+             for step in scenario.steps]
+    return {"name": scenario.name, "seed": scenario.seed, "style": scenario.style,
+            "start": {"s": scenario.start_s, "force": scenario.start_force}, "hand": hand,
+            "steps": steps}
 
 
 @dataclass(frozen=True)
@@ -267,6 +353,7 @@ class Observation:
     s: float                          # path parameter (CONTROLLER_STATUS.s)
     f_d: float                        # N, the desired force (CONTROLLER_STATUS.f_d)
     orientation: np.ndarray           # probe orientation in B, w x y z
+    lumen_closed: bool = False        # the image shows the vein's lumen closed
 
 
 @dataclass(frozen=True)
@@ -279,38 +366,123 @@ class Hand:
     phase: str                        # one of PHASES: what the clinician is doing
 
 
-class _Ramp:
-    """A force magnitude that follows minimum-jerk ramps: up to a peak, then down to zero."""
+# A critically damped second-order response rises 10–90 % in 3.357/ω.
+RISE_TIME_OMEGA = 3.357
+STALL_MARGIN = 0.02      # N: a push this close to d̂ that moves nothing ...
+STALL_TIME = 0.3         # s: ... for this long (beyond the delay) says the threshold is higher
+# Letting go, the hand's force falls below the fixture's threshold after about this share of its
+# rise time (the push's excess over the threshold is a small part of the push).
+LET_GO_SHARE = 0.25
 
-    def __init__(self, peak: float, start: float, duration: float) -> None:
-        self.peak, self.start, self.duration = peak, start, duration
-        self.release_at: float | None = None
 
-    def value(self, t: float) -> float:
-        up = self.peak * minimum_jerk((t - self.start) / self.duration)
-        if self.release_at is None:
-            return up
-        held = self.peak * minimum_jerk((self.release_at - self.start) / self.duration)
-        return held * (1.0 - minimum_jerk((t - self.release_at) / self.duration))
+@dataclass(frozen=True)
+class Axis:
+    """One axis of the clinician's loop: the fixture's law along it as the clinician has learned
+    it, and how it wants to drive the quantity (units of the quantity: m or N; of its rate: per s)."""
 
-    def release(self, t: float) -> None:
-        if self.release_at is None:
-            self.release_at = t
+    dead_zone: float                  # N, the fixture's dead zone along the axis
+    gain: float                       # rate per N beyond the dead zone
+    limit: float                      # N, the most the hand pushes along it
+    cruise: float                     # rate wanted far from the target
+    approach_time: float              # s
+    tolerance: float                  # close enough to the target
+    still_rate: float                 # a rate below this is no motion
 
-    def finished(self, t: float) -> bool:
-        return self.release_at is not None and t >= self.release_at + self.duration
+
+class HandServo:
+    """The clinician's hand along one Axis (module docstring): each step(), from the error and
+    rate it sees, the force it applies (signed, N), smoothed as the hand responds.
+
+    The learned threshold d̂ is judged from what the hand did `delay` s ago (the reaction delay
+    and the fixture's lag) and the rate seen now: moving at rate r, the threshold was
+    F_then − |r| / gain, and d̂ follows that at learning_rate; not moving for STALL_TIME while it
+    pushed with F_then near d̂ (or above), the threshold is higher, and d̂ rises at
+    stall_force_rate. Within [0, limit]."""
+
+    def __init__(self, axis: Axis, hand: HandModel, loop_delay: float, delay: float) -> None:
+        self.axis = axis
+        self.cruise = axis.cruise          # this action's (Clinician draws its spread)
+        self.anticipation = max(0.0, loop_delay - hand.anticipation_shortfall)
+        self.learning_rate = hand.learning_rate
+        self.stall_force_rate = hand.stall_force_rate
+        self.learned = axis.dead_zone + hand.threshold_margin
+        self.omega = RISE_TIME_OMEGA / hand.rise_time
+        self.delay = delay
+        self.force = 0.0                   # N, the hand's force along the axis (signed)
+        self._force_rate = 0.0             # N/s
+        self._past: deque[tuple[float, float]] = deque()  # (t, |force|) for the inference
+        self.intent = 0.0                  # N, what the hand is moving towards
+        self._stalled_for = 0.0            # s a push near d̂ has moved nothing
+
+    def wanted_rate(self, error: float, rate: float) -> float:
+        """The rate the clinician wants for the error and rate it sees (0: let go)."""
+        axis = self.axis
+        if abs(error) <= axis.tolerance and abs(rate) < axis.still_rate:
+            return 0.0  # still within its tolerance: no further nudge
+        predicted = error - rate * self.anticipation
+        excess = abs(predicted) - 0.5 * axis.tolerance
+        if excess <= 0.0 or predicted * error < 0.0:
+            return 0.0  # there, or about to be: let go (a push back only once past it)
+        slowest = axis.tolerance / axis.approach_time
+        return math.copysign(min(self.cruise, max(slowest, excess / axis.approach_time)), predicted)
+
+    def _learn(self, t: float, wanted: float, rate: float, dt: float) -> None:
+        while len(self._past) > 1 and self._past[1][0] <= t - self.delay:
+            self._past.popleft()
+        if not self._past or self._past[0][0] > t - self.delay or wanted == 0.0:
+            return
+        pushed = self._past[0][1]
+        if abs(rate) < self.axis.still_rate and pushed >= self.learned - STALL_MARGIN:
+            self._stalled_for += dt
+            if self._stalled_for >= STALL_TIME:
+                self.learned += self.stall_force_rate * dt  # nothing moves: push harder
+            return
+        self._stalled_for = 0.0
+        if abs(rate) >= self.axis.still_rate and rate * wanted > 0.0:
+            inferred = pushed - abs(rate) / self.axis.gain
+            self.learned += min(1.0, self.learning_rate * dt) * (inferred - self.learned)
+        self.learned = min(max(self.learned, 0.0), self.axis.limit)
+
+    def step(self, t: float, error: float, rate: float, dt: float) -> float:
+        wanted = self.wanted_rate(error, rate)
+        self._learn(t, wanted, rate, dt)
+        if wanted == 0.0:
+            self.intent = 0.0
+        else:
+            magnitude = min(self.axis.limit, self.learned + abs(wanted) / self.axis.gain)
+            self.intent = math.copysign(magnitude, wanted)
+        # The hand: x'' = ω² (intent − x) − 2ω x', semi-implicit Euler in steps of ≤ 1 ms.
+        steps = max(1, math.ceil(dt / 0.001))
+        h = dt / steps
+        for _ in range(steps):
+            self._force_rate += h * (self.omega ** 2 * (self.intent - self.force)
+                                     - 2.0 * self.omega * self._force_rate)
+            self.force += h * self._force_rate
+        self._past.append((t, abs(self.force)))
+        return self.force
+
+    def settled(self) -> bool:
+        """The hand has let go (no intent, its force nearly gone)."""
+        return self.intent == 0.0 and abs(self.force) < 0.05
+
+
+class _Action(NamedTuple):
+    kind: str                         # move | press | lift | pedal | dwell
+    value: float                      # s, N, pedal held (1/0) or seconds
+    step: int                         # index of its scenario step
+    until_closed: bool = False        # a press that ends when the lumen is seen closed
 
 
 class Clinician:
     """The scenario's hand and pedal, driven by what the clinician sees. Call step() with the
     newest observation at increasing robot times; done once the last step has finished."""
 
-    MAX_ATTEMPTS = 6  # pushes towards one target before the clinician gives up (ClinicianStuck)
-
-    def __init__(self, scenario: Scenario, path: _core.PathModel, run_seed: int = 0) -> None:
+    def __init__(self, scenario: Scenario, path: _core.PathModel, run_seed: int = 0,
+                 fixture: _core.VirtualFixtureParams | None = None) -> None:
         self.scenario = scenario
         self.hand = scenario.hand
         self.path = path
+        self.fixture = fixture or _core.virtual_fixture_params()
         self.rng = np.random.default_rng([scenario.seed, run_seed])
         tremor = self.hand.tremor
         self.tremor_frequency = self.rng.uniform(*tremor.band, size=3)
@@ -321,35 +493,42 @@ class Clinician:
         self.pedal = False
         self.done = False
         self.started_at: float | None = None
+        self._last_t: float | None = None
         self._action_start: float | None = None
-        self._ramp: _Ramp | None = None
-        self._direction_sign = 1.0
+        self._action_new = True
+        self._servos: dict[str, HandServo] = {}  # per axis: "path" or "probe"
+        self._still_since: float | None = None
         self._lateral_sign = 1.0
-        self._attempts = 0
-        self._stalled = False            # the last push moved nothing: the next is at full force
-        self._settle_since: float | None = None
-        self._still_since: float | None = None  # robot time the pushed quantity stopped moving
+        self._pushing = False
 
-    def _plan(self) -> list[tuple[str, float, int]]:
-        """The scenario as primitive actions: (kind, argument, index of its scenario step)."""
-        actions: list[tuple[str, float, int]] = []
+    def _plan(self) -> list[_Action]:
+        """The scenario as primitive actions."""
+        hand = self.hand
+        actions: list[_Action] = []
         for index, step in enumerate(self.scenario.steps):
             if isinstance(step, Move):
-                kinds = [("move", step.to), ("dwell", self.hand.dwell)]
-            else:
-                kinds = [("move", step.at), ("dwell", self.hand.dwell), ("pedal", True),
-                         ("dwell", self.hand.pedal_delay)]
-                for _ in range(step.cycles):
-                    kinds += [("press", step.peak), ("dwell", self.hand.dwell),
-                              ("lift", step.rest), ("dwell", self.hand.dwell)]
-                kinds += [("pedal", False), ("dwell", self.hand.pedal_delay)]
-            actions += [(kind, argument, index) for kind, argument in kinds]
+                actions += [_Action("move", step.to, index), _Action("dwell", hand.dwell, index)]
+                continue
+            actions += [_Action("move", step.at, index), _Action("dwell", hand.dwell, index),
+                        _Action("pedal", 1.0, index), _Action("dwell", hand.pedal_delay, index)]
+            for _ in range(step.cycles):
+                actions += [_Action("press", step.peak, index, step.until_closed),
+                            _Action("dwell", hand.dwell, index),
+                            _Action("lift", step.rest, index), _Action("dwell", hand.dwell, index)]
+            actions += [_Action("pedal", 0.0, index), _Action("dwell", hand.pedal_delay, index)]
         return actions
 
     @property
     def step_index(self) -> int:
         """The scenario step being carried out (len(steps) once done)."""
-        return self.actions[0][2] if self.actions else len(self.scenario.steps)
+        return self.actions[0].step if self.actions else len(self.scenario.steps)
+
+    @property
+    def loop_delay(self) -> float:
+        """s from what the clinician sees to the fixture's response to its hand letting go: the
+        reaction, the hand's force falling below the threshold and the fixture's filter of f_i."""
+        return (self.hand.reaction_delay + LET_GO_SHARE * self.hand.rise_time
+                + 1.0 / (2.0 * math.pi * self.fixture.interaction_bandwidth))
 
     # -- what the clinician sees ------------------------------------------------------------
     def _observe(self, observation: Observation) -> Observation:
@@ -360,14 +539,14 @@ class Clinician:
             self.seen.popleft()
         return self.seen[0]
 
-    def _rate(self, attribute: str, window: float = 0.05) -> float:
-        """d(attribute)/dt of the delayed view over the last ~window s (0 with too little)."""
+    def _rate(self, attribute: str) -> float:
+        """d(attribute)/dt of the delayed view over the last ~RATE_WINDOW s (0 with too little)."""
         history = self._history
         newest = history[-1]
-        while len(history) > 1 and newest.t - history[0].t > window:
+        while len(history) > 1 and newest.t - history[0].t > RATE_WINDOW:
             history.popleft()
         span = newest.t - history[0].t
-        if span < 0.5 * window:
+        if span < 0.5 * RATE_WINDOW:
             return 0.0
         return (getattr(newest, attribute) - getattr(history[0], attribute)) / span
 
@@ -381,115 +560,90 @@ class Clinician:
         across = np.cross(axis, tangent)
         return tangent, axis, across / np.linalg.norm(across)
 
-    def _new_push(self, t: float, peak: float) -> None:
-        spread = self.hand.push_spread
-        if self._attempts and not self._stalled:
-            peak *= self.hand.correction_scale
-        self._stalled = False
-        self._still_since = None
-        self._ramp = _Ramp(peak * (1.0 + self.rng.uniform(-spread, spread)), t, self.hand.rise_time)
-        self._lateral_sign = float(self.rng.choice([-1.0, 1.0]))
-        self._attempts += 1
-        if self._attempts > self.MAX_ATTEMPTS:
-            raise ClinicianStuck(f"simulated clinician: no progress after {self.MAX_ATTEMPTS} pushes "
-                               f"({self.actions[0][0]} {self.actions[0][1]:g})")
+    def _axis(self, name: str) -> Axis:
+        hand, fixture = self.hand, self.fixture
+        if name == "path":
+            return Axis(fixture.path_dead_zone, fixture.path_gain, hand.push_force,
+                        hand.cruise_speed, hand.approach_time, hand.site_tolerance, STILL_SPEED)
+        return Axis(fixture.force_dead_zone, fixture.force_gain, hand.press_force, hand.force_rate,
+                    hand.force_approach_time, hand.force_tolerance, STILL_FORCE_RATE)
 
-    @property
-    def _coast_time(self) -> float:
-        """How long what the clinician sees keeps going once they begin to let go, s."""
-        return self.hand.reaction_delay + self.hand.anticipation * self.hand.rise_time
-
-    def _let_go_if_stalled(self, t: float, ramp: _Ramp, moving: bool) -> None:
-        """Lets go of a push that has peaked while what it pushes (as seen) does not move."""
-        if ramp.release_at is not None or t < ramp.start + ramp.duration or moving:
-            self._still_since = None
-            return
-        self._still_since = self._still_since if self._still_since is not None else t
-        if t - self._still_since >= self.hand.stall_time:
-            ramp.release(t)
-            self._stalled = True
+    def _servo(self, name: str) -> HandServo:
+        """The hand along axis `name` ("path" or "probe"); a new action along it draws its cruise
+        spread."""
+        servo = self._servos.get(name)
+        if servo is None:
+            fixture_lag = 1.0 / (2.0 * math.pi * self.fixture.interaction_bandwidth)
+            servo = HandServo(self._axis(name), self.hand, self.loop_delay,
+                              self.hand.reaction_delay + fixture_lag)
+            self._servos[name] = servo
+        if self._action_new:
+            spread = self.hand.cruise_spread
+            servo.cruise = servo.axis.cruise * (1.0 + float(self.rng.uniform(-spread, spread)))
+            self._action_new = False
+        return servo
 
     def _finish_action(self, t: float) -> None:
         self.actions.popleft()
-        self._action_start, self._ramp, self._attempts, self._settle_since = t, None, 0, None
+        self._action_start, self._still_since, self._action_new = t, None, True
         if not self.actions:
             self.done = True
 
-    def _move(self, t: float, target: float, seen: Observation) -> tuple[float, str]:
-        """Push magnitude (signed along the tangent) towards path parameter `target`."""
-        # The direction of each push is set when it starts: an overshoot is a new push back.
-        length = self.path.path_length
-        remaining = (target - seen.s) * length                  # m, as seen
-        speed = self._rate("s") * length                        # m/s, as seen
-        if self._ramp is None:
-            if abs(remaining) <= self.hand.site_tolerance:
+    def _drive(self, t: float, action: _Action, servo: HandServo, error: float, rate: float,
+               dt: float) -> None:
+        """One step of the hand along `servo`'s axis towards the action's target; finishes the
+        action once the target is reached (as seen) and still."""
+        servo.step(t, error, rate, dt)
+        if servo.intent != 0.0 and not self._pushing and abs(servo.force) < 0.05:
+            self._lateral_sign = float(self.rng.choice([-1.0, 1.0]))  # a push from rest
+        self._pushing = servo.intent != 0.0
+        still = abs(rate) < servo.axis.still_rate
+        if abs(error) <= servo.axis.tolerance and still and servo.intent == 0.0:
+            self._still_since = self._still_since if self._still_since is not None else t
+            if t - self._still_since >= self.hand.reaction_delay and servo.settled():
                 self._finish_action(t)
-                return 0.0, "still"
-            self._direction_sign = math.copysign(1.0, remaining)
-            self._new_push(t, self.hand.push_force)
-            self._settle_since = None
-        ramp = self._ramp
-        # Let go once the probe will coast to the site: what it covers in the delay and the ramp.
-        ahead = abs(speed) * self._coast_time
-        if self._direction_sign * remaining - ahead <= self.hand.site_tolerance:
-            ramp.release(t)
-        self._let_go_if_stalled(t, ramp, abs(speed) >= STILL_SPEED)
-        if ramp.finished(t):
-            if abs(speed) < STILL_SPEED:
-                self._settle_since = self._settle_since if self._settle_since is not None else t
-                if t - self._settle_since >= self.hand.reaction_delay:
-                    self._ramp = None  # stopped: at the site, or push again
-            return 0.0, "moving"
-        return self._direction_sign * ramp.value(t), "moving"
-
-    def _press(self, t: float, target: float, seen: Observation, raise_force: bool) -> tuple[float, str]:
-        """Press magnitude (signed along the probe axis) towards desired force `target`."""
-        # As for a move, the direction of each push is set when it starts: a coast past the
-        # target is corrected by a softer push the other way.
-        if self._ramp is None:
-            if abs(target - seen.f_d) <= self.hand.force_tolerance:
-                self._finish_action(t)
-                return 0.0, "still"
-            self._direction_sign = math.copysign(1.0, target - seen.f_d)
-            pressing = self._direction_sign > 0.0
-            self._new_push(t, self.hand.press_force if pressing else self.hand.lift_force)
-            self._settle_since = None
-        ramp = self._ramp
-        remaining = self._direction_sign * (target - seen.f_d)  # N still to go, as seen
-        rate = self._rate("f_d")
-        ahead = abs(rate) * self._coast_time
-        if remaining - ahead <= self.hand.force_tolerance:
-            ramp.release(t)
-        self._let_go_if_stalled(t, ramp, abs(rate) >= STILL_FORCE_RATE)
-        phase = "compression" if raise_force else "release"
-        if ramp.finished(t):
-            self._settle_since = self._settle_since if self._settle_since is not None else t
-            if t - self._settle_since >= self.hand.reaction_delay:
-                self._ramp = None
-            return 0.0, phase
-        return self._direction_sign * ramp.value(t), phase
+        else:
+            self._still_since = None
+        if self._action_start is not None and t - self._action_start > self.hand.give_up_after:
+            raise ClinicianStuck(f"simulated clinician: {action.kind} to {action.value:g} not done "
+                                 f"after {self.hand.give_up_after:g} s (error {error:.4g} as seen)")
 
     def step(self, observation: Observation) -> Hand:
         """The hand and pedal at observation.t (robot time, s)."""
         t = observation.t
         if self.started_at is None:
             self.started_at = self._action_start = t
+        dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
+        self._last_t = t
         seen = self._observe(observation)
         self._history.append(seen)
         tangent, axis, across = self._frame(seen)
-        along = press = 0.0
         phase = "still"
+        acting = None
         if self.actions:
-            kind, argument, _ = self.actions[0]
-            if kind == "move":
-                along, phase = self._move(t, argument, seen)
-            elif kind in ("press", "lift"):
-                press, phase = self._press(t, argument, seen, kind == "press")
-            elif kind == "pedal":
-                self.pedal = bool(argument)
+            action = self.actions[0]
+            if action.kind == "move":
+                length = self.path.path_length
+                acting = self._servo("path")
+                self._drive(t, action, acting, (action.value - seen.s) * length,
+                            self._rate("s") * length, dt)
+                phase = "moving"
+            elif action.kind in ("press", "lift"):
+                closed = action.until_closed and seen.lumen_closed
+                error = 0.0 if closed else action.value - seen.f_d  # seen closed: stop here
+                acting = self._servo("probe")
+                self._drive(t, action, acting, error, self._rate("f_d"), dt)
+                phase = "compression" if action.kind == "press" else "release"
+            elif action.kind == "pedal":
+                self.pedal = bool(action.value)
                 self._finish_action(t)
-            elif t - self._action_start >= argument:  # dwell
+            elif t - self._action_start >= action.value:  # dwell
                 self._finish_action(t)
+        for servo in self._servos.values():
+            if servo is not acting:
+                servo.step(t, 0.0, 0.0, dt)  # a hand not acting along it lets go
+        along = self._servos["path"].force if "path" in self._servos else 0.0
+        press = self._servos["probe"].force if "probe" in self._servos else 0.0
         push = abs(along) + abs(press)
         force = along * tangent + press * axis + self.hand.lateral_fraction * push * self._lateral_sign * across
         force = force + self.hand.tremor.amplitude * np.sin(
