@@ -17,7 +17,6 @@ import pytest
 import yaml
 
 from robdvt import _core
-from robdvt.planning.oracle import oracle_path_model
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim.operator import (
     Clinician,
@@ -30,6 +29,7 @@ from robdvt.sim.operator import (
     scenario_document,
     styled,
 )
+from robdvt.sim.oracle import oracle_path_model
 
 PAPER_SCENARIO = REPO_ROOT / "scenarios" / "paper-phri.yaml"
 DT = 0.001       # s, the fixture's tick (the controller's)

@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from robdvt.study.spec import SpecError, spec_from_dict
-from robdvt.study.stats import wilson_interval
+from robdvt.bench.stats import wilson_interval
+from robdvt.study.benchmarks import spec_from_dict
+from robdvt.study.spec import SpecError
 from robdvt.study.store import RESULTS_FILE, ResultStore
 
 

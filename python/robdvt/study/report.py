@@ -11,9 +11,8 @@ from pathlib import Path
 import yaml
 
 from robdvt.runtime.machine import cpu_model_name
-from robdvt.study.benchmarks import benchmark
+from robdvt.study.benchmarks import benchmark, spec_from_dict
 from robdvt.study.runner import SESSIONS_FILE, SPEC_FILE, prepare
-from robdvt.study.spec import spec_from_dict
 from robdvt.study.store import ResultStore
 
 
