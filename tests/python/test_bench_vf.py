@@ -73,7 +73,50 @@ def test_a_run_without_compression_reports_none_and_the_table_says_so(model):
     trace["phase"][6:] = "guiding"
     metrics = vf_metrics(vf_samples(trace, model))
     assert metrics["compressing"] is None and metrics["moving"]["samples"] == 2
-    table = readme_table({"controllers": {"proposed": {**metrics, "by_phantom": {"default": metrics}}}})
+    entry = {**metrics, "by_phantom": {"default": metrics}, "controller": "proposed",
+             "tracking_law": "feed_forward", "style": "expert"}
+    table = readme_table({"controllers": {"proposed/feed_forward/expert": entry}})
     rows = table.splitlines()
-    assert rows[2].startswith("| proposed | paper, real phantom | 0.099 ± 0.079 | 0.35 ± 0.20 | 1.05 |")
-    assert rows[3] == "| proposed | default phantom | 0.200 ± 0.100 | – | – | – | – | 20.0 |"
+    assert rows[2].startswith("| proposed | – | paper, real phantom | 0.099 ± 0.079 | – | "
+                              "0.35 ± 0.20 | 1.05 |")
+    assert rows[3] == ("| proposed | feed_forward, expert | default phantom | 0.200 ± 0.100 | "
+                       "0.30 | – | – | – | – | – | 20.0 |")
+
+
+def test_the_overshoots_are_read_in_the_clinicians_dwells_after_a_lift_and_after_a_press(model):
+    # The pedal held on ticks 6–9; the clinician (its log, one answer per tick from t = 0.6):
+    # pressing on 6, still on 7 (after a press: f 0.3 N above f_d), lifting on 8, still on 9
+    # (after a lift: f 0.25 N below f_d). Tick 5 is still but not pressing: not counted.
+    trace = made_trace(model)
+    trace["t"] = np.arange(10) * 0.1
+    trace["f_d"] = np.full(10, 5.0)
+    trace["f"] = np.array([5.0, 5.0, 5.0, 5.0, 5.0, 3.0, 5.1, 5.3, 4.9, 4.75])
+    operator = {"t": [0.5, 0.6, 0.7, 0.8, 0.9],
+                "phase": ["still", "compression", "still", "release", "still"]}
+    samples = vf_samples(trace, model, operator)
+    np.testing.assert_allclose(samples["press_overshoot"], [0.3])
+    np.testing.assert_allclose(samples["release_overshoot"], [0.25])
+    overshoot = vf_metrics(samples)["overshoot"]
+    assert overshoot == {"release_n": pytest.approx(0.25), "press_n": pytest.approx(0.3)}
+
+
+def test_the_targets_hold_the_expert_to_the_issue_and_the_novice_to_twice_that():
+    from robdvt.bench.vf import TARGETS, targets
+
+    def entry(scale: float) -> dict:
+        moving = {f"force_error_{k}_n": scale * TARGETS[f"moving_force_error_{k}_n"]
+                  for k in ("mean", "std", "max")}
+        compressing = {f"force_error_{k}_n": scale * TARGETS[f"compressing_force_error_{k}_n"]
+                       for k in ("mean", "std", "max")}
+        compressing.update(deviation_mean_mm=scale * TARGETS["deviation_mean_mm"],
+                           deviation_std_mm=scale * TARGETS["deviation_std_mm"])
+        return {"moving": moving, "compressing": compressing, "by_phantom": {},
+                "overshoot": {"release_n": scale * TARGETS["release_overshoot_n"],
+                              "press_n": 0.0}}
+
+    result = targets({"controllers": {"proposed/feed_forward/expert": entry(1.0),
+                                      "proposed/feed_forward/novice": entry(1.9),
+                                      "proposed/paper/expert": entry(1.1)}})
+    assert all(result["feed_forward/expert"].values())
+    assert all(result["feed_forward/novice"].values())  # 1.9× the expert targets: within 2×
+    assert not any(result["paper/expert"].values())

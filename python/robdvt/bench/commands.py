@@ -14,6 +14,7 @@ from robdvt.runtime.arguments import (
     output_file,
 )
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
+from robdvt.sim.operator import STYLES
 
 SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
 PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v1.pt"
@@ -47,11 +48,12 @@ def _exam(args: argparse.Namespace) -> int:
     from robdvt.exam.exam import ExamSettings
 
     result = run_bench(args.phantoms, args.json, repeats=args.repeats, keep=args.keep,
-                       settings=ExamSettings(mode=args.mode, site_spacing=args.site_spacing,
+                       settings=ExamSettings(mode=args.mode, style=args.style,
+                                             site_spacing=args.site_spacing,
                                              max_sites=args.max_sites),
                        jobs=args.jobs)
-    print(json.dumps({key: result[key] for key in ("sites", "phantom_detection",
-                                                    "repeatability", "failed_exams")}, indent=2))
+    print(json.dumps({key: result[key] for key in ("sites", "phantom_detection", "repeatability",
+                                                    "failed_exams", "exam")}, indent=2))
     print(f"bench exam: wrote {args.json}")
     return 0
 
@@ -131,6 +133,10 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="clinician seeds per phantom")
     parser.add_argument("--scenario", type=input_file,
                         default=REPO_ROOT / "scenarios" / "paper-phri.yaml")
+    parser.add_argument("--tracking-laws", default="paper,feed_forward",
+                        help="comma-separated contact.tracking_law values (default: both)")
+    parser.add_argument("--styles", help="comma-separated clinician styles (expert, novice, "
+                        "hurried; default: the scenario's)")
     parser.set_defaults(run=_vf)
 
     parser = bench.add_parser("exam", help="the exam on randomised phantoms: site sensitivity "
@@ -144,6 +150,8 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="arc length between compression sites, m (default 0.010)")
     parser.add_argument("--mode", choices=("autonomous", "assisted"), default="autonomous",
                         help="who does each compression (assisted: the simulated clinician)")
+    parser.add_argument("--style", choices=STYLES, default="expert",
+                        help="the simulated clinician's style (--mode assisted)")
     parser.add_argument("--jobs", type=integer_in(1, 8), default=1,
                         help="exams at a time, each in its own process and LCM network")
     parser.add_argument("--keep", type=output_directory,

@@ -4,10 +4,13 @@ Each run is a real controller process (--fast, the realistic default plant of th
 commanded over LCM in a private network namespace: the oracle path, LAND at the scenario's start,
 INTERACT, and the simulated clinician of scenarios/paper-phri.yaml (robdvt.sim.operator) on the
 handle and the pedal, in lockstep with the controller (a wrench answer every 5 ms of robot time),
-then RETRACT. By default: the proposed, constrained and fundamental (k = 0.005) force laws, on the
-default phantom (or the --phantom specs) and 3 randomised phantoms (robdvt.sim.randomize, seeds
-disjoint from the vein UNet's training phantoms; --random-phantoms N, 0 by default when --phantom
-is given), 3 clinician seeds each.
+then RETRACT. By default: the proposed, constrained and fundamental (k = 0.005) force laws, each
+with both tracking laws (config contact.tracking_law: paper, Eq. 3–5 alone, and feed_forward, ḟ_d
+fed forward; --tracking-laws), the expert clinician (--styles expert,novice,hurried: the
+scenario's hand in each style, robdvt.sim.operator.styled), on the default phantom (or the
+--phantom specs) and 3 randomised phantoms (robdvt.sim.randomize, seeds disjoint from the vein
+UNet's training phantoms; --random-phantoms N, 0 by default when --phantom is given), 3
+clinician seeds each.
 
 Metrics, from the controller's per-tick trace while INTERACT holds the probe:
     moving       ticks with the pedal released (phase guiding) in which s moved: the clinician
@@ -18,9 +21,12 @@ Metrics, from the controller's per-tick trace while INTERACT holds the probe:
                  (Fig. 10's red and green areas). |e_f| mean, std, max (N); the probe's distance
                  from the path across its axis, mean and std (mm); the largest angle between the
                  probe and the path's orientation (deg).
-OUT: controllers.NAME.{moving, compressing} over all of NAME's runs (samples pooled),
-controllers.NAME.by_phantom.LABEL likewise per phantom with the spread of its seeds' means, and
-runs[] with each run's own figures and outcome. --plot DIR: Fig. 9- and Fig. 10-like pictures of
+    overshoot    the clinician's dwells after a lift (pedal held, f_d at rest): the most the
+                 tissue force fell below f_d, max(f_d − f) (N, "at release"); after a press the
+                 most it rose above, max(f − f_d).
+OUT: controllers.KEY.{moving, compressing, overshoot} over all of KEY's runs (samples pooled;
+KEY = "controller/tracking_law/style"), controllers.KEY.by_phantom.LABEL likewise per phantom
+with the spread of its seeds' means, and runs[] with each run's own figures and outcome. --plot DIR: Fig. 9- and Fig. 10-like pictures of
 the default phantom's first seed, per controller.
 """
 
@@ -47,6 +53,7 @@ from robdvt.runtime.machine import cpu_model_name
 from robdvt.runtime.netns import enter_network
 from robdvt.runtime.trace import load_trace, stack
 from robdvt.sim.operator import (
+    STYLES,
     Clinician,
     ClinicianStuck,
     Compress,
@@ -58,6 +65,9 @@ from robdvt.sim.operator_lcm import OperatorNode, phase_log_json
 from robdvt.sim.oracle import oracle_path_model
 
 CONTROLLERS = ("proposed", "constrained", "fundamental")
+TRACKING_LAWS = ("paper", "feed_forward")
+DEFAULT_TRACKING_LAW = "feed_forward"  # config/controller.yaml's contact.tracking_law
+CONFIG = REPO_ROOT / "config" / "controller.yaml"
 DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "paper-phri.yaml"
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 RANDOM_PHANTOMS = 3
@@ -91,12 +101,51 @@ def random_bench_phantoms(count: int, out: Path) -> list[BenchPhantom]:
     return found
 
 
+def tracking_config(law: str, directory: Path) -> Path | None:
+    """config/controller.yaml with contact.tracking_law = law, written to DIRECTORY (None: the
+    shipped file, whose law is DEFAULT_TRACKING_LAW)."""
+    if law == DEFAULT_TRACKING_LAW:
+        return None
+    import yaml
+
+    config = yaml.safe_load(CONFIG.read_text())
+    config["contact"]["tracking_law"] = law
+    path = directory / f"controller_{law}_tracking.yaml"
+    path.write_text(yaml.safe_dump(config, sort_keys=False))
+    return path
+
+
+def run_key(record: dict) -> str:
+    return f"{record['controller']}/{record['tracking_law']}/{record['style']}"
+
+
 def _summary(values: np.ndarray) -> dict:
     return {"mean": float(values.mean()), "std": float(values.std()), "max": float(values.max())}
 
 
-def vf_samples(trace: dict, model: _core.PathModel) -> dict[str, np.ndarray]:
-    """Per-tick arrays of the moving and compressing samples (module docstring)."""
+def _after(operator: dict, t: np.ndarray, phase: str) -> np.ndarray:
+    """Per tick of `t`: the clinician is still, its last action before that a `phase`."""
+    op_t = np.asarray(operator["t"], dtype=float)
+    if op_t.size == 0:
+        return np.zeros(t.shape, dtype=bool)
+    op_phase = np.asarray(operator["phase"])
+    last, acting = "", []
+    for p in op_phase:
+        last = last if p == "still" else p
+        acting.append(last)
+    index = np.searchsorted(op_t, t, side="right") - 1
+    valid = index >= 0
+    still = np.zeros(t.shape, dtype=bool)
+    previous = np.zeros(t.shape, dtype=bool)
+    still[valid] = op_phase[index[valid]] == "still"
+    previous[valid] = np.asarray(acting)[index[valid]] == phase
+    return valid & still & previous
+
+
+def vf_samples(trace: dict, model: _core.PathModel,
+               operator: dict | None = None) -> dict[str, np.ndarray]:
+    """Per-tick arrays of the moving and compressing samples, and (with the clinician's log
+    `operator`) the overshoots after its lifts and presses (module docstring)."""
     mode, phase = trace["mode"], trace["phase"]
     s = trace["s"]
     moved = np.concatenate([[False], np.diff(s) != 0.0])
@@ -107,14 +156,22 @@ def vf_samples(trace: dict, model: _core.PathModel) -> dict[str, np.ndarray]:
                                       stack(trace, "qw", "qx", "qy", "qz")[compressing], model,
                                       flipped)
     speed = np.linalg.norm(stack(trace, "vx", "vy", "vz")[moving], axis=1)
+    if operator is None:
+        below, after_lift = np.zeros(0), np.zeros(0, dtype=bool)
+        after_press = after_lift
+    else:
+        below = trace["f_d"] - trace["f"]
+        after_lift = compressing & _after(operator, trace["t"], "release")
+        after_press = compressing & _after(operator, trace["t"], "compression")
     return {"moving_error": np.abs(trace["e_f"][moving]), "moving_speed": speed,
             "compressing_error": np.abs(trace["e_f"][compressing]),
-            "compressing_deviation": deviation, "compressing_angle": angle}
+            "compressing_deviation": deviation, "compressing_angle": angle,
+            "release_overshoot": below[after_lift], "press_overshoot": -below[after_press]}
 
 
 def vf_metrics(samples: dict[str, np.ndarray]) -> dict:
     """The OUT figures of pooled samples: moving.* and compressing.* (None where no sample)."""
-    result: dict = {"moving": None, "compressing": None}
+    result: dict = {"moving": None, "compressing": None, "overshoot": None}
     if samples["moving_error"].size:
         error = _summary(samples["moving_error"])
         result["moving"] = {"force_error_mean_n": error["mean"], "force_error_std_n": error["std"],
@@ -130,18 +187,23 @@ def vf_metrics(samples: dict[str, np.ndarray]) -> dict:
             "deviation_std_mm": float(samples["compressing_deviation"].std() * 1e3),
             "orientation_deviation_max_deg": float(samples["compressing_angle"].max()),
             "samples": int(samples["compressing_error"].size)}
+    release, press = samples.get("release_overshoot"), samples.get("press_overshoot")
+    if release is not None and release.size and press is not None and press.size:
+        result["overshoot"] = {"release_n": max(0.0, float(release.max())),
+                               "press_n": max(0.0, float(press.max()))}
     return result
 
 
 def run_vf(phantom: BenchPhantom, model: _core.PathModel, scenario: Scenario, controller: str,
-           seed: int, out: Path, config: Path | None = None) -> tuple[dict, dict]:
-    """One run; returns (its record for OUT, the series for plots)."""
+           seed: int, out: Path, tracking_law: str = DEFAULT_TRACKING_LAW) -> tuple[dict, dict]:
+    """One run (the scenario in its own style); returns (its record for OUT, the series for
+    plots)."""
     out.mkdir(parents=True, exist_ok=True)
     trace_path = out / "trace.csv"
     outcome, failure = "completed", None
     started = time.monotonic()
     with ControllerProcess(phantom.path, fast=True, trace=trace_path, sensors=False,
-                           config=config) as process:
+                           config=tracking_config(tracking_law, out)) as process:
         client = ControllerClient()
         client.wait_for_controller(timeout=30.0)
         node = OperatorNode(client.lcm, Clinician(scenario, model, seed))
@@ -165,8 +227,10 @@ def run_vf(phantom: BenchPhantom, model: _core.PathModel, scenario: Scenario, co
             outcome, failure = "faulted", failure or retract_failure
         summary = process.stop()
     trace = load_trace(trace_path)
-    samples = vf_samples(trace, model)
-    record = {"controller": controller, "phantom": phantom.label, "seed": seed, "outcome": outcome,
+    operator = phase_log_json(node)
+    samples = vf_samples(trace, model, operator)
+    record = {"controller": controller, "tracking_law": tracking_law, "style": scenario.style,
+              "phantom": phantom.label, "seed": seed, "outcome": outcome,
               "fault": None if failure is None else str(failure),
               **vf_metrics(samples),
               "scenario_s": float(node.log[-1][0] - node.log[0][0]) if node.log else 0.0,
@@ -178,7 +242,7 @@ def run_vf(phantom: BenchPhantom, model: _core.PathModel, scenario: Scenario, co
               "deviation": path_deviation(stack(trace, "x", "y", "z"),
                                           stack(trace, "qw", "qx", "qy", "qz"), model,
                                           bool(trace["probe_flipped"].any())),
-              "operator": phase_log_json(node)}
+              "operator": operator}
     return record, {**series, "samples": samples}
 
 
@@ -193,11 +257,15 @@ def seed_spread(records: list[dict], section: str, key: str) -> list[float] | No
 
 
 def aggregate(records: list[dict], series: list[dict]) -> dict:
-    """controllers.NAME: pooled over all its runs, and by phantom with the seeds' spread."""
+    """controllers.KEY (run_key): pooled over all its runs, and by phantom with the seeds'
+    spread."""
     result: dict = {}
-    for controller in dict.fromkeys(r["controller"] for r in records):
-        mine = [i for i, r in enumerate(records) if r["controller"] == controller]
+    for key in dict.fromkeys(run_key(r) for r in records):
+        mine = [i for i, r in enumerate(records) if run_key(r) == key]
         entry = vf_metrics(pooled([series[i] for i in mine]))
+        first = records[mine[0]]
+        entry.update(controller=first["controller"], tracking_law=first["tracking_law"],
+                     style=first["style"])
         entry["runs"] = len(mine)
         entry["completed_runs"] = sum(records[i]["outcome"] == "completed" for i in mine)
         entry["by_phantom"] = {}
@@ -212,30 +280,67 @@ def aggregate(records: list[dict], series: list[dict]) -> dict:
                 "compressing_deviation_mean_mm": seed_spread([records[i] for i in here],
                                                              "compressing", "deviation_mean_mm")}
             entry["by_phantom"][label] = by
-        result[controller] = entry
+        result[key] = entry
     return result
 
 
+# The issue's targets (proposed law, expert clinician, all phantoms pooled); the novice within 2×.
+TARGETS = {"moving_force_error_mean_n": 0.05, "moving_force_error_std_n": 0.05,
+           "moving_force_error_max_n": 0.3, "compressing_force_error_mean_n": 0.15,
+           "compressing_force_error_std_n": 0.10, "compressing_force_error_max_n": 0.5,
+           "deviation_mean_mm": 0.2, "deviation_std_mm": 0.2, "release_overshoot_n": 0.2}
+NOVICE_FACTOR = 2.0
+
+
+def figures(entry: dict) -> dict[str, float | None]:
+    """TARGETS' figures of one aggregate entry (None where it has no sample)."""
+    moving, compressing, overshoot = entry["moving"], entry["compressing"], entry["overshoot"]
+    out: dict[str, float | None] = dict.fromkeys(TARGETS)
+    if moving is not None:
+        for k in ("mean", "std", "max"):
+            out[f"moving_force_error_{k}_n"] = moving[f"force_error_{k}_n"]
+    if compressing is not None:
+        for k in ("mean", "std", "max"):
+            out[f"compressing_force_error_{k}_n"] = compressing[f"force_error_{k}_n"]
+        out["deviation_mean_mm"] = compressing["deviation_mean_mm"]
+        out["deviation_std_mm"] = compressing["deviation_std_mm"]
+    if overshoot is not None:
+        out["release_overshoot_n"] = overshoot["release_n"]
+    return out
+
+
 def targets(result: dict) -> dict:
-    """The issue's targets: the proposed controller at or below the paper's Table I figures on
-    the default phantom."""
-    default = result["controllers"].get("proposed", {}).get("by_phantom", {}).get("default")
-    if not default or default["moving"] is None or default["compressing"] is None:
-        return {}
-    paper = PAPER["proposed"]
-    moving, compressing = default["moving"], default["compressing"]
-    return {
-        "moving_force_error_mean_le_paper": moving["force_error_mean_n"] <= paper["moving"][0],
-        "moving_force_error_std_le_paper": moving["force_error_std_n"] <= paper["moving"][1],
-        "compressing_force_error_mean_le_paper":
-            compressing["force_error_mean_n"] <= paper["compressing"][0],
-        "compressing_force_error_std_le_paper":
-            compressing["force_error_std_n"] <= paper["compressing"][1],
-        "compressing_force_error_max_le_paper":
-            compressing["force_error_max_n"] <= paper["compressing_max"],
-        "deviation_mean_le_paper": compressing["deviation_mean_mm"] <= paper["deviation_mm"][0],
-        "deviation_std_le_paper": compressing["deviation_std_mm"] <= paper["deviation_mm"][1],
-    }
+    """Per tracking law: the proposed law with the expert clinician (all phantoms pooled) against
+    TARGETS, the novice against NOVICE_FACTOR × TARGETS, and the expert on the default phantom
+    at or below the paper's Table I."""
+    out: dict = {}
+    controllers = result["controllers"]
+    for law in TRACKING_LAWS:
+        for style, factor in (("expert", 1.0), ("novice", NOVICE_FACTOR)):
+            entry = controllers.get(f"proposed/{law}/{style}")
+            if entry is None:
+                continue
+            out[f"{law}/{style}"] = {
+                name: None if value is None else value <= factor * TARGETS[name]
+                for name, value in figures(entry).items()}
+        default = controllers.get(f"proposed/{law}/expert", {}).get("by_phantom", {}).get("default")
+        if not default or default["moving"] is None or default["compressing"] is None:
+            continue
+        paper = PAPER["proposed"]
+        moving, compressing = default["moving"], default["compressing"]
+        out[f"{law}/expert/paper"] = {
+            "moving_force_error_mean_le_paper": moving["force_error_mean_n"] <= paper["moving"][0],
+            "moving_force_error_std_le_paper": moving["force_error_std_n"] <= paper["moving"][1],
+            "compressing_force_error_mean_le_paper":
+                compressing["force_error_mean_n"] <= paper["compressing"][0],
+            "compressing_force_error_std_le_paper":
+                compressing["force_error_std_n"] <= paper["compressing"][1],
+            "compressing_force_error_max_le_paper":
+                compressing["force_error_max_n"] <= paper["compressing_max"],
+            "deviation_mean_le_paper": compressing["deviation_mean_mm"] <= paper["deviation_mm"][0],
+            "deviation_std_le_paper": compressing["deviation_std_mm"] <= paper["deviation_mm"][1],
+        }
+    return out
 
 
 def _mean_std(section: dict | None, digits: int) -> str:
@@ -245,35 +350,45 @@ def _mean_std(section: dict | None, digits: int) -> str:
 
 
 def readme_table(result: dict) -> str:
-    """Markdown: the paper's Table I row, then ours on the default phantom and on all phantoms."""
-    lines = [("| controller | where | moving \\|e_f\\| (N) | compressing \\|e_f\\| (N) | compressing "
-             "max (N) | deviation compressing (mm) | orientation max (°) | probe speed max "
-             "moving (mm/s) |"), "|---|---|---|---|---|---|---|---|"]
-    for name, entry in result["controllers"].items():
+    """Markdown: per controller the paper's Table I row, then ours per tracking law and clinician
+    style, on the default phantom and on all phantoms."""
+    lines = [("| controller | tracking law, clinician | where | moving \\|e_f\\| (N) | moving max "
+              "(N) | compressing \\|e_f\\| (N) | compressing max (N) | deviation compressing "
+              "(mm) | overshoot at release (N) | orientation max (°) | probe speed max moving "
+              "(mm/s) |"), "|---|---|---|---|---|---|---|---|---|---|---|"]
+    entries = result["controllers"]
+    for name in dict.fromkeys(entry["controller"] for entry in entries.values()):
         paper = PAPER.get(name)
         if paper:
             deviation = paper.get("deviation_mm")
-            lines.append(f"| {name} | paper, real phantom | {paper['moving'][0]:.3f} ± "
-                         f"{paper['moving'][1]:.3f} | {paper['compressing'][0]:.2f} ± "
+            lines.append(f"| {name} | – | paper, real phantom | {paper['moving'][0]:.3f} ± "
+                         f"{paper['moving'][1]:.3f} | – | {paper['compressing'][0]:.2f} ± "
                          f"{paper['compressing'][1]:.2f} | {paper['compressing_max']:.2f} | "
                          + (f"{deviation[0]:.2f} ± {deviation[1]:.2f}" if deviation else "–")
-                         + " | – | – |")
-        rows = [("default phantom", entry["by_phantom"].get("default")),
-                (f"all {len(entry['by_phantom'])} phantoms", entry)]
-        for label, section in rows:
-            if section is None:
-                continue
-            moving, compressing = section["moving"], section["compressing"]
-            cells = [_mean_std(moving, 3), _mean_std(compressing, 2)]
-            if compressing is None:
-                cells += ["–", "–", "–"]
-            else:
-                cells += [f"{compressing['force_error_max_n']:.2f}",
-                          (f"{compressing['deviation_mean_mm']:.2f} ± "
-                          f"{compressing['deviation_std_mm']:.2f}"),
-                          f"{compressing['orientation_deviation_max_deg']:.2f}"]
-            cells.append("–" if moving is None else f"{moving['speed_max_mm_s']:.1f}")
-            lines.append(f"| {name} | {label} | " + " | ".join(cells) + " |")
+                         + " | – | – | – |")
+        for entry in (e for e in entries.values() if e["controller"] == name):
+            rows = [("default phantom", entry["by_phantom"].get("default")),
+                    (f"all {len(entry['by_phantom'])} phantoms", entry)]
+            for label, section in rows:
+                if section is None:
+                    continue
+                moving, compressing = section["moving"], section["compressing"]
+                overshoot = section.get("overshoot")
+                cells = [_mean_std(moving, 3),
+                         "–" if moving is None else f"{moving['force_error_max_n']:.2f}",
+                         _mean_std(compressing, 2)]
+                if compressing is None:
+                    cells += ["–", "–"]
+                else:
+                    cells += [f"{compressing['force_error_max_n']:.2f}",
+                              (f"{compressing['deviation_mean_mm']:.2f} ± "
+                               f"{compressing['deviation_std_mm']:.2f}")]
+                cells.append("–" if overshoot is None else f"{overshoot['release_n']:.2f}")
+                cells.append("–" if compressing is None
+                             else f"{compressing['orientation_deviation_max_deg']:.2f}")
+                cells.append("–" if moving is None else f"{moving['speed_max_mm_s']:.1f}")
+                lines.append(f"| {name} | {entry['tracking_law']}, {entry['style']} | {label} | "
+                             + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -340,33 +455,43 @@ def plot_runs(series_by_controller: dict[str, dict], scenario: Scenario, out: Pa
 
 
 def run_bench(phantoms: list[Path], random_phantoms: int, controllers: list[str], seeds: int,
-              scenario_path: Path, plot: Path | None, scratch: Path) -> dict:
+              scenario_path: Path, plot: Path | None, scratch: Path,
+              tracking_laws: list[str] | None = None, styles: list[str] | None = None) -> dict:
     """The runs on `phantoms` (default: the default phantom) and `random_phantoms` randomised
-    ones around the default phantom."""
+    ones around the default phantom, per controller, tracking law and clinician style (default:
+    both laws, the scenario's own style)."""
     scenario = load_scenario(scenario_path)
+    tracking_laws = tracking_laws or list(TRACKING_LAWS)
+    styles = styles or [scenario.style]
     load_before = os.getloadavg()
     bench_phantoms = [BenchPhantom("default" if p.resolve() == DEFAULT_PHANTOM.resolve() else p.stem, p)
                       for p in phantoms or [DEFAULT_PHANTOM]]
     if random_phantoms:
         bench_phantoms += random_bench_phantoms(random_phantoms, scratch / "phantoms")
     models = {p.label: oracle_path_model(p.path) for p in bench_phantoms}
-    grid = [(c, p, k) for c in controllers for p in bench_phantoms for k in range(seeds)]
+    grid = [(c, law, style, p, k) for c in controllers for law in tracking_laws for style in styles
+            for p in bench_phantoms for k in range(seeds)]
     records, series = [], []
-    for controller, phantom, seed in tqdm(grid, desc="bench vf", unit="run"):
-        record, run_series = run_vf(phantom, models[phantom.label], scenario, controller, seed,
-                                    scratch / f"{controller}_{phantom.label}_{seed}")
+    for controller, law, style, phantom, seed in tqdm(grid, desc="bench vf", unit="run"):
+        record, run_series = run_vf(phantom, models[phantom.label], scenario.with_style(style),
+                                    controller, seed,
+                                    scratch / f"{controller}_{law}_{style}_{phantom.label}_{seed}",
+                                    tracking_law=law)
         records.append(record)
         series.append(run_series)
     result = {
         "cpu_model": cpu_model_name(), "load_average_before": list(load_before),
         "load_average_after": list(os.getloadavg()), "scenario": str(scenario_path),
         "phantoms": {p.label: str(p.path) for p in bench_phantoms}, "seeds": seeds,
+        "tracking_laws": tracking_laws, "styles": styles, "targets_wanted": TARGETS,
         "controllers": aggregate(records, series), "paper": PAPER, "runs": records,
     }
     result["targets"] = targets(result)
     if plot is not None:
-        first = {r["controller"]: s for r, s in zip(records, series, strict=True)
-                 if r["phantom"] == bench_phantoms[0].label and r["seed"] == 0}
+        first = {f"{r['controller']} {r['tracking_law']}": s
+                 for r, s in zip(records, series, strict=True)
+                 if r["phantom"] == bench_phantoms[0].label and r["seed"] == 0
+                 and r["style"] == styles[0]}
         plot_runs(first, scenario, plot)
     return result
 
@@ -380,17 +505,28 @@ def run_command(args: argparse.Namespace) -> int:
                              f"(expected some of {', '.join(_core.FORCE_CONTROLLERS)})")
     random_phantoms = (args.random_phantoms if args.random_phantoms is not None
                        else 0 if args.phantom else RANDOM_PHANTOMS)
+    laws = [law.strip() for law in args.tracking_laws.split(",") if law.strip()]
+    for law in laws:
+        if law not in TRACKING_LAWS:
+            raise ValueError(f"--tracking-laws: unknown law {law!r} (expected some of "
+                             f"{', '.join(TRACKING_LAWS)})")
+    styles = [style.strip() for style in args.styles.split(",") if style.strip()] \
+        if args.styles else None
+    for style in styles or []:
+        if style not in STYLES:
+            raise ValueError(f"--styles: unknown style {style!r} (expected some of "
+                             f"{', '.join(STYLES)})")
     load_scenario(args.scenario)
     enter_network(owns_run=True)
     with tempfile.TemporaryDirectory() as scratch:
         result = run_bench(args.phantom or [], random_phantoms, controllers, args.seeds,
-                           args.scenario, args.plot, Path(scratch))
+                           args.scenario, args.plot, Path(scratch), laws, styles)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result["targets"], indent=2))
     print(readme_table(result))
     failed = [r for r in result["runs"] if r["outcome"] != "completed"]
     for record in failed:
-        print(f"bench vf: {record['controller']} {record['phantom']} seed {record['seed']}: "
+        print(f"bench vf: {run_key(record)} {record['phantom']} seed {record['seed']}: "
               f"{record['outcome']}: {record['fault']}")
     return 0
