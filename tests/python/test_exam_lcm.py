@@ -60,6 +60,11 @@ def test_assisted_exam_the_clinician_compresses_on_the_fixture_and_the_verdicts_
     assert [site["verdict"] for site in report["sites"]] == ["non-compressible", "compressible"]
     assert report["sites"][0]["max_force_n"] > 11.0  # the clinician pressed to the maximum
     assert report["controller"]["faults"] == []
+    assert report["style"] == "expert"
+    # The fixture's detent at each planned site: the probe rested within 2 mm of it.
+    assert all(site["placement_error_mm"] <= 2.0 for site in report["sites"]), report["sites"]
+    # The healthy site: the clinician stopped pressing once it saw the lumen closed.
+    assert report["sites"][1]["max_force_n"] < 11.0, report["sites"][1]
 
 
 def test_segmenter_killed_mid_exam_stops_it_and_resume_finishes_it(tmp_path):

@@ -263,6 +263,35 @@ def test_a_press_until_closed_stops_once_the_lumen_is_seen_closed(path):
     assert max(r[3] for r in record) == pytest.approx(12.0, abs=scenario.hand.force_tolerance)
 
 
+class UnjudgedProbe(IdealProbe):
+    """An IdealProbe whose image is not judged (lumen_closed None) before robot time `judged_at`."""
+
+    def __init__(self, path: _core.PathModel, s: float, f_d: float, judged_at: float) -> None:
+        super().__init__(path, s, f_d)
+        self.judged_at = judged_at
+
+    def observation(self) -> Observation:
+        seen = super().observation()
+        return dataclasses.replace(seen, lumen_closed=None) if self.t < self.judged_at else seen
+
+
+def test_a_press_until_closed_waits_until_the_image_at_rest_has_been_judged(path):
+    # The exam's segmenter has not judged enough rest frames for 4 s: the clinician holds the
+    # pedal and f_d at rest, looking, and presses only then.
+    document = {"name": "looking", "seed": 3, "start": {"s": 0.3, "force": 2.0},
+                "steps": [{"compress": {"at": 0.3, "peak": 6.0, "rest": 2.0, "cycles": 1,
+                                        "until_closed": True}}]}
+    scenario = parse_scenario(document, "looking.yaml")
+    probe = UnjudgedProbe(path, 0.3, 2.0, judged_at=4.0)
+    record = drive(Clinician(scenario, path, run_seed=0), probe)
+    t = np.array([r[0] for r in record])
+    f_d = np.array([r[3] for r in record])
+    pedal = np.array([r[1].pedal for r in record])
+    assert pedal[(t > 2.0) & (t < 4.0)].all()                 # the pedal held meanwhile ...
+    assert np.abs(f_d[t < 4.0] - 2.0).max() < 0.05            # ... and f_d at rest
+    assert f_d.max() == pytest.approx(6.0, abs=scenario.hand.force_tolerance)  # then the press
+
+
 def test_the_styles_change_the_hand_as_stated():
     hand = load_scenario(PAPER_SCENARIO).base_hand
     assert styled(hand, "expert") == hand

@@ -1,15 +1,19 @@
 """robdvt.sim.operator_assist.assist_site, the exam's assisted site, against a real controller
 over LCM (private network): the probe pushed to the site, one compression–release to the force
-asked and back, the events in order, and its named failures."""
+asked and back, the events in order, a press that stops at the lumen seen closed, and its named
+failures."""
 
 import pytest
 
 from conftest import scenario_result
 from robdvt.sim.operator import HandModel
 
+pytestmark = pytest.mark.process
+
 HAND = HandModel()
-PATH_TOLERANCE = 2 * HAND.site_tolerance    # m of arc length: what assist_site itself checks
+PATH_TOLERANCE = HAND.site_tolerance        # m of arc length (2 mm), with the detent at the site
 FORCE_TOLERANCE = 2 * HAND.force_tolerance  # N
+DETENT_PLACEMENT = 0.0005                   # m: the detent draws s onto the site
 
 
 @pytest.fixture(scope="module")
@@ -23,10 +27,10 @@ def test_the_clinician_pushes_the_probe_to_the_site_and_compresses_it_once(resul
 
     length = oracle_path_model(DEFAULT_PHANTOM).path_length
     first, second = result["first"], result["second"]
-    assert abs(first["s"] - 0.25) * length <= PATH_TOLERANCE
+    assert abs(first["s"] - 0.25) * length <= DETENT_PLACEMENT
     assert first["peak_f_d"] == pytest.approx(6.0, abs=FORCE_TOLERANCE)
     assert first["rest_f_d"] == pytest.approx(3.0, abs=FORCE_TOLERANCE)  # rest = the landing's f_d
-    assert abs(second["s"] - 0.20) * length <= PATH_TOLERANCE  # pushed back along the path
+    assert abs(second["s"] - 0.20) * length <= DETENT_PLACEMENT  # pushed back along the path
     assert second["peak_f_d"] == pytest.approx(5.0, abs=FORCE_TOLERANCE)
     assert result["mode_after_first"] == "INTERACT"  # the probe stays in the fixture between sites
     # While the pedal is held s stays put: both sites' pressing ticks lie at their sites.
@@ -57,3 +61,17 @@ def test_the_controller_leaving_interact_is_a_named_controller_fault(result):
     assert interrupted["type"] == "ControllerFault"
     assert interrupted["mode"] == "HOLD"
     assert "during INTERACT" in interrupted["message"]
+
+
+def test_a_clinician_who_sees_the_lumen_closed_stops_pressing_there(result):
+    from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+    from robdvt.sim.oracle import oracle_path_model
+
+    closed = result["closed"]
+    length = oracle_path_model(DEFAULT_PHANTOM).path_length
+    assert abs(closed["s"] - 0.23) * length <= DETENT_PLACEMENT
+    # Asked 9 N, the image closed at 5 N: it stops within its reaction (0.15 s at ≤ 3 N/s + coast).
+    assert 5.0 <= closed["peak_f_d"] <= 6.0, closed
+    assert closed["rest_f_d"] == pytest.approx(3.0, abs=FORCE_TOLERANCE)
+    assert [name for name, _ in closed["events"]] == \
+        ["at_site", "pedal_down", "compress", "release", "pedal_up"]

@@ -64,6 +64,33 @@ def repeatability(first: list[dict], second: list[dict]) -> dict:
             "verdict_agreement": float(np.mean(agree)) if agree else None}
 
 
+def exam_figures(report: dict) -> dict:
+    """One exam's placement error max (mm), robot time per site (s) and late ticks."""
+    errors = [site.get("placement_error_mm") for site in report.get("sites", [])]
+    errors = [e for e in errors if e is not None]
+    controller = report.get("controller") or {}
+    return {"placement_error_mm_max": max(errors) if errors else None,
+            "per_site_s": (report.get("timing") or {}).get("per_site_s"),
+            "late_ticks": controller.get("late_ticks"), "ticks": controller.get("ticks")}
+
+
+def pooled_exam_figures(reports: list[dict]) -> dict:
+    """Every exam's sites and ticks pooled: placement error (mm) mean and max, robot time per site
+    (s), late ticks of all ticks."""
+    errors = [site["placement_error_mm"] for report in reports
+              for site in report.get("sites", []) if site.get("placement_error_mm") is not None]
+    timed = [report["timing"] for report in reports if report.get("timing")]
+    robot = sum(t["robot_time_s"] for t in timed)
+    sites = sum(len(report.get("sites", [])) for report in reports if report.get("timing"))
+    late = sum((report.get("controller") or {}).get("late_ticks") or 0 for report in reports)
+    ticks = sum((report.get("controller") or {}).get("ticks") or 0 for report in reports)
+    return {"placement_error_mm": {"mean": float(np.mean(errors)) if errors else None,
+                                   "max": float(np.max(errors)) if errors else None},
+            "per_site_s": robot / sites if sites else None,
+            "late_ticks": late, "ticks": ticks,
+            "late_tick_fraction": late / ticks if ticks else None}
+
+
 def exam_argv(phantom_path: Path, out: Path, settings: ExamSettings, path: Path) -> list[str]:
     """`robdvt exam` with these settings along `path`, inside a network namespace of its own (so
     that several exams run side by side without hearing each other's LCM traffic)."""
@@ -71,6 +98,8 @@ def exam_argv(phantom_path: Path, out: Path, settings: ExamSettings, path: Path)
             "--out", str(out), "--path", str(path), "--mode", settings.mode,
             "--site-spacing", repr(settings.site_spacing),
             "--max-force", repr(settings.compression.max_force)]
+    if settings.mode == "assisted":
+        argv += ["--style", settings.style]
     if settings.max_sites is not None:
         argv += ["--max-sites", str(settings.max_sites)]
     return private_network_argv(argv)
@@ -181,7 +210,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
             record = {"k": k, "name": phantom.name, "sites": len(verdicts),
                       "thrombosed_sites": sum(bool(t) for t in truth), "flagged": flagged,
                       **counts, "failure": report["bench_failure"],
-                      "wall_s": report["bench_wall_s"]}
+                      "wall_s": report["bench_wall_s"], **exam_figures(report)}
             if index < repeats:
                 again = reports[f"phantom_{k:02d}_repeat"]
                 record["repeat"] = {**repeatability(report["sites"], again["sites"]),
@@ -202,6 +231,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
         "draws": draws,
         "unreachable_draws": {str(k): reason[:200] for k, reason in skipped.items()},
         "settings": {"site_spacing": settings.site_spacing, "mode": settings.mode,
+                     "style": settings.style if settings.mode == "assisted" else None,
                      "max_force": settings.compression.max_force, "jobs": jobs},
         "sites": {**{key: totals[key] for key in ("tp", "fn", "tn", "fp", "inconclusive")},
                   **rates(totals),
@@ -220,6 +250,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
             "verdict_agreement": float(np.mean([r["verdict_agreement"] for r in repeat_records]))
             if repeat_records else None},
         "failed_exams": sum(1 for report in reports.values() if report["bench_failure"]),
+        "exam": pooled_exam_figures(list(reports.values())),
         "cpu_model": cpu_model_name(),
         "per_phantom": phantoms,
     }

@@ -6,14 +6,22 @@ The exam marks the phases from the clinician's own events, so that the verdict r
 VESSEL_OBS series as in the autonomous mode: `rest` when the pedal goes down (the probe held at
 the site at the rest force), `compress` when the press begins, `release` when the lift begins,
 `site_end` once the pedal is up and the segmenter has answered the last frame.
+
+The fixture holds a detent at each planned site (INTERACT with `detent`), and the clinician
+presses the way a clinician does: until it sees the lumen closed on the image — the verdict's own
+rule, exam.verdict.closing_observation over the frames since the press began against the median
+rest area since the pedal went down — or until f_d is within EXAM_HAND.force_tolerance of the
+exam's maximum force (inside the verdict's FORCE_REACHED_TOLERANCE: a vein that stayed open there
+is non-compressible, not "maximum force not reached"). The clinician's style (robdvt.sim.operator
+STYLES) is the exam's `style`.
 """
 
 from __future__ import annotations
 
 from robdvt import _core
-from robdvt.exam.compression import CompressionSettings, LiveExam, verdict_of
+from robdvt.exam.compression import REST_OBSERVATIONS, CompressionSettings, LiveExam, verdict_of
 from robdvt.exam.recording import ExamEvent
-from robdvt.exam.verdict import SiteVerdict
+from robdvt.exam.verdict import SiteVerdict, closing_observation
 from robdvt.sim.operator import HandModel
 
 # The clinician's event → the exam's phase event.
@@ -23,23 +31,62 @@ PHASE_OF_EVENT = {"pedal_down": "rest", "compress": "compress", "release": "rele
 EXAM_HAND = HandModel(force_tolerance=0.15)
 
 
+class _LumenWatch:
+    """What the clinician sees of the lumen (Observation.lumen_closed): None at rest until the
+    segmenter has answered REST_OBSERVATIONS frames since the pedal went down (the clinician
+    looks before it presses, as the robot does), then whether the verdict's rule finds the lumen
+    closed in the frames since the press began (rest area: the median of those found at rest)."""
+
+    def __init__(self, live: LiveExam) -> None:
+        self.live = live
+        self.rest_t: float | None = None
+        self.compress_t: float | None = None
+        self.rest_area: float | None = None
+        self._closed = False
+
+    def mark(self, phase: str, t: float) -> None:
+        if phase == "rest":
+            self.rest_t = t
+        elif phase == "compress":
+            self.compress_t = t
+            found = sorted(o.area_mm2 for o in self.live.since(self.rest_t or t)
+                           if o.found and o.t < t)
+            self.rest_area = found[len(found) // 2] if found else None
+
+    def __call__(self) -> bool | None:
+        if self.compress_t is None:
+            if self.rest_t is None or len(self.live.since(self.rest_t)) < REST_OBSERVATIONS:
+                return None
+            return False
+        if not self._closed and self.rest_area is not None:
+            self._closed = closing_observation(self.live.since(self.compress_t),
+                                               self.rest_area) is not None
+        return self._closed
+
+
 def assisted_test(live: LiveExam, site: int, s: float, settings: CompressionSettings,
-                  model: _core.PathModel) -> SiteVerdict:
-    """One site's compression–release by the simulated clinician; its live verdict.
+                  model: _core.PathModel, style: str = "expert") -> SiteVerdict:
+    """One site's compression–release by the simulated clinician in `style`; its live verdict.
     WorkflowFailure (ControllerFault, AssistFailed, ...) when it could not be done."""
+    from robdvt.runtime.controller_process import run_pacing
     from robdvt.sim.operator_assist import assist_site
+    from robdvt.sim.operator_lcm import LOCKSTEP_HOLD, REALTIME_HOLD
 
     force_of_phase = {"rest": settings.rest_force, "compress": settings.max_force,
                       "release": settings.rest_force}
     live.publish("site_start", site, s)
+    lumen = _LumenWatch(live)
 
     def on_event(name: str, t: float) -> None:
         phase = PHASE_OF_EVENT.get(name)
         if phase is not None:
             live.publish(phase, site, s, force_of_phase[phase], t=t)
+            lumen.mark(phase, t)
 
+    hold = REALTIME_HOLD if run_pacing() == "realtime" else LOCKSTEP_HOLD
     assist_site(live.client, model, s, settings.max_force, rest=settings.rest_force,
-                hand=EXAM_HAND, on_event=on_event)
+                hand=EXAM_HAND, style=style, seed=site, hold=hold, lumen_closed=lumen,
+                on_event=on_event)
     end_t = live.client.robot_time
     live.answered_after(end_t)
     verdict = verdict_of(live.observations,

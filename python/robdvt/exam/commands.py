@@ -9,6 +9,7 @@ from pathlib import Path
 from robdvt import _core
 from robdvt.runtime.arguments import input_file, integer_in, number_in, output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.sim.operator import STYLES
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -44,6 +45,9 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("--phantom", type=input_file, default=DEFAULT_PHANTOM)
     parser.add_argument("--out", type=output_directory, required=True)
     parser.add_argument("--mode", choices=("autonomous", "assisted"), default="autonomous")
+    parser.add_argument("--style", choices=STYLES, default="expert",
+                        help="the simulated clinician's style in the assisted mode (default: "
+                        "%(default)s)")
     parser.add_argument("--site-spacing", type=number_in(0.002, 0.1, unit="m"), default=0.010,
                         help="arc length between compression sites, m (default 0.010)")
     parser.add_argument("--max-force", type=number_in(1.0, 100.0, unit="N"), default=12.0,

@@ -40,6 +40,7 @@ SEGMENTER_READY_TIMEOUT = 60.0  # s for seg serve to load its model and answer a
 @dataclass
 class ExamSettings:
     mode: str = "autonomous"
+    style: str = "expert"                # the simulated clinician's (assisted mode)
     site_spacing: float = 0.010          # m of arc length between sites
     max_sites: int | None = None         # test only the first N sites (short exams in tests)
     compression: CompressionSettings = field(default_factory=CompressionSettings)
@@ -74,7 +75,7 @@ def _site_test(live: LiveExam, index: int, s: float, plan: ExamPlan, first: bool
     the virtual fixture."""
     compression = plan.settings.compression
     if plan.settings.mode == "assisted":
-        return assisted_test(live, index, s, compression, plan.model)
+        return assisted_test(live, index, s, compression, plan.model, plan.settings.style)
     return compression_test(live, index, s, compression, first=first)
 
 
@@ -128,8 +129,8 @@ def resumed_plan(out: Path) -> ExamPlan:
                          "published: start it again instead of resuming")
     detail = start.detail
     compression = CompressionSettings(**detail["compression"])
-    settings = ExamSettings(mode=detail["mode"], site_spacing=detail["site_spacing"],
-                            compression=compression)
+    settings = ExamSettings(mode=detail["mode"], style=detail.get("style", "expert"),
+                            site_spacing=detail["site_spacing"], compression=compression)
     model = log.path_models[path_event.detail["model_id"]]
     sites = site_parameters(model.path_length, settings.site_spacing)[:detail["sites"]]
     done = sorted({e.site for e in log.events if e.event == "site_end"})
@@ -164,7 +165,8 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
         _wait_for_segmenter(live)
         live.publish("exam_start", detail={
             "phantom": str(plan.phantom), "phantom_yaml": plan.phantom_yaml,
-            "mode": plan.settings.mode, "site_spacing": plan.settings.site_spacing,
+            "mode": plan.settings.mode, "style": plan.settings.style,
+            "site_spacing": plan.settings.site_spacing,
             "compression": settings_record(compression), "sites": len(sites),
             "first_site": plan.first_site})
         phases.path(client, plan.model)
@@ -213,7 +215,9 @@ def run_command(args: argparse.Namespace) -> int:
         raise ValueError("--resume continues along the path of the recorded exam: drop --path")
     compression = CompressionSettings(max_force=args.max_force)
     compression.validate()
-    settings = ExamSettings(mode=args.mode, site_spacing=args.site_spacing,
+    if args.style != "expert" and args.mode != "assisted":
+        raise ValueError("--style is the simulated clinician's: only with --mode assisted")
+    settings = ExamSettings(mode=args.mode, style=args.style, site_spacing=args.site_spacing,
                             max_sites=args.max_sites, compression=compression)
     enter_network(owns_run=True)
     report = run_exam(args.phantom, args.out, settings, args.path, resume=args.resume)

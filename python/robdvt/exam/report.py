@@ -6,7 +6,7 @@ DIR/report.html (every image embedded) that a clinician-researcher reads without
                              figures and writes both files; returns the report dict
 
 report.json: {"phantom", "mode", "path", "outcome", "sites": [{"index", "s", "position_b",
-"rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n",
+"placement_error_mm", "rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n",
 "frames_found", "frames", "verdict", "reason"}], "summary": {"suspected_dvt",
 "non_compressible_sites", "inconclusive_sites", "text"}, "timing": {...}, "controller":
 {"late_ticks", "ticks", "tick_compute_us", "faults"}}. compression_ratio = 1 − min/rest area.
@@ -48,6 +48,15 @@ def _site_records(log: ExamLog, max_force: float) -> list[dict]:
             record.update(verdict=INCONCLUSIVE, reason="the exam stopped during this site")
         sites.append(record)
     return sites
+
+
+def _placement_error_mm(model: _core.PathModel | None, site: dict) -> float | None:
+    """mm of arc length between the planned site and where the probe rested (its closest path
+    point): what the clinician placed by hand in the assisted mode, ~0 for the robot."""
+    if model is None or site["position_b"] is None:
+        return None
+    s_rest = float(np.asarray(model.closest_s(np.asarray(site["position_b"]), site["s"], 0.2)))
+    return abs(s_rest - site["s"]) * model.path_length * 1e3
 
 
 def _summary(sites: list[dict], outcome: str) -> dict:
@@ -101,11 +110,15 @@ def build_report(log_path: Path, out: Path) -> dict:
     max_force = float(detail["compression"]["max_force"])
     runs = _runs(log)
     sites = _site_records(log, max_force)
+    model = log.path_models.get(path_event.detail["model_id"]) if path_event else None
+    for site in sites:
+        site["placement_error_mm"] = _placement_error_mm(model, site)
     robot_seconds = sum(run["robot_time_s"] for run in runs)
     walls = [run["wall_time_s"] for run in runs]
     report = {
         "phantom": detail.get("phantom"),
         "mode": detail.get("mode"),
+        "style": detail.get("style", "expert") if detail.get("mode") == "assisted" else None,
         "path": path_event.detail if path_event else None,
         "outcome": runs[-1]["outcome"],
         "failure": runs[-1]["failure"],
@@ -291,7 +304,8 @@ table{{border-collapse:collapse;font-size:13px}}td,th{{border:1px solid #ccc;pad
 img{{max-width:100%}}</style></head><body>
 <h1>DVT compression exam</h1>
 <p class="headline">{html.escape(summary['text'])}</p>
-<p>Phantom <code>{html.escape(str(report['phantom']))}</code>, mode {report['mode']}, path
+<p>Phantom <code>{html.escape(str(report['phantom']))}</code>, mode {report['mode']}{
+' (' + str(report['style']) + ' clinician)' if report['style'] else ''}, path
 {html.escape(str((report['path'] or {}).get('source')))}; outcome <b>{report['outcome']}</b>
 {'(' + html.escape(str(report['failure'])) + ')' if report['failure'] else ''}.
 Robot time {report['timing']['robot_time_s']:.0f} s ({_number(report['timing']['per_site_s'])} s

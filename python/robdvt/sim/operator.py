@@ -27,7 +27,9 @@ force changes f_d, Eq. 8). Along that axis (HandServo):
     at a frequency drawn in `tremor.band` (8–12 Hz) with a random phase.
 An action is done once the quantity, as seen, sits within `tolerance` of its target and has been
 still for reaction_delay; a press with `until_closed` also ends as soon as the clinician sees the
-lumen closed on the image (Observation.lumen_closed). An action not done after `give_up_after`
+lumen closed on the image (Observation.lumen_closed), and does not begin before the image has
+been judged at rest (lumen_closed None: the clinician holds still, looking). An action not done
+after `give_up_after`
 s raises ClinicianStuck.
 
 At a compression site: move there, dwell, hold the pedal, press along the probe axis to raise f_d
@@ -353,7 +355,8 @@ class Observation:
     s: float                          # path parameter (CONTROLLER_STATUS.s)
     f_d: float                        # N, the desired force (CONTROLLER_STATUS.f_d)
     orientation: np.ndarray           # probe orientation in B, w x y z
-    lumen_closed: bool = False        # the image shows the vein's lumen closed
+    lumen_closed: bool | None = False  # the image shows the vein's lumen closed (None: the image
+                                       # is not judged yet — a press with until_closed waits)
 
 
 @dataclass(frozen=True)
@@ -500,6 +503,8 @@ class Clinician:
         self._still_since: float | None = None
         self._lateral_sign = 1.0
         self._pushing = False
+        self.waiting_for_image = False  # a press waits for the image to be judged at rest
+        self._looking_since: float | None = None
 
     def _plan(self) -> list[_Action]:
         """The scenario as primitive actions."""
@@ -588,6 +593,8 @@ class Clinician:
         self._action_start, self._still_since, self._action_new = t, None, True
         if not self.actions:
             self.done = True
+        else:  # a press that waits for the image waits from its start (until its step says)
+            self.waiting_for_image = self.actions[0].kind == "press" and self.actions[0].until_closed
 
     def _drive(self, t: float, action: _Action, servo: HandServo, error: float, rate: float,
                dt: float) -> None:
@@ -629,11 +636,22 @@ class Clinician:
                             self._rate("s") * length, dt)
                 phase = "moving"
             elif action.kind in ("press", "lift"):
-                closed = action.until_closed and seen.lumen_closed
-                error = 0.0 if closed else action.value - seen.f_d  # seen closed: stop here
-                acting = self._servo("probe")
-                self._drive(t, action, acting, error, self._rate("f_d"), dt)
-                phase = "compression" if action.kind == "press" else "release"
+                looking = action.until_closed and observation.lumen_closed is None
+                if looking:  # not judged yet: hold still until it is (give_up_after applies)
+                    self._looking_since = self._looking_since if self.waiting_for_image \
+                        and self._looking_since is not None else t
+                    self.waiting_for_image = True
+                    self._action_start = t  # the press's own time starts once it can press
+                    if t - self._looking_since > self.hand.give_up_after:
+                        raise ClinicianStuck(f"simulated clinician: the image was not judged "
+                                             f"within {self.hand.give_up_after:g} s")
+                else:
+                    self.waiting_for_image = False
+                    closed = action.until_closed and bool(seen.lumen_closed)
+                    error = 0.0 if closed else action.value - seen.f_d  # seen closed: stop
+                    acting = self._servo("probe")
+                    self._drive(t, action, acting, error, self._rate("f_d"), dt)
+                    phase = "compression" if action.kind == "press" else "release"
             elif action.kind == "pedal":
                 self.pedal = bool(action.value)
                 self._finish_action(t)

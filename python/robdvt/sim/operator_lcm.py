@@ -20,8 +20,10 @@ from __future__ import annotations
 import argparse
 import json
 import select
+import struct
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import lcm
@@ -38,7 +40,13 @@ PEDAL = _core.channels.PEDAL
 SIM_OPERATOR_WRENCH = _core.channels.SIM_OPERATOR_WRENCH
 PEDAL_WALL_PERIOD = 0.1    # s of wall clock between PEDAL messages
 PEDAL_ROBOT_PERIOD = 0.1   # s of robot time (--fast runs faster than the wall)
-REALTIME_HOLD = 0.05       # s: a real-time controller keeps a wrench this long between answers
+# s: a real-time controller keeps a wrench this long between answers. It must cover the answer's
+# latency: the wrench is stamped with the robot time of the state it answers, and one that
+# arrives after stamp + hold has expired. On a loaded machine (load 24 on 2 cores) the clinician
+# answered 154 ms late at the median, 571 ms at p99: held 50 ms, 83 % of its wrenches arrived
+# expired and the controller felt a steady 4 N press as 0.1 N. A newer wrench replaces it, and
+# letting go is a hold-0 wrench, so a long hold only keeps the hand's last force through a lag.
+REALTIME_HOLD = 0.5
 LOCKSTEP_PERIOD = 0.005    # s of robot time between answers
 # A --fast controller pauses at the end of a hold; the state it last published is one tick older,
 # and must already be due for an answer: the hold outlasts the period by two ticks.
@@ -60,13 +68,18 @@ class OperatorNode:
     ControllerClient's handle(), when it shares the client's instance)."""
 
     def __init__(self, lc: lcm.LCM, clinician: Clinician, period: float = LOCKSTEP_PERIOD,
-                 hold: float = LOCKSTEP_HOLD) -> None:
+                 hold: float = LOCKSTEP_HOLD,
+                 lumen_closed: Callable[[], bool | None] | None = None) -> None:
+        """lumen_closed: asked at every answer whether the image now shows the lumen closed
+        (Observation.lumen_closed: a press with until_closed waits while it is None and stops
+        once True); default never."""
         if not 0.0 < hold <= 1.0:
             raise ValueError(f"hold: expected (0, 1] s, got {hold:g}")
         self.lc = lc
         self.clinician = clinician
         self.period = period
         self.hold = hold
+        self.lumen_closed = lumen_closed
         self.status: controller_status_t | None = None
         self.last_answer = -np.inf      # robot time of the last answer, s
         self.last_pedal_wall = -np.inf
@@ -92,6 +105,11 @@ class OperatorNode:
     def _on_state(self, channel: str, data: bytes) -> None:
         if not self.active or self.finished or self.status is None:
             return
+        # The state's utime (after the 8-byte fingerprint) before decoding the rest: a state not
+        # due for an answer costs no decode (at 1 kHz a loaded process fell behind decoding).
+        if len(data) >= 16 and struct.unpack_from(">q", data, 8)[0] * 1e-6 - self.last_answer \
+                < self.period:
+            return
         state = robot_state_t.decode(data)
         t = state.utime * 1e-6
         if t - self.last_answer < self.period:
@@ -100,7 +118,9 @@ class OperatorNode:
             self.failure = ControllerLeftInteract(self.status)
             self.release()
             return
-        observation = Observation(t, self.status.s, self.status.f_d, np.asarray(state.orientation))
+        closed = False if self.lumen_closed is None else self.lumen_closed()
+        observation = Observation(t, self.status.s, self.status.f_d, np.asarray(state.orientation),
+                                  closed)
         hand = self.clinician.step(observation)
         self._publish(state.utime, hand, self.hold)
         self.last_answer = t

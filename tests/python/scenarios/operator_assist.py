@@ -3,7 +3,10 @@ a --fast controller, as the exam's assisted mode would call it. Lands at s = 0.1
   1. assist_site to s = 0.25 with a 6 N compression (INTERACT commanded by the call);
   2. assist_site back to s = 0.20 with 5 N (the controller already in INTERACT);
   3. a peak above the fixture's f_max: ScenarioError before anything moves;
-  4. a HOLD sent by another part of the workflow at the first press: ControllerFault.
+  4. assist_site to s = 0.23 asked 9 N, with an image that shows the lumen closed once f_d
+     reaches 5 N (lumen_closed): the clinician stops pressing there;
+  5. a HOLD sent by another part of the workflow at the first press: ControllerFault.
+Every call holds a detent at its site (the default).
 Prints one JSON object with each call's result or failure and what the controller traced.
 """
 
@@ -53,6 +56,9 @@ def main() -> None:
         except ScenarioError as error:
             out["too_hard"] = str(error)
         out["mode_after_too_hard"] = client.status.mode
+        closed_at = 5.0
+        out["closed"] = as_json(assist_site(client, model, 0.23, 9.0, rest=3.0, seed=3,
+                                            lumen_closed=lambda: client.status.f_d >= closed_at))
 
         def hold_at_press(name: str, t: float) -> None:
             if name == "compress":
