@@ -8,7 +8,7 @@ import pytest
 from conftest import scenario_result
 from robdvt.sim.operator import HandModel
 
-pytestmark = pytest.mark.process
+pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
 
 HAND = HandModel()
 PATH_TOLERANCE = HAND.site_tolerance        # m of arc length (2 mm), with the detent at the site
