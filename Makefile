@@ -5,7 +5,7 @@ SHELL := /bin/bash
 APT_PACKAGES := build-essential cmake pkg-config git iproute2 util-linux \
   libeigen3-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev libmujoco-dev \
   libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java libjchart2d-java default-jdk-headless \
-  libosmesa6-dev libgl-dev libglib2.0-dev libqhull-dev libgtest-dev libbenchmark-dev python3-dev \
+  libosmesa6-dev libgl-dev libglib2.0-dev libqhull-dev libgtest-dev libbenchmark-dev libssl-dev python3-dev \
   python3-ament-package libglfw3-dev xvfb xdotool libusb-1.0-0
 VENV := .venv
 PYTHON := $(VENV)/bin/python
@@ -59,10 +59,12 @@ test-cpp:
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
 # pytest exits 5 when it collected no test: that fails here like any other failure.
-# PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first).
+# PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first;
+# an idle worker takes tests queued on a busy one: --dist worksteal). One by default: three on
+# 2 cores starve the real-time tests' seg serve (docs/results.md, "The test suite in parallel").
 PYTEST_WORKERS ?= 1
 test-python:
-	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS)
+	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 
 # Benchmarks (not tests): each writes out/bench/NAME.json and prints its docs/results.md table line.
 bench: setup

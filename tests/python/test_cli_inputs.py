@@ -3,12 +3,16 @@ expected (exit 2): nothing is overwritten, no controller is started."""
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from robdvt import cli
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, controller_binary
 
 GOLDEN_MODEL = Path(__file__).resolve().parents[1] / "data" / "golden_path_model.json"
 
@@ -96,3 +100,71 @@ def test_sweep_phantom_that_does_not_exist_is_named(tmp_path, capsys):
 def test_nan_force_is_not_a_number_in_range(tmp_path, capsys):
     err = usage_error(capsys, ["sweep", "--force", "nan", "--out", str(tmp_path)])
     assert "argument --force: expected a number in [0.5, 100] N, got nan" in err
+
+
+@pytest.mark.parametrize("problem", ["phantom", "config", "trace", "summary"])
+def test_controller_exits_2_naming_a_bad_input_file(tmp_path, problem):
+    """Issue 20 finding 18: a bad phantom or config file made the controller exit 1."""
+    bad_config = tmp_path / "controller.yaml"
+    bad_config.write_text("hold:\n  stiffness: [1, 2]\n")
+    argv = [str(controller_binary()), "--no-lcm", "--duration", "0.01", "--phantom",
+            str(REPO_ROOT / "tests/data/phantoms/misspelled_field.yaml") if problem == "phantom"
+            else str(DEFAULT_PHANTOM)]
+    expected = {"phantom": "misspelled_field.yaml: field 'arm.lenght'",
+                "config": "controller.yaml: field 'hold.stiffness'",
+                "trace": "--trace /dev/null/t.csv: cannot open it for writing",
+                "summary": f"--summary {tmp_path}: cannot open it for writing"}[problem]
+    if problem == "config":
+        argv += ["--config", str(bad_config)]
+    elif problem == "trace":
+        argv += ["--trace", "/dev/null/t.csv"]
+    elif problem == "summary":
+        argv += ["--summary", str(tmp_path)]
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 2, result.stderr
+    assert expected in result.stderr
+
+
+# Every command that writes, with the option naming where (issue 20 finding 17: `--out ""` wrote
+# into the current directory and `--out /dev/null/x` ended in a NotADirectoryError traceback).
+OUTPUT_OPTIONS = {
+    "sim probe": (["sim", "probe", "--s", "0.5", "--force", "5"], "--out"),
+    "sim snapshot": (["sim", "snapshot"], "--out"),
+    "phantom path": (["phantom", "path"], "--out"),
+    "report": (["report", str(GOLDEN_MODEL)], "--out"),
+    "sweep": (["sweep"], "--out"),
+    "exam": (["exam"], "--out"),
+    "plan": (["plan"], "--out"),
+    "seg train": (["seg", "train"], "--out"),
+    "bench loop": (["bench", "loop"], "--json"),
+    "study run": (["study", "run", str(REPO_ROOT / "studies" / "controllers-fast-12.yaml")],
+                  "--out"),
+}
+
+
+@pytest.mark.parametrize("command", OUTPUT_OPTIONS)
+@pytest.mark.parametrize("target", ["", "/dev/null/x"])
+def test_an_empty_or_impossible_output_is_refused_naming_the_option(tmp_path, monkeypatch,
+                                                                     capsys, command, target):
+    monkeypatch.chdir(tmp_path)
+    argv, option = OUTPUT_OPTIONS[command]
+    err = usage_error(capsys, [*argv, option, target])
+    expected = ("got an empty path" if target == "" else
+                "/dev/null/x: /dev/null is a file, not a directory")
+    assert f"argument {option}: " in err and expected in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_on_a_read_only_file_system_is_refused_naming_the_option(tmp_path):
+    # A read-only tmpfs in a private mount namespace (root, or a user namespace otherwise).
+    read_only = tmp_path / "read_only"
+    read_only.mkdir()
+    unshare = ["unshare", "-m"] if os.geteuid() == 0 else ["unshare", "-r", "-m"]
+    script = 'mount -t tmpfs -o ro,size=1m tmpfs "$1" && shift && exec "$@"'
+    result = subprocess.run(
+        [*unshare, "--", "sh", "-c", script, "sh", str(read_only), sys.executable, "-m",
+         "robdvt.cli", "exam", "--out", str(read_only / "exam")],
+        capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 2, result.stderr
+    assert (f"argument --out: {read_only / 'exam'}: {read_only} is not writable"
+            in result.stderr), result.stderr
