@@ -75,10 +75,8 @@ struct Options {
 
 [[noreturn]] void usageError(const std::string& problem) {
   std::cerr << "robdvt_viewer: " << problem << "\n"
-            << "usage: robdvt_viewer --phantom FILE [--config FILE] [--lcm-url URL]
-"
-               "                     [--session-key FILE] [--width W] [--height H]
-"
+            << "usage: robdvt_viewer --phantom FILE [--config FILE] [--lcm-url URL]\n"
+               "                     [--session-key FILE] [--width W] [--height H]\n"
                "                     [--screenshot FILE.ppm --screenshot-after S] [--duration S]\n";
   std::exit(2);
 }
