@@ -64,6 +64,22 @@ def repeatability(first: list[dict], second: list[dict]) -> dict:
             "verdict_agreement": float(np.mean(agree)) if agree else None}
 
 
+def pooled_repeatability(repeats: list[dict]) -> dict:
+    """The repeats' figures pooled: position difference max (mm) and the mean of the repeats'
+    verdict agreements; a repeat with no site both exams placed (one failed or stopped before its
+    first site: its agreement is None) is counted in `without_sites` and left out of both; None
+    where no repeat had such a site."""
+    compared = [r for r in repeats if r["sites"] and r["verdict_agreement"] is not None]
+    sites = sum(r["sites"] for r in compared)
+    maxima = [r["position_difference_mm"]["max"] for r in compared
+              if r["position_difference_mm"]["max"] is not None]
+    return {"phantoms": len(repeats), "without_sites": len(repeats) - len(compared),
+            "sites": sites,
+            "position_difference_mm_max": max(maxima) if maxima else None,
+            "verdict_agreement": (float(np.mean([r["verdict_agreement"] for r in compared]))
+                                  if compared else None)}
+
+
 def exam_figures(report: dict) -> dict:
     """One exam's placement error max (mm), robot time per site (s) and late ticks."""
     errors = [site.get("placement_error_mm") for site in report.get("sites", [])]
@@ -243,12 +259,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
             else None,
             "specificity": 1 - detected["false_alarms"] / detected["healthy"]
             if detected["healthy"] else None},
-        "repeatability": {
-            "phantoms": len(repeat_records),
-            "position_difference_mm_max": max((r["position_difference_mm"]["max"] or 0.0
-                                               for r in repeat_records), default=None),
-            "verdict_agreement": float(np.mean([r["verdict_agreement"] for r in repeat_records]))
-            if repeat_records else None},
+        "repeatability": pooled_repeatability(repeat_records),
         "failed_exams": sum(1 for report in reports.values() if report["bench_failure"]),
         "exam": pooled_exam_figures(list(reports.values())),
         "cpu_model": cpu_model_name(),
