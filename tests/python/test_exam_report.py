@@ -2,7 +2,9 @@
 that closes, a thrombosed one that keeps 80 % of its lumen), rendered to report.json and a
 self-contained report.html; a log cut short and a file that is not a log; damaged records
 (NaN-filled, and the log fuzzer: cut, flipped and zeroed records) are dropped and named, never a
-crash, and the sites they belong to are not vouched for."""
+crash, and the sites they belong to are not vouched for. The log is written with the exam's
+digest beside it (exam.digest.json, kept by the same ExamDigest as LiveExam keeps it): a record
+that still decodes but differs from what the exam judged on is detected and its site named."""
 
 from __future__ import annotations
 
@@ -18,8 +20,15 @@ import pytest
 from robdvt_lcm import controller_status_t, exam_event_t, us_frame_t, vessel_obs_t
 
 from robdvt import _core, cli
-from robdvt.exam.compression import CompressionSettings, settings_record
-from robdvt.exam.recording import cut_torn_tail, read_exam_log
+from robdvt.exam.compression import CompressionSettings, LiveExam, settings_record
+from robdvt.exam.recording import (
+    ExamDigest,
+    cut_torn_tail,
+    decode_event,
+    decode_observation,
+    digest_path,
+    read_exam_log,
+)
 from robdvt.exam.report import build_report, report_of
 from robdvt.path.io import encode_lcm
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
@@ -31,18 +40,30 @@ REST_AREA = 20.0             # mm²
 
 
 class LogWriter:
-    def __init__(self, path: Path) -> None:
+    """Writes an exam log as lcm-logger would and, with `run` (not None), the exam's digest
+    beside it as LiveExam keeps it (its run `run`, continuing a digest already there)."""
+
+    def __init__(self, path: Path, run: int | None = 0) -> None:
         self.log = lcm.EventLog(str(path), "w", overwrite=True)
         self.frame = 0
+        self.digest = None if run is None else ExamDigest.continuing(digest_path(path), run)
+        self.events, self.observations = [], []  # as the live exam holds them
 
-    def write(self, channel: str, message, t: float) -> None:
-        self.log.write_event(int(t * 1e6), channel, message.encode())
+    def write(self, channel: str, message, t: float) -> bytes:
+        data = message.encode()
+        self.log.write_event(int(t * 1e6), channel, data)
+        return data
 
     def event(self, t, name, site=-1, s=0.0, f_d=0.0, detail=None):
         message = exam_event_t()
         message.utime, message.event, message.site = round(t * 1e6), name, site
         message.s, message.f_d, message.detail = s, f_d, json.dumps(detail or {})
-        self.write(CHANNELS.EXAM_EVENT, message, t)
+        data = self.write(CHANNELS.EXAM_EVENT, message, t)
+        self.events.append(decode_event(data))
+        if self.digest is not None:
+            self.digest.add(self.events[-1], self.events, self.observations)
+            if name in LiveExam.DIGEST_WRITTEN_AT:
+                self.digest.write()
 
     def observation(self, t, force, area, position, nan_filled=False):
         self.frame += 1
@@ -73,7 +94,9 @@ class LogWriter:
             message.latency_ms = message.cpu_share = nan
             message.position, message.orientation = [nan] * 3, [nan] * 4
             message.state_probability = [nan] * 4
-        self.write(CHANNELS.VESSEL_OBS, message, t)
+        data = self.write(CHANNELS.VESSEL_OBS, message, t)
+        if not nan_filled:  # the live exam drops it as the report does
+            self.observations.append(decode_observation(data))
         status = controller_status_t()
         status.utime, status.tick, status.mode, status.phase = int(t * 1e6), int(t * 1e3), \
             "SWEEP", "sweeping"
@@ -83,14 +106,17 @@ class LogWriter:
 
 
 def site(writer: LogWriter, index: int, s: float, t: float, residual: float,
-         position, nan_filled_observation: bool = False) -> float:
-    """One site's events and observations from robot time t; the time after it."""
+         position, nan_filled_observation: bool = False, stop_before: str | None = None) -> float:
+    """One site's events and observations from robot time t; the time after it. `stop_before`
+    (an event): the exam was killed there."""
     writer.event(t, "site_start", index, s)
     writer.event(t + 0.5, "rest", index, s, REST)
     for k in range(8):
         writer.observation(t + 0.55 + 0.05 * k, REST, REST_AREA, position,
                            nan_filled=nan_filled_observation and k == 3)
     t_c = t + 1.0
+    if stop_before == "compress":
+        return t_c
     writer.event(t_c, "compress", index, s, MAX)
     forces = np.linspace(REST, MAX, 24)
     for k, force in enumerate(forces):
@@ -104,19 +130,33 @@ def site(writer: LogWriter, index: int, s: float, t: float, residual: float,
     return t_r + 0.6
 
 
-def write_small_log(path: Path, nan_filled_site: int | None = None) -> Path:
-    writer = LogWriter(path)
+SITE_S = (0.3, 0.6)
+SITE_RESIDUAL = (0.0, 0.8)   # of the rest area at the maximum force: healthy, thrombosed
+
+
+def write_small_log(path: Path, nan_filled_site: int | None = None, run: int | None = 0,
+                    sites: tuple[int, ...] = (0, 1), killed_in_site: int | None = None) -> Path:
+    """The exam log of `sites` (with a digest of run `run`; None: none); `killed_in_site`: the
+    exam was killed there before its compression."""
+    writer = LogWriter(path, run)
     phantom = _core.Phantom.from_file(str(DEFAULT_PHANTOM))
     model = oracle_path_model(DEFAULT_PHANTOM, model_id=4)
     writer.event(0.0, "exam_start", detail={
         "phantom": "default", "phantom_yaml": phantom.to_yaml(), "mode": "autonomous",
-        "site_spacing": 0.01, "compression": settings_record(CompressionSettings()), "sites": 2})
+        "site_spacing": 0.01, "compression": settings_record(CompressionSettings()), "sites": 2,
+        "first_site": sites[0]})
     writer.log.write_event(0, CHANNELS.PATH_MODEL, encode_lcm(model, 0))
     writer.event(0.1, "path", detail={"model_id": 4, "source": "oracle", "path_length": 0.29})
-    t = site(writer, 0, 0.3, 1.0, 0.0, np.asarray(model.position(0.3)).tolist(),
-             nan_filled_site == 0)
-    t = site(writer, 1, 0.6, t, 0.8, np.asarray(model.position(0.6)).tolist(),
-             nan_filled_site == 1)
+    t = 1.0
+    for index in sites:
+        s = SITE_S[index]
+        killed = killed_in_site == index
+        t = site(writer, index, s, t, SITE_RESIDUAL[index],
+                 np.asarray(model.position(s)).tolist(), nan_filled_site == index,
+                 stop_before="compress" if killed else None)
+        if killed:
+            writer.log.close()
+            return path
     writer.event(t, "exam_end", detail={"outcome": "completed", "failure": None,
                                         "wall_time_s": t})
     writer.log.close()
@@ -219,8 +259,17 @@ def report_or_named_refusal(path: Path) -> dict | None:
     return report
 
 
-def test_log_fuzzer_cut_flipped_and_zeroed_records_never_crash_the_report(small_log, tmp_path,
-                                                                          capsys):
+def site_outcomes(report: dict) -> dict:
+    """What a reader takes from each site of a report."""
+    return {s["index"]: (s["verdict"], s["reason"], s["compression_ratio"], s["closing_force_n"],
+                         s["max_force_n"]) for s in report["sites"]}
+
+
+def test_log_fuzzer_cut_flipped_and_zeroed_records_never_crash_the_report_nor_change_it_silently(
+        small_log, tmp_path, capsys):
+    """Every mutant of the log (cut, 1–3 bits flipped anywhere, a whole record zeroed) gives a
+    report (valid JSON) or a refusal naming the file, never a crash; and no site's outcome
+    changes without that site being named as not vouched for (the exam's digest)."""
     data = small_log.read_bytes()
     records = log_records(data)
     site_of_time = {}  # logger µs → the site during which the record arrived
@@ -231,32 +280,172 @@ def test_log_fuzzer_cut_flipped_and_zeroed_records_never_crash_the_report(small_
             if message.event == "site_start":
                 current = message.site
         site_of_time[start] = current
+    clean = site_outcomes(report_of(read_exam_log(small_log)))
     rng = random.Random(20)
     mutant = tmp_path / "mutant.lcmlog"
-    counts = {"cut": [0, 0], "flipped": [0, 0], "zeroed": [0, 0]}  # [reports, named refusals]
+    digest_path(mutant).write_bytes(digest_path(small_log).read_bytes())
+    counts = {kind: dict.fromkeys(("reports", "refused", "changed", "detected", "silent"), 0)
+              for kind in ("cut", "flipped", "zeroed")}
+
+    def tally(kind: str) -> dict | None:
+        report = report_or_named_refusal(mutant)
+        tallied = counts[kind]
+        if report is None:
+            tallied["refused"] += 1
+            return None
+        tallied["reports"] += 1
+        outcomes = site_outcomes(report)
+        changed = {i for i in clean.keys() | outcomes.keys() if clean.get(i) != outcomes.get(i)}
+        tallied["changed"] += bool(changed)
+        tallied["detected"] += not report["summary"]["vouched"]
+        tallied["silent"] += bool(changed - set(report["summary"]["unvouched_sites"]))
+        return report
+
     for cut in sorted(rng.sample(range(1, len(data)), 150)):
         mutant.write_bytes(data[:cut])
-        counts["cut"][report_or_named_refusal(mutant) is None] += 1
+        tally("cut")
     for _ in range(200):
         damaged = bytearray(data)
         for offset in rng.sample(range(len(data)), rng.randint(1, 3)):
             damaged[offset] ^= 1 << rng.randrange(8)
         mutant.write_bytes(bytes(damaged))
-        counts["flipped"][report_or_named_refusal(mutant) is None] += 1
+        tally("flipped")
+    for _ in range(100):  # bits flipped inside the records the verdicts are judged from
+        channel, _, start, length = rng.choice([r for r in records if r[0] in (
+            CHANNELS.EXAM_EVENT, CHANNELS.VESSEL_OBS)])
+        damaged = bytearray(data)
+        for offset in rng.sample(range(start, start + length), rng.randint(1, 3)):
+            damaged[offset] ^= 1 << rng.randrange(8)
+        mutant.write_bytes(bytes(damaged))
+        tally("flipped")
     decoded_channels = {CHANNELS.EXAM_EVENT, CHANNELS.VESSEL_OBS, CHANNELS.CONTROLLER_STATUS}
     candidates = [r for r in records if r[0] in decoded_channels and site_of_time[r[2]] is not None]
     for channel, _, start, length in rng.sample(candidates, 100):
         damaged = bytearray(data)
         damaged[start:start + length] = bytes(length)
         mutant.write_bytes(bytes(damaged))
-        report = report_or_named_refusal(mutant)
-        counts["zeroed"][report is None] += 1
+        report = tally("zeroed")
         if report is not None:  # the site of a zeroed record is never vouched for
             site = site_of_time[start]
             assert site in report["summary"]["unvouched_sites"], (channel, site, report["log"])
     with capsys.disabled():
-        print(f"\nlog fuzzer (reports, named refusals): {counts}")
-    assert sum(counts["zeroed"]) == 100 and counts["zeroed"][0] > 0
+        print(f"\nlog fuzzer (mutants of a 2-site log with its digest): {counts}")
+    assert [counts[kind]["silent"] for kind in counts] == [0, 0, 0]
+    assert counts["cut"]["detected"] == counts["cut"]["reports"]  # every cut loses exam_end
+    assert counts["flipped"]["changed"] > 0 and counts["zeroed"]["reports"] > 0
+
+
+def flipped_exam_event(log: Path, out: Path, event: str, site: int) -> Path:
+    """The log with three bytes of the robot time of `site`'s `event` flipped (the record still
+    decodes), written to `out` with the digest of the original beside it."""
+    data = bytearray(log.read_bytes())
+    for channel, _, start, length in log_records(bytes(data)):
+        message = (exam_event_t.decode(bytes(data[start:start + length]))
+                   if channel == CHANNELS.EXAM_EVENT else None)
+        if message is not None and message.event == event and message.site == site:
+            for offset in (13, 14, 15):  # the fingerprint (8 bytes), then utime's low bytes
+                data[start + offset] ^= 0x5A
+    out.write_bytes(bytes(data))
+    digest_path(out).write_bytes(digest_path(log).read_bytes())
+    return out
+
+
+def test_three_flipped_bytes_in_an_exam_event_are_detected_and_the_site_named(small_log,
+                                                                              tmp_path, capsys):
+    """Issue 20 finding 13: three flipped bytes in one EXAM_EVENT turned site 0 from
+    compressible to inconclusive, and `robdvt report` exited 0 without a warning."""
+    mutant = flipped_exam_event(small_log, tmp_path / "exam.lcmlog", "compress", 0)
+    assert cli.main(["report", str(mutant), "--out", str(tmp_path / "r")]) == 3
+    captured = capsys.readouterr()
+    assert "cannot vouch for site(s) [0]" in captured.err
+    report = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert report["sites"][0]["verdict"] == "inconclusive"  # what the damaged record says
+    assert [s["vouched"] for s in report["sites"]] == [False, True]
+    assert "its records differ from the exam's digest" in report["sites"][0][
+        "not_vouched_because"][0]
+    assert report["summary"]["unvouched_sites"] == [0]
+    assert "does not hold what the exam judged on at site 0" in report["summary"]["text"]
+    assert report["log"]["digest"]["status"] == "checked"
+    assert "not vouched for" in (tmp_path / "r" / "report.html").read_text()
+
+
+def test_the_report_of_an_intact_log_with_its_digest_vouches_for_every_site(small_log, tmp_path,
+                                                                            capsys):
+    assert cli.main(["report", str(small_log), "--out", str(tmp_path / "r")]) == 0
+    report = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert report["summary"]["vouched"] is True
+    assert report["log"]["digest"] == {"file": str(digest_path(small_log)), "status": "checked",
+                                       "problems": [], "missing_sites": []}
+    assert "No digest" not in report["summary"]["text"]
+
+
+def test_a_log_without_a_digest_says_so_and_does_not_fail(tmp_path, capsys):
+    """An exam recorded before digests: its report is vouched for by decoding alone."""
+    log = write_small_log(tmp_path / "exam.lcmlog", run=None)
+    assert not digest_path(log).exists()
+    assert cli.main(["report", str(log), "--out", str(tmp_path / "r")]) == 0
+    assert "No digest: the log's records could not be checked" in capsys.readouterr().out
+    report = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert report["log"]["digest"]["status"] == "none"
+    assert [s["vouched"] for s in report["sites"]] == [True, True]
+
+
+def test_an_unreadable_digest_vouches_for_no_site(small_log, tmp_path):
+    log = tmp_path / "exam.lcmlog"
+    log.write_bytes(small_log.read_bytes())
+    digest = json.loads(digest_path(small_log).read_text())
+    digest["sites"]["0"]["sha256"] = "not hex"
+    digest_path(log).write_text(json.dumps(digest))
+    report = report_of(read_exam_log(log))
+    assert report["log"]["digest"]["status"] == "unreadable"
+    assert "field 'sites.0.sha256': expected a SHA-256 in hex" in \
+        report["log"]["digest"]["problems"][0]
+    assert [s["vouched"] for s in report["sites"]] == [False, False]
+
+
+def test_a_killed_exam_still_vouches_for_the_sites_it_finished(tmp_path):
+    """The digest written at site 0's end vouches for it; site 1, stopped before its
+    compression, is inconclusive and has nothing to vouch for; a flip in site 0 is still named."""
+    log = write_small_log(tmp_path / "exam.lcmlog", killed_in_site=1)
+    report = report_of(read_exam_log(log))
+    assert [s["verdict"] for s in report["sites"]] == ["compressible", "inconclusive"]
+    assert report["sites"][1]["reason"] == "the exam stopped during this site"
+    assert report["summary"]["vouched"] is True, report["summary"]["text"]
+    mutant = flipped_exam_event(log, tmp_path / "mutant.lcmlog", "rest", 0)
+    report = report_of(read_exam_log(mutant))
+    assert report["summary"]["unvouched_sites"] == [0]
+
+
+def test_a_resumed_exam_continues_its_digest(tmp_path):
+    """Run 0 killed in site 1, run 1 (resumed) tests site 1: the log is both runs, the digest
+    continued by the second; every site is vouched for, and a flip in run 1's site 1 is named."""
+    first = write_small_log(tmp_path / "exam.lcmlog", killed_in_site=1)
+    run_0 = first.read_bytes()
+    second = tmp_path / "run1" / "exam.lcmlog"
+    second.parent.mkdir()
+    digest_path(second).write_bytes(digest_path(first).read_bytes())
+    write_small_log(second, run=1, sites=(1,))
+    first.write_bytes(run_0 + second.read_bytes())  # as lcm-logger --append writes it
+    digest_path(first).write_bytes(digest_path(second).read_bytes())
+    report = report_of(read_exam_log(first))
+    assert [r["outcome"] for r in report["timing"]["runs"]] == ["stopped", "completed"]
+    assert [s["verdict"] for s in report["sites"]] == ["compressible", "non-compressible"]
+    assert report["summary"]["vouched"] is True, report["summary"]["text"]
+    assert sorted(json.loads(digest_path(first).read_text())["runs"]) == ["0", "1"]
+    mutant = flipped_exam_event(first, tmp_path / "mutant.lcmlog", "compress", 1)
+    report = report_of(read_exam_log(mutant))
+    assert report["summary"]["unvouched_sites"] == [1]
+
+
+def test_a_resumed_exam_without_the_earlier_digest_names_the_sites_it_cannot_vouch_for(tmp_path):
+    first = write_small_log(tmp_path / "exam.lcmlog", run=None, killed_in_site=1)
+    run_0 = first.read_bytes()
+    second = write_small_log(tmp_path / "run1.lcmlog", run=1, sites=(1,))
+    first.write_bytes(run_0 + second.read_bytes())
+    digest_path(first).write_bytes(digest_path(second).read_bytes())
+    report = report_of(read_exam_log(first))
+    assert report["summary"]["unvouched_sites"] == [0]
+    assert report["sites"][0]["not_vouched_because"] == ["the digest has no entry for this site"]
 
 
 def test_a_torn_tail_is_cut_before_appending_so_the_appended_records_are_read(small_log,

@@ -4,6 +4,7 @@ work is imported when run."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from robdvt import _core
@@ -31,10 +32,17 @@ def _exam(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     from robdvt.exam.report import build_report
+    from robdvt.runtime.failures import EXIT_WORKFLOW_FAILED
 
     report = build_report(args.log, args.out)
     print(f"report: {report['summary']['text']}")
     print(f"report: wrote {args.out}/report.html, report.json")
+    if not report["summary"]["vouched"]:
+        print(f"robdvt report: failed: cannot vouch for site(s) "
+              f"{report['summary']['unvouched_sites']} of {args.log}: "
+              f"{'; '.join(report['log']['digest']['problems']) or 'see report.json'}",
+              file=sys.stderr)
+        return EXIT_WORKFLOW_FAILED
     return 0
 
 

@@ -21,11 +21,13 @@ from robdvt_lcm import exam_event_t
 
 from robdvt import _core
 from robdvt.exam.recording import (
+    ExamDigest,
     ExamEvent,
     SiteObservation,
     decode_observation,
     decoded,
     event_from_message,
+    sha256_of,
 )
 from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import SiteVerdict, closing_observation, site_verdict
@@ -67,10 +69,15 @@ class CompressionSettings:
 class LiveExam:
     """The exam's events and the segmenter's observations as the exam sees them: it publishes
     EXAM_EVENT and keeps every VESSEL_OBS, in the types `robdvt report` reads from the log (a
-    VESSEL_OBS that the report would drop is dropped here too, and counted)."""
+    VESSEL_OBS that the report would drop is dropped here too, and counted). With a digest, it
+    adds every event it publishes to it and writes it at the exam's start and end, after the
+    path and at every site_end (recording.py)."""
 
-    def __init__(self, client: ControllerClient) -> None:
+    DIGEST_WRITTEN_AT = ("exam_start", "path", "site_end", "exam_end")
+
+    def __init__(self, client: ControllerClient, digest: ExamDigest | None = None) -> None:
         self.client = client
+        self.digest = digest
         self.events: list[ExamEvent] = []
         self.observations: list[SiteObservation] = []
         self.rejected_observations = 0
@@ -85,7 +92,8 @@ class LiveExam:
 
     def publish(self, event: str, site: int = -1, s: float = 0.0, f_d: float = 0.0,
                 detail: dict | None = None, t: float | None = None) -> ExamEvent:
-        """Publishes an event at robot time t (default: the newest ROBOT_STATE's)."""
+        """Publishes an event at robot time t (default: the newest ROBOT_STATE's);
+        RecordingFailed if the digest cannot be written."""
         message = exam_event_t()
         message.utime = self.client.state.utime if t is None else round(t * 1e6)
         message.event = event
@@ -93,9 +101,14 @@ class LiveExam:
         message.s = s
         message.f_d = f_d
         message.detail = json.dumps(detail or {})
-        self.client.lcm.publish(EXAM_EVENT, message.encode())
-        record = event_from_message(message)
+        data = message.encode()
+        self.client.lcm.publish(EXAM_EVENT, data)
+        record = event_from_message(message, sha256=sha256_of(data))
         self.events.append(record)
+        if self.digest is not None:
+            self.digest.add(record, self.events, self.observations)
+            if event in self.DIGEST_WRITTEN_AT:
+                self.digest.write()
         return record
 
     def answered_after(self, t: float) -> None:

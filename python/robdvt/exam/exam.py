@@ -4,8 +4,9 @@ Starts the LCM logger (DIR/exam.lcmlog: every channel), the controller (real tim
 sensors on) and `seg serve`, plans the scan path, then tests a compression–release site every
 `site_spacing` along it (exam/compression.py), retracts, and builds DIR/report.json and
 DIR/report.html from the log alone (exam/report.py) — checking that the log's verdicts equal
-the ones the exam reached live. Exits 0 when every site was tested, 3 when the exam could not
-finish (the report then covers the sites done and says why it stopped).
+the ones the exam reached live and that the report vouches for every site (the log holds what
+the exam judged on: its digest, DIR/exam.digest.json, matches). Exits 0 when every site was tested, 3
+when the exam could not finish (the report then covers the sites done and says why it stopped).
 """
 
 from __future__ import annotations
@@ -21,7 +22,14 @@ import numpy as np
 from robdvt import _core
 from robdvt.exam.assisted import assisted_test
 from robdvt.exam.compression import CompressionSettings, LiveExam, compression_test, settings_record
-from robdvt.exam.recording import ExamLogger, cut_torn_tail, read_exam_log
+from robdvt.exam.recording import (
+    ExamDigest,
+    ExamLogger,
+    RecordingFailed,
+    cut_torn_tail,
+    digest_path,
+    read_exam_log,
+)
 from robdvt.exam.report import build_report
 from robdvt.exam.sites import site_parameters
 from robdvt.exam.verdict import SiteVerdict
@@ -112,6 +120,7 @@ class ExamPlan:
     settings: ExamSettings
     first_site: int = 0          # > 0: a resumed exam
     resumed_from: int = 0        # sites completed before this run
+    run: int = 0                 # this run's index in the log (runs before it: resumed)
 
 
 def new_plan(phantom: Path, settings: ExamSettings, path_file: Path | None, out: Path,
@@ -146,7 +155,8 @@ def resumed_plan(out: Path) -> ExamPlan:
     phantom = out / "phantom.yaml"
     phantom.write_text(detail["phantom_yaml"])
     return ExamPlan(phantom, detail["phantom_yaml"], model, path_event.detail["source"], sites,
-                    settings, first_site=first, resumed_from=len(done))
+                    settings, first_site=first, resumed_from=len(done),
+                    run=max(e.run for e in log.events) + 1)
 
 
 def resume_command(out: Path) -> str:
@@ -174,7 +184,7 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
             SegServe() as segmenter:
         client = ControllerClient(keep_alive=True)
         client.watch(logger, controller, segmenter)
-        live = LiveExam(client)
+        live = LiveExam(client, ExamDigest.continuing(digest_path(log_path), plan.run, say))
         client.wait_for_controller(timeout=30.0)
         _wait_for_segmenter(live)
         live.publish("exam_start", detail={
@@ -205,10 +215,13 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
             say(f"exam: {failure} at site {plan.first_site + len(live_verdicts)}: retracting")
         if (retract_failure := retract(client)) is not None:
             failure = failure or retract_failure
-        live.publish("exam_end", detail={
-            "outcome": "completed" if failure is None else "stopped",
-            "failure": None if failure is None else str(failure),
-            "wall_time_s": time.monotonic() - started})
+        try:
+            live.publish("exam_end", detail={
+                "outcome": "completed" if failure is None else "stopped",
+                "failure": None if failure is None else str(failure),
+                "wall_time_s": time.monotonic() - started})
+        except RecordingFailed as error:
+            failure = failure or error
         client.handle(0.5)  # the logger flushes every 100 ms
         segmenter.stop()
         controller.stop()
@@ -224,6 +237,13 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
     if differing:
         raise ExamFailed(f"the verdicts rebuilt from {log_path} differ from the live ones at "
                          f"sites {differing}: the log lost observations")
+    if report["summary"]["unvouched_sites"]:
+        unvouched = ExamFailed(f"the report rebuilt from {log_path} cannot vouch for sites "
+                               f"{report['summary']['unvouched_sites']}: "
+                               f"{report['summary']['text']}")
+        if failure is None:
+            raise unvouched
+        say(f"exam: {unvouched}")
     if failure is not None:
         done = plan.resumed_from + len(live_verdicts)
         stopped = (f"exam stopped after {done} of {len(sites)} sites: {failure} (report of the "

@@ -9,6 +9,22 @@ the log alone.
     us_frames(path, indices)   the US frames (US_FRAME) with those indices, in a second pass
     cut_torn_tail(path)        a log ending in a part record (its writer was killed) cut back to
                                its last whole record before a resumed exam appends to it
+    ExamDigest(path, run)      the exam's digest of what it published and judged on, written
+                               beside the log (digest_path(log)) by the exam itself
+    check_digest(log)          DigestCheck: the log's records recomputed against that digest
+
+The digest (DIR/exam.digest.json, JSON, written whole at the exam's start, after its path, at
+every site_end and at its end, so that a killed exam still vouches for the sites it finished)
+holds, with SHA-256 over the records' bytes exactly as published and as lcm-logger stores them:
+
+    runs.R   every EXAM_EVENT of run R in publication order as a hash chain (count, head) and
+             the run's exam_start record (the report's settings and phantom come from run 0's)
+    sites.I  of site I's last run: its EXAM_EVENT records and the VESSEL_OBS records its verdict
+             was judged on (site_series), as a digest of their sorted record hashes and counts
+
+A resumed exam continues the digest (a new run; a site tested again replaces its entry). The
+hashes carry no key: they detect a log that changed after the exam judged it (a flipped bit, a
+lost or zeroed record), not a forger who rewrites the log and its digest together.
 
 A log cut short (the exam was killed) is read up to its last whole event, with a warning; a file
 that is not an LCM log is a ValueError naming it. Every record is decoded by code that cannot
@@ -18,6 +34,7 @@ dropped, kept in ExamLog.rejected with its channel, logger time and reason, and 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import shutil
@@ -37,8 +54,11 @@ from robdvt_lcm import (
 )
 
 from robdvt import _core
+from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import Observation
 from robdvt.path.io import decode_lcm
+from robdvt.runtime.failures import WorkflowFailure
+from robdvt.runtime.files import write_atomically
 from robdvt.runtime.processes import ChildProcess, set_fifo
 from robdvt.runtime.sensors import UsFrame
 
@@ -80,6 +100,7 @@ class ExamEvent:
     detail: dict
     run: int = 0    # which run of the exam (a resumed exam appends a run to the log)
     logged: float = 0.0  # s, the logger's clock when it received the event (0: not from a log)
+    record_sha256: bytes = field(default=b"", repr=False)  # of the encoded record (b"": none)
 
 
 @dataclass(frozen=True)
@@ -100,6 +121,7 @@ class SiteObservation(Observation):
     centroid_b: tuple = (0.0, 0.0, 0.0)    # lumen centroid in B, m (found frames)
     confidence: float = 0.0
     run: int = 0                           # as ExamEvent.run
+    record_sha256: bytes = field(default=b"", repr=False, compare=False)  # as ExamEvent's
 
 
 @dataclass
@@ -117,28 +139,36 @@ class ExamLog:
     ticks: int = 0          # the newest status' tick and late-tick count
     late_ticks: int = 0
     fault_union: int = 0    # every fault flag any status carried
+    event_records: list[tuple[int, bytes]] = field(default_factory=list)  # (run, SHA-256) of
+    #                                         every EXAM_EVENT record in log order, decoded or not
 
     def first(self, name: str) -> ExamEvent | None:
         return next((e for e in self.events if e.event == name), None)
 
 
-def event_from_message(message: exam_event_t, run: int = 0, logged: float = 0.0) -> ExamEvent:
+def sha256_of(data: bytes) -> bytes:
+    return hashlib.sha256(data).digest()
+
+
+def event_from_message(message: exam_event_t, run: int = 0, logged: float = 0.0,
+                       sha256: bytes = b"") -> ExamEvent:
     detail = json.loads(message.detail or "{}")
     if not isinstance(detail, dict):
         raise TypeError(f"field 'detail': expected a JSON object, got {type(detail).__name__}")
     _require_finite(message, "s", "f_d")
     return ExamEvent(message.utime * 1e-6, message.event, message.site, message.s, message.f_d,
-                     detail, run, logged)
+                     detail, run, logged, sha256)
 
 
-def observation_from_message(message: vessel_obs_t, run: int = 0) -> SiteObservation:
+def observation_from_message(message: vessel_obs_t, run: int = 0,
+                             sha256: bytes = b"") -> SiteObservation:
     _require_finite(message, "force", "lumen_area_mm2", "confidence", "position", "centroid_b")
     if message.lumen_area_mm2 < 0.0:
         raise ValueError(f"field 'lumen_area_mm2': expected ≥ 0, got {message.lumen_area_mm2:g}")
     return SiteObservation(message.utime * 1e-6, message.force, bool(message.found),
                            message.lumen_area_mm2, message.lumen_state, message.frame_index,
                            tuple(message.position), tuple(message.centroid_b), message.confidence,
-                           run)
+                           run, sha256)
 
 
 def _require_finite(message, *names: str) -> None:
@@ -152,11 +182,11 @@ def _require_finite(message, *names: str) -> None:
 
 
 def decode_event(data: bytes, run: int = 0, logged: float = 0.0) -> ExamEvent:
-    return event_from_message(exam_event_t.decode(data), run, logged)
+    return event_from_message(exam_event_t.decode(data), run, logged, sha256_of(data))
 
 
 def decode_observation(data: bytes, run: int = 0) -> SiteObservation:
-    return observation_from_message(vessel_obs_t.decode(data), run)
+    return observation_from_message(vessel_obs_t.decode(data), run, sha256_of(data))
 
 
 def decoded(decode, data: bytes, *args):
@@ -275,6 +305,7 @@ def read_exam_log(path: Path) -> ExamLog:
                     run += 1
                     exam_event.run = run
                 record.events.append(exam_event)
+            record.event_records.append((max(run, 0), sha256_of(event.data)))
         elif channel == CHANNELS.VESSEL_OBS:
             observation, reason = decoded(decode_observation, event.data, max(run, 0))
             if observation is not None:
@@ -318,6 +349,209 @@ def read_exam_log(path: Path) -> ExamLog:
                          "f_d": np.array(columns[2]), "s": np.array(columns[3]),
                          "mode": np.array(columns[4], dtype=str)}
     return record
+
+
+# ------------------------------------------------------------------------------------- digest
+DIGEST_FORMAT = "robdvt exam digest 1"
+CHAIN_START = bytes(32)  # the head of a run's event chain before its first event
+
+
+class RecordingFailed(WorkflowFailure):
+    """The exam could not write its digest (a full disk, ...): the sites after it could not be
+    vouched for."""
+
+
+def digest_path(log_path: Path) -> Path:
+    """The digest beside a log: DIR/exam.lcmlog → DIR/exam.digest.json."""
+    log_path = Path(log_path)
+    return log_path.with_name(f"{log_path.stem}.digest.json")
+
+
+def chained(head: bytes, record: bytes) -> bytes:
+    """The event chain's next head: SHA-256 of the previous head and the record's hash."""
+    return hashlib.sha256(head + record).digest()
+
+
+def site_digest(observations, events, site: int) -> dict | None:
+    """Site `site`'s entry of the digest from events and observations (live, or read from the
+    log): its EXAM_EVENT records of its last run and the VESSEL_OBS records it was judged on
+    (site_series), hashed in sorted order (the logger and the exam may receive them in another
+    order); None if it has no event."""
+    mine = [e for e in events if e.site == site]
+    if not mine:
+        return None
+    run = mine[-1].run
+    mine = [e for e in mine if e.run == run]
+    judged = [o for series in site_series(observations, events, site) for o in series]
+    digest = hashlib.sha256(b"site events")
+    for record in sorted(e.record_sha256 for e in mine):
+        digest.update(record)
+    digest.update(b"observations judged")
+    for record in sorted(o.record_sha256 for o in judged):
+        digest.update(record)
+    return {"sha256": digest.hexdigest(), "events": len(mine), "observations": len(judged)}
+
+
+def _hex_digest(value, name: str) -> str:
+    if not (isinstance(value, str) and len(value) == 64
+            and all(c in "0123456789abcdef" for c in value)):
+        raise ValueError(f"field '{name}': expected a SHA-256 in hex, got {value!r}")
+    return value
+
+
+def _count(value, name: str) -> int:
+    if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+        raise ValueError(f"field '{name}': expected a count ≥ 0, got {value!r}")
+    return value
+
+
+def _index_keys(entries, name: str) -> dict:
+    if not isinstance(entries, dict) or not all(
+            isinstance(key, str) and key.isdigit() and isinstance(entry, dict)
+            for key, entry in entries.items()):
+        raise ValueError(f"field '{name}': expected an object of objects keyed by index")
+    return entries
+
+
+def read_digest(path: Path) -> dict:
+    """The digest file, checked field by field; ValueError naming the file and field."""
+    path = Path(path)
+    try:
+        digest = json.loads(path.read_text())
+        if not isinstance(digest, dict) or digest.get("format") != DIGEST_FORMAT:
+            raise ValueError(f"field 'format': expected {DIGEST_FORMAT!r}")
+        for key, run in _index_keys(digest.get("runs"), "runs").items():
+            _count(run.get("events"), f"runs.{key}.events")
+            _hex_digest(run.get("sha256"), f"runs.{key}.sha256")
+            if run.get("exam_start") is not None:
+                _hex_digest(run["exam_start"], f"runs.{key}.exam_start")
+        for key, site in _index_keys(digest.get("sites"), "sites").items():
+            _hex_digest(site.get("sha256"), f"sites.{key}.sha256")
+            _count(site.get("events"), f"sites.{key}.events")
+            _count(site.get("observations"), f"sites.{key}.observations")
+    except (UnicodeDecodeError, ValueError, AttributeError) as error:
+        raise ValueError(f"{path}: not an exam digest ({error})") from error
+    return digest
+
+
+class ExamDigest:
+    """The digest an exam keeps of what it publishes and judges on (module docstring), for its
+    run `run`, continuing the one already beside the log (a resumed exam)."""
+
+    def __init__(self, path: Path, run: int, previous: dict | None = None) -> None:
+        self.path = Path(path)
+        self.data = previous or {"format": DIGEST_FORMAT, "runs": {}, "sites": {}}
+        self.head = CHAIN_START
+        self.run = {"events": 0, "sha256": CHAIN_START.hex(), "exam_start": None}
+        self.data["runs"][str(run)] = self.run
+
+    @classmethod
+    def continuing(cls, path: Path, run: int, say=print) -> ExamDigest:
+        """The digest of run `run` of the exam logged beside `path`: the existing digest
+        continued, or a new one (none yet, or one that does not read: said)."""
+        previous = None
+        if run > 0 and Path(path).exists():
+            try:
+                previous = read_digest(path)
+            except (OSError, ValueError) as error:
+                say(f"exam: {error}: the sites done before cannot be vouched for; a new digest "
+                    "starts with this run")
+        return cls(path, run, previous)
+
+    def add(self, event: ExamEvent, events, observations) -> None:
+        """Adds a published event (the newest of `events`) to the digest, and at a site_end
+        the site's entry from `events` and `observations` (what the exam judged on)."""
+        self.head = chained(self.head, event.record_sha256)
+        self.run["events"] += 1
+        self.run["sha256"] = self.head.hex()
+        if event.event == "exam_start" and self.run["exam_start"] is None:
+            self.run["exam_start"] = event.record_sha256.hex()
+        if event.event == "site_end":
+            self.data["sites"][str(event.site)] = site_digest(observations, events, event.site)
+
+    def write(self) -> None:
+        """Writes the digest whole (RecordingFailed if it cannot)."""
+        try:
+            write_atomically(self.path, json.dumps(self.data, indent=1, sort_keys=True) + "\n")
+        except OSError as error:
+            raise RecordingFailed(f"cannot write the exam's digest {self.path}: "
+                                  f"{error.strerror or error}") from error
+
+
+@dataclass
+class DigestCheck:
+    """A log's records recomputed against the exam's digest beside it."""
+
+    file: Path
+    status: str                      # "checked"; "none": no digest (an exam recorded before
+    #                                  digests); "unreadable"
+    every_site: list[str] = field(default_factory=list)   # why no site can be vouched for
+    sites: dict[int, list[str]] = field(default_factory=dict)  # why these sites cannot be
+    problems: list[str] = field(default_factory=list)     # what else differs from the digest
+    missing_sites: list[int] = field(default_factory=list)  # in the digest, not in the log
+
+    def to_dict(self) -> dict:
+        return {"file": str(self.file), "status": self.status,
+                "problems": [*self.every_site, *self.problems],
+                "missing_sites": self.missing_sites}
+
+
+def _site_finished(log: ExamLog, site: int) -> bool:
+    mine = [e for e in log.events if e.site == site]
+    return any(e.event == "site_end" and e.run == mine[-1].run for e in mine)
+
+
+def check_digest(log: ExamLog, path: Path | None = None) -> DigestCheck:
+    """Recomputes the digest of `log` and compares it with the one written beside it (or at
+    `path`): each run's event chain over the records the digest counts (a killed exam's log
+    holds more) and its exam_start, and each site's entry."""
+    path = digest_path(log.path) if path is None else Path(path)
+    if not path.exists():
+        return DigestCheck(path, "none")
+    try:
+        digest = read_digest(path)
+    except (OSError, ValueError) as error:
+        return DigestCheck(path, "unreadable", every_site=[f"{error}"])
+    check = DigestCheck(path, "checked")
+    records: dict[int, list[bytes]] = {}
+    for run, record in log.event_records:
+        records.setdefault(run, []).append(record)
+    covered: set[tuple[int, bytes]] = set()  # the event records the digest counts
+    for key, entry in sorted(digest["runs"].items(), key=lambda item: int(item[0])):
+        run, counted = int(key), entry["events"]
+        logged = records.get(run, [])
+        covered.update((run, record) for record in logged[:counted])
+        head = CHAIN_START
+        for record in logged[:counted]:
+            head = chained(head, record)
+        if len(logged) < counted:
+            check.problems.append(f"run {run}: the log holds {len(logged)} of the {counted} "
+                                  "exam events the digest counts")
+        elif head.hex() != entry["sha256"]:
+            check.problems.append(f"run {run}: its exam events differ from the digest")
+        start = next((e for e in log.events if e.run == run and e.event == "exam_start"), None)
+        if entry["exam_start"] is not None and (
+                start is None or start.record_sha256.hex() != entry["exam_start"]):
+            reason = f"run {run}'s exam_start (its settings) differs from the digest"
+            (check.every_site if run == 0 else check.problems).append(reason)
+    logged_sites = sorted({e.site for e in log.events if e.site >= 0})
+    for site in logged_sites:
+        entry = digest["sites"].get(str(site))
+        if entry is None:  # unless the exam stopped during it after its digest's last write
+            events = [e for e in log.events if e.site == site]
+            if _site_finished(log, site) or any((e.run, e.record_sha256) in covered
+                                                for e in events):
+                check.sites[site] = ["the digest has no entry for this site"]
+            continue
+        actual = site_digest(log.observations, log.events, site)
+        if actual != entry:
+            check.sites[site] = [(
+                f"its records differ from the exam's digest (digest: {entry['events']} events, "
+                f"{entry['observations']} observations judged; log: {actual['events']}, "
+                f"{actual['observations']})")]
+    check.missing_sites = sorted(int(key) for key in digest["sites"]
+                                 if int(key) not in logged_sites)
+    return check
 
 
 def us_frames(path: Path, indices: Iterable[int]) -> dict[int, UsFrame]:

@@ -9,10 +9,17 @@ report.json: {"phantom", "mode", "path", "outcome", "sites": [{"index", "s", "po
 "rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n",
 "frames_found", "frames", "verdict", "reason", "attempts", "vouched", "not_vouched_because"}],
 "summary": {"suspected_dvt", "non_compressible_sites", "inconclusive_sites", "unvouched_sites",
-"text"}, "timing": {...}, "controller": {"late_ticks", "ticks", "tick_compute_us", "faults"},
-"log": {..., "rejected_records": {channel: count}, "rejections": [...]}}. compression_ratio =
-1 − min/rest area. A site is vouched for when no record the logger received during it (between
-its first and last event, or next to one of them) was dropped as undecodable or out of range.
+"vouched", "text"}, "timing": {...}, "controller": {"late_ticks", "ticks", "tick_compute_us",
+"faults"}, "log": {..., "rejected_records": {channel: count}, "rejections": [...], "digest":
+{"file", "status", "problems", "missing_sites"}}}. compression_ratio = 1 − min/rest area.
+
+A site is vouched for when no record the logger received during it (between its first and last
+event, or next to one of them) was dropped as undecodable or out of range, and, when the exam
+wrote a digest beside its log (exam/recording.py), the site's recomputed digest equals the
+exam's, as does its run 0 exam_start (the settings every verdict uses). summary.vouched: every
+site is, no site of the digest is missing from the log and every run's events match it. A log
+without a digest (an exam recorded before digests) says "no digest" and is vouched for by its
+decoding alone.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ import numpy as np
 
 from robdvt import _core
 from robdvt.exam.compression import verdict_of
-from robdvt.exam.recording import ExamLog, read_exam_log, us_frames
+from robdvt.exam.recording import DigestCheck, ExamLog, check_digest, read_exam_log, us_frames
 from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import COMPRESSIBLE, INCONCLUSIVE, NON_COMPRESSIBLE
 from robdvt.runtime.files import write_atomically
@@ -73,15 +80,44 @@ def _rejections_by_site(log: ExamLog) -> dict[int, list[str]]:
     return by_site
 
 
-def _vouch(sites: list[dict], log: ExamLog) -> None:
+def _vouch(sites: list[dict], log: ExamLog, digest: DigestCheck) -> list[int]:
+    """Marks each site vouched for or not, and why; returns the sites whose records were
+    dropped."""
     by_site = _rejections_by_site(log)
     for site in sites:
-        reasons = by_site.get(site["index"], [])
+        reasons = [*by_site.get(site["index"], []), *digest.every_site,
+                   *digest.sites.get(site["index"], [])]
         site["vouched"] = not reasons
         site["not_vouched_because"] = reasons[:5]
+    return [site["index"] for site in sites if site["index"] in by_site]
 
 
-def _summary(sites: list[dict], outcome: str) -> dict:
+def _plural(indices: list[int]) -> str:
+    return f"{'s' if len(indices) > 1 else ''} {', '.join(str(i) for i in indices)}"
+
+
+def _vouching_text(sites: list[dict], digest: DigestCheck, dropped: list[int]) -> str:
+    differing = [s["index"] for s in sites if not s["vouched"] and s["index"] not in dropped]
+    text = ""
+    if dropped:
+        text += (f" The log is damaged: records of site{_plural(dropped)} were dropped, so "
+                 "their verdicts cannot be vouched for.")
+    if differing:
+        text += (f" The log does not hold what the exam judged on at site{_plural(differing)} "
+                 f"({'; '.join(digest.every_site) or 'the records differ from its digest'}): "
+                 f"{'their verdicts' if len(differing) > 1 else 'its verdict'} cannot be "
+                 "vouched for.")
+    if digest.missing_sites:
+        text += (f" Site{_plural(digest.missing_sites)} of the exam's digest "
+                 f"{'are' if len(digest.missing_sites) > 1 else 'is'} missing from the log.")
+    if digest.problems:
+        text += f" The log differs from the exam's digest: {'; '.join(digest.problems)}."
+    if digest.status == "none":
+        text += " No digest: the log's records could not be checked against the exam's."
+    return text
+
+
+def _summary(sites: list[dict], outcome: str, digest: DigestCheck, dropped: list[int]) -> dict:
     non_compressible = [s["index"] for s in sites if s["verdict"] == NON_COMPRESSIBLE]
     inconclusive = [s["index"] for s in sites if s["verdict"] == INCONCLUSIVE]
     compressible = len(sites) - len(non_compressible) - len(inconclusive)
@@ -95,13 +131,11 @@ def _summary(sites: list[dict], outcome: str) -> dict:
             f"{len(inconclusive)} inconclusive of {len(sites)} sites."
     if outcome != "completed":
         text += " The exam did not finish: the sites after the last one listed were not tested."
-    unvouched = [s["index"] for s in sites if not s["vouched"]]
-    if unvouched:
-        text += (" The log is damaged: records of site"
-                 f"{'s' if len(unvouched) > 1 else ''} {', '.join(str(i) for i in unvouched)} "
-                 "were dropped, so their verdicts cannot be vouched for.")
+    unvouched = sorted({s["index"] for s in sites if not s["vouched"]} | set(digest.missing_sites))
+    text += _vouching_text(sites, digest, dropped)
     return {"suspected_dvt": bool(non_compressible), "non_compressible_sites": non_compressible,
-            "inconclusive_sites": inconclusive, "unvouched_sites": unvouched, "text": text}
+            "inconclusive_sites": inconclusive, "unvouched_sites": unvouched,
+            "vouched": not unvouched and not digest.problems, "text": text}
 
 
 def _controller_record(log: ExamLog) -> dict:
@@ -163,7 +197,8 @@ def report_of(log: ExamLog) -> dict:
     max_force = _max_force(log)
     runs = _runs(log)
     sites = _site_records(log, max_force)
-    _vouch(sites, log)
+    digest = check_digest(log)
+    dropped = _vouch(sites, log, digest)
     rejected_counts: dict[str, int] = {}
     for rejected in log.rejected:
         rejected_counts[rejected.channel] = rejected_counts.get(rejected.channel, 0) + 1
@@ -176,7 +211,7 @@ def report_of(log: ExamLog) -> dict:
         "outcome": runs[-1]["outcome"],
         "failure": runs[-1]["failure"],
         "sites": sites,
-        "summary": _summary(sites, runs[-1]["outcome"]),
+        "summary": _summary(sites, runs[-1]["outcome"], digest, dropped),
         "timing": {"robot_time_s": robot_seconds,
                    "wall_time_s": None if None in walls else sum(walls),
                    "per_site_s": robot_seconds / len(sites) if sites else None,
@@ -186,7 +221,8 @@ def report_of(log: ExamLog) -> dict:
                 "observations": len(log.observations), "us_frames": log.us_frame_count,
                 "rejected_records": rejected_counts,
                 "rejections": [{"channel": r.channel, "logged_s": r.logged, "reason": r.reason}
-                               for r in log.rejected[:20]]},
+                               for r in log.rejected[:20]],
+                "digest": digest.to_dict()},
     }
     return report
 
@@ -342,7 +378,7 @@ def _html(report: dict, log: ExamLog, detail: dict) -> str:
         f"<td>{_number(s['compression_ratio'], 2)}</td><td>{_number(s['closing_force_n'])}</td>"
         f"<td>{_number(s['max_force_n'])}</td><td>{s['frames_found']}/{s['frames']}</td>"
         f"<td>{html.escape(s['reason'])}"
-        f"{'' if s['vouched'] else ' <b>(not vouched for: records of it were dropped)</b>'}"
+        f"{'' if s['vouched'] else ' <b>(not vouched for: ' + _reasons(s) + ')</b>'}"
         "</td></tr>" for s in report["sites"])
     site_figures = "".join(
         f"<h3>Site {s['index']} (s = {s['s']:.3f})</h3>"
@@ -383,6 +419,10 @@ against force</h2>
 frames{', log cut short' if report['log']['truncated'] else ''}) by <code>robdvt report</code>.</p>
 </body></html>
 """
+
+
+def _reasons(site: dict) -> str:
+    return html.escape("; ".join(site["not_vouched_because"]))
 
 
 def _number(value, digits: int = 1) -> str:
