@@ -174,8 +174,10 @@ def command_message(
     controller: str = "",
     controller_gain: float = 0.0,
     takeover: bool = False,
+    detent: bool = False,
 ) -> exam_command_t:
-    """An EXAM_COMMAND (not a heartbeat) of owner `owner_id`. Orientation is w, x, y, z."""
+    """An EXAM_COMMAND (not a heartbeat) of owner `owner_id`. Orientation is w, x, y, z;
+    detent: INTERACT's fixture holds a detent at s_start."""
     message = exam_command_t()
     message.utime = int(time.time() * 1e6)
     message.owner_id = owner_id
@@ -192,6 +194,7 @@ def command_message(
     message.v_s = v_s
     message.s_start = s_start
     message.s_end = s_end
+    message.detent = detent
     return message
 
 
