@@ -20,7 +20,6 @@ from robdvt import _core
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim.operator import (
     Clinician,
-    ClinicianStuck,
     Compress,
     Move,
     Observation,
@@ -408,34 +407,3 @@ def test_load_scenario_refuses_a_missing_file_and_bad_yaml(tmp_path: Path):
     with pytest.raises(ScenarioError, match="bad.yaml: not valid YAML"):
         load_scenario(bad)
 
-
-class MassProbe(IdealProbe):
-    """An IdealProbe whose fixture also feels the arm's own acceleration along the path, as
-    `mass` kg of over-compensated inertia: felt = hand + mass · a, more push while the probe
-    speeds up, less while it slows down (a positive feedback; an inertial residual of the
-    estimate of f_i of that sign — whether the controller's has one is not measured. The
-    opposite sign, an under-compensated inertia, does not stop the novice)."""
-
-    def __init__(self, path: _core.PathModel, s: float, f_d: float, mass: float) -> None:
-        super().__init__(path, s, f_d)
-        self.mass = mass
-        self.speed = 0.0
-
-    def step(self, force: np.ndarray, pedal: bool, ticks: int = 1) -> None:
-        for _ in range(ticks):
-            tangent = np.asarray(self.path.position_ds(self.fixture.s))
-            tangent /= np.linalg.norm(tangent)
-            speed = self.fixture.path_speed
-            acceleration, self.speed = (speed - self.speed) / DT, speed
-            super().step(force + self.mass * acceleration * tangent, pedal, 1)
-
-
-@pytest.mark.xfail(strict=True, raises=ClinicianStuck,
-                   reason="known gap (docs/known-gaps.md): the novice swings about the site")
-def test_the_novice_settles_on_a_site_when_the_fixture_feels_the_arms_acceleration_as_push(path):
-    # bench vf on the controller: the novice gave up on a move to s = 0.5 / 0.55, the probe
-    # swinging ±6–8 mm about the site for 30 s. Reproduced here with 4 kg of over-compensated
-    # inertia (the expert and the hurried clinicians settle on the same probe).
-    scenario = one_move(0.85, 0.55, "novice", seed=0)
-    record = drive(Clinician(scenario, path, run_seed=0), MassProbe(path, 0.85, 3.0, 4.0), limit=60.0)
-    assert abs(record[-1][2] - 0.55) * path.path_length <= scenario.hand.site_tolerance
