@@ -4,8 +4,9 @@ Starts the LCM logger (DIR/exam.lcmlog: every channel), the controller (real tim
 sensors on) and `seg serve`, plans the scan path, then tests a compression–release site every
 `site_spacing` along it (exam/compression.py), retracts, and builds DIR/report.json and
 DIR/report.html from the log alone (exam/report.py) — checking that the log's verdicts equal
-the ones the exam reached live. Exits 0 when every site was tested, 3 when the exam could not
-finish (the report then covers the sites done and says why it stopped).
+the ones the exam reached live and that the report vouches for every site (the log holds what
+the exam judged on: its digest, DIR/exam.digest.json, matches). Exits 0 when every site was tested, 3
+when the exam could not finish (the report then covers the sites done and says why it stopped).
 """
 
 from __future__ import annotations
@@ -21,7 +22,14 @@ import numpy as np
 from robdvt import _core
 from robdvt.exam.assisted import assisted_test
 from robdvt.exam.compression import CompressionSettings, LiveExam, compression_test, settings_record
-from robdvt.exam.recording import ExamLogger, cut_torn_tail, read_exam_log
+from robdvt.exam.recording import (
+    ExamDigest,
+    ExamLogger,
+    RecordingFailed,
+    cut_torn_tail,
+    digest_path,
+    read_exam_log,
+)
 from robdvt.exam.report import build_report
 from robdvt.exam.sites import site_parameters
 from robdvt.exam.verdict import SiteVerdict
@@ -41,6 +49,7 @@ SEGMENTER_READY_TIMEOUT = 60.0  # s for seg serve to load its model and answer a
 @dataclass
 class ExamSettings:
     mode: str = "autonomous"
+    style: str = "expert"                # the simulated clinician's (assisted mode)
     site_spacing: float = 0.010          # m of arc length between sites
     max_sites: int | None = None         # test only the first N sites (short exams in tests)
     compression: CompressionSettings = field(default_factory=CompressionSettings)
@@ -80,7 +89,7 @@ def _site_test(live: LiveExam, index: int, s: float, plan: ExamPlan, first: bool
     the virtual fixture."""
     compression = plan.settings.compression
     if plan.settings.mode == "assisted":
-        return assisted_test(live, index, s, compression, plan.model)
+        return assisted_test(live, index, s, compression, plan.model, plan.settings.style)
     return compression_test(live, index, s, compression, first=first)
 
 
@@ -112,6 +121,7 @@ class ExamPlan:
     settings: ExamSettings
     first_site: int = 0          # > 0: a resumed exam
     resumed_from: int = 0        # sites completed before this run
+    run: int = 0                 # this run's index in the log (runs before it: resumed)
 
 
 def new_plan(phantom: Path, settings: ExamSettings, path_file: Path | None, out: Path,
@@ -134,8 +144,8 @@ def resumed_plan(out: Path) -> ExamPlan:
                          "published: start it again instead of resuming")
     detail = start.detail
     compression = CompressionSettings(**detail["compression"])
-    settings = ExamSettings(mode=detail["mode"], site_spacing=detail["site_spacing"],
-                            compression=compression)
+    settings = ExamSettings(mode=detail["mode"], style=detail.get("style", "expert"),
+                            site_spacing=detail["site_spacing"], compression=compression)
     model = log.path_models[path_event.detail["model_id"]]
     sites = site_parameters(model.path_length, settings.site_spacing)[:detail["sites"]]
     done = sorted({e.site for e in log.events if e.event == "site_end"})
@@ -146,7 +156,8 @@ def resumed_plan(out: Path) -> ExamPlan:
     phantom = out / "phantom.yaml"
     phantom.write_text(detail["phantom_yaml"])
     return ExamPlan(phantom, detail["phantom_yaml"], model, path_event.detail["source"], sites,
-                    settings, first_site=first, resumed_from=len(done))
+                    settings, first_site=first, resumed_from=len(done),
+                    run=max(e.run for e in log.events) + 1)
 
 
 def resume_command(out: Path) -> str:
@@ -174,12 +185,13 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
             SegServe() as segmenter:
         client = ControllerClient(keep_alive=True)
         client.watch(logger, controller, segmenter)
-        live = LiveExam(client)
+        live = LiveExam(client, ExamDigest.continuing(digest_path(log_path), plan.run, say))
         client.wait_for_controller(timeout=30.0)
         _wait_for_segmenter(live)
         live.publish("exam_start", detail={
             "phantom": str(plan.phantom), "phantom_yaml": plan.phantom_yaml,
-            "mode": plan.settings.mode, "site_spacing": plan.settings.site_spacing,
+            "mode": plan.settings.mode, "style": plan.settings.style,
+            "site_spacing": plan.settings.site_spacing,
             "compression": settings_record(compression), "sites": len(sites),
             "first_site": plan.first_site})
         phases.path(client, plan.model)
@@ -205,10 +217,13 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
             say(f"exam: {failure} at site {plan.first_site + len(live_verdicts)}: retracting")
         if (retract_failure := retract(client)) is not None:
             failure = failure or retract_failure
-        live.publish("exam_end", detail={
-            "outcome": "completed" if failure is None else "stopped",
-            "failure": None if failure is None else str(failure),
-            "wall_time_s": time.monotonic() - started})
+        try:
+            live.publish("exam_end", detail={
+                "outcome": "completed" if failure is None else "stopped",
+                "failure": None if failure is None else str(failure),
+                "wall_time_s": time.monotonic() - started})
+        except RecordingFailed as error:
+            failure = failure or error
         client.handle(0.5)  # the logger flushes every 100 ms
         segmenter.stop()
         controller.stop()
@@ -224,6 +239,13 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
     if differing:
         raise ExamFailed(f"the verdicts rebuilt from {log_path} differ from the live ones at "
                          f"sites {differing}: the log lost observations")
+    if report["summary"]["unvouched_sites"]:
+        unvouched = ExamFailed(f"the report rebuilt from {log_path} cannot vouch for sites "
+                               f"{report['summary']['unvouched_sites']}: "
+                               f"{report['summary']['text']}")
+        if failure is None:
+            raise unvouched
+        say(f"exam: {unvouched}")
     if failure is not None:
         done = plan.resumed_from + len(live_verdicts)
         stopped = (f"exam stopped after {done} of {len(sites)} sites: {failure} (report of the "
@@ -241,7 +263,9 @@ def run_command(args: argparse.Namespace) -> int:
         raise ValueError("--resume continues along the path of the recorded exam: drop --path")
     compression = CompressionSettings(max_force=args.max_force)
     compression.validate()
-    settings = ExamSettings(mode=args.mode, site_spacing=args.site_spacing,
+    if args.style != "expert" and args.mode != "assisted":
+        raise ValueError("--style is the simulated clinician's: only with --mode assisted")
+    settings = ExamSettings(mode=args.mode, style=args.style, site_spacing=args.site_spacing,
                             max_sites=args.max_sites, compression=compression)
     enter_network(owns_run=True)
     report = run_exam(args.phantom, args.out, settings, args.path, resume=args.resume)
