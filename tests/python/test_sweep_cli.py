@@ -1,6 +1,7 @@
 """`robdvt sweep` reports what the robot did: a refused path or a fault is a non-zero exit with
-the reason, also in metrics.json, never a success (the controller runs for real, in a private
-network namespace)."""
+the reason, also in metrics.json, never a success; the planner's own fine path of an arm turned
+across the table is swept to its end (the controller runs for real, in a private network
+namespace)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ from pathlib import Path
 
 import pytest
 
+from robdvt.bench.phantoms import STREAMS, phantom_yaml
+from robdvt.path.io import load_model
 from robdvt.runtime.controller_process import REPO_ROOT
+from robdvt.runtime.trace import load_trace
 
 pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
 
@@ -46,3 +50,26 @@ def test_a_sweep_stopped_by_a_reflex_exits_with_the_named_fault(tmp_path):
     assert metrics["outcome"] == "faulted"
     assert "tracking_error" in metrics["fault"]["names"]
     assert "tracking_error" in result.stderr
+
+
+# `robdvt plan --phantom P --out DIR` on P = phantom_yaml(STREAMS["exam"], 1) (a randomised arm
+# turned to yaw 98.5°), DIR/fine.json as the planner wrote it.
+TURNED_ARM_FINE_PATH = REPO_ROOT / "tests/data/fine_path_turned_arm.json"
+
+
+def test_the_planners_fine_path_of_a_turned_arm_is_swept_to_its_end(tmp_path):
+    """Issue 20 finding 10: `robdvt sweep --path FINE` faulted `not_arrived` in its first MOVE (a
+    hover pose) on a turned arm while `robdvt exam` on the same plan succeeded; the sweep now
+    reaches the path as every workflow does (phases.press: TARE, then LAND)."""
+    phantom = tmp_path / "turned_arm.yaml"
+    phantom.write_text(phantom_yaml(STREAMS["exam"], 1))
+    result, metrics = sweep(tmp_path, "--phantom", str(phantom), "--path",
+                            str(TURNED_ARM_FINE_PATH))
+    assert result.returncode == 0, result.stderr
+    assert metrics["outcome"] == "completed" and metrics["fault"] is None
+    modes = set(load_trace(tmp_path / "sweep" / "trace.csv")["mode"])
+    assert "MOVE" not in modes and "LAND" in modes  # LAND's transit, not a MOVE to a hover pose
+    model = load_model(TURNED_ARM_FINE_PATH)
+    # Swept to its end at 15 mm/s (the s ramp's start and end take no more than a second).
+    assert metrics["sweep"]["duration_s"] == pytest.approx(model.path_length / 0.015, abs=1.0)
+    assert metrics["sweep"]["position_error_max_mm"] < 2.0  # on the path, not beside it

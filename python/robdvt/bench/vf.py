@@ -209,8 +209,7 @@ def run_vf(phantom: BenchPhantom, model: _core.PathModel, scenario: Scenario, co
         node = OperatorNode(client.lcm, Clinician(scenario, model, seed))
         try:
             phases.path(client, model)
-            phases.tare(client)  # the F/T zeroed in free space, as the exam does
-            phases.land(client, scenario.start_s, scenario.start_force, controller)
+            phases.press(client, scenario.start_s, scenario.start_force, controller)
             phases.interact(client, scenario.start_s, scenario.start_force,
                             until=lambda c: node.finished, timeout=RUN_TIMEOUT)
         except PathRefused as refused:

@@ -1,9 +1,9 @@
-"""`robdvt sweep`: hover above s = 0, tare the F/T, land at s = 0, sweep the path to s = 1 under
-force control, retract.
+"""`robdvt sweep`: tare the F/T, land at s = 0, sweep the path to s = 1 under force control,
+retract.
 
-The hover MOVE takes the probe 10 mm above the path start in the orientation the controller
-follows the path with (possibly turned 180° about the probe axis); the TARE zeroes the F/T there,
-in free space and in the scan's orientation; LAND then engages at once and lands.
+The path is reached as every workflow reaches it (runtime/phases.press): the TARE zeroes the F/T
+where the probe is, in free space; LAND then takes the probe to s = 0 in the posture the
+controller planned for the path and lands.
 
 Runs the real controller process (--fast, lockstep) and commands it over LCM in a private
 network namespace (or, with --attach, commands the controller already running on the
@@ -53,7 +53,7 @@ ERROR_SAMPLES = 2000     # |e_f| samples kept per run for distribution plots
 def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, out: Path,
               quiet: bool = False, config: Path | None = None, lcm_url: str | None = None,
               attach: bool = False, plot: bool = True) -> dict:
-    """One hover–tare–land–sweep–retract run; returns its metrics (also written to
+    """One tare–land–sweep–retract run; returns its metrics (also written to
     out/metrics.json). `config`: controller parameters (default config/controller.yaml);
     `lcm_url`: the LCM network of this run (runs in parallel need one each). `attach`: command
     the controller already running on this LCM network instead of starting one; the trace is
@@ -68,7 +68,7 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
         try:
             client.wait_for_controller(timeout=10.0)
             client.start_recording()
-            outcome, failure = _hover_tare_land_sweep_retract(client, model, settings, say)
+            outcome, failure = _tare_land_sweep_retract(client, model, settings, say)
             trace = client.recorded_trace()
         finally:
             client.close()
@@ -80,7 +80,7 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
             try:
                 client.watch(controller)
                 client.wait_for_controller(timeout=30.0)
-                outcome, failure = _hover_tare_land_sweep_retract(client, model, settings, say)
+                outcome, failure = _tare_land_sweep_retract(client, model, settings, say)
             finally:
                 client.close()
             try:
@@ -101,21 +101,19 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
     return metrics
 
 
-def _hover_tare_land_sweep_retract(client: ControllerClient, model: _core.PathModel,
-                                   settings: SweepSettings,
-                                   say: Callable[[str], None]) -> tuple[str, WorkflowFailure | None]:
-    """Publishes the path, hovers above s = 0, tares the F/T, lands, sweeps to s = 1 and retracts
-    (also after a failure, unless the path was refused before any motion); (outcome, the first
+def _tare_land_sweep_retract(client: ControllerClient, model: _core.PathModel,
+                             settings: SweepSettings,
+                             say: Callable[[str], None]) -> tuple[str, WorkflowFailure | None]:
+    """Publishes the path, tares the F/T, lands at s = 0, sweeps to s = 1 and retracts (also
+    after a failure, unless the path was refused before any motion); (outcome, the first
     failure)."""
     failure: WorkflowFailure | None = None
     outcome = "completed"
     try:
         phases.path(client, model)
-        phases.hover(client, model, 0.0)
-        say("sweep: TARE the F/T above s = 0")
-        phases.tare(client)
-        say(f"sweep: LAND at s = 0 with {settings.force:g} N ({settings.controller})")
-        phases.land(client, 0.0, settings.force, settings.controller, settings.gain)
+        say(f"sweep: TARE the F/T, LAND at s = 0 with {settings.force:g} N "
+            f"({settings.controller})")
+        phases.press(client, 0.0, settings.force, settings.controller, settings.gain)
         say(f"sweep: SWEEP to s = 1 at {settings.speed * 1e3:g} mm/s")
         phases.sweep(client, 1.0, settings.speed, settings.force)
     except PathRefused as refused:

@@ -87,8 +87,7 @@ def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _co
     def sweep(attempt: int) -> tuple[int, int, int]:
         lift_off(client)
         phases.path(client, model)
-        phases.tare(client)  # in free space: the F/T bias drifts between contacts
-        phases.land(client, 0.0, settings.force, settings.controller, settings.gain)
+        phases.press(client, 0.0, settings.force, settings.controller, settings.gain)
         start = client.state.utime
         phases.sweep(client, 1.0, settings.speed, settings.force)
         return start, client.state.utime, attempt

@@ -2,8 +2,6 @@
 for the command sequence and its fault handling, on a ControllerClient.
 
     path(client, model)            publish a path model; PathRefused if the controller refuses it
-    hover(client, model, s, h)     MOVE to h above path point s, probe axis into the skin (turned
-                                   as the controller follows the path, see probe_flipped)
     tare(client)                   zero the F/T where the probe is: free space, before every
                                    contact phase (its bias drifts); ControllerFault naming
                                    tare_in_contact if the probe is in or near contact
@@ -11,8 +9,9 @@ for the command sequence and its fault handling, on a ControllerClient.
     land(client, s, f_d, ...)      LAND at s with f_d (the controller lifts off and moves there
                                    first if needed); returns when settled
     sweep(client, s_end, v_s, f_d) SWEEP from where the probe is to s_end; returns at s_end
-    press(client, s, f_d)          tare where the probe is (free space), land at s and stay
-                                   (ultrasound frames at rest or compressed)
+    press(client, s, f_d, ...)     the one way every workflow reaches the path from free space:
+                                   tare where the probe is, then LAND at s (the controller's own
+                                   transit, in the posture its reachability check planned)
     interact(client, s, f_d, until) INTERACT (the virtual fixture) from where the probe is, or
                                    (tared in free space) landing at s first; returns once
                                    until(client) holds, the clinician having had the probe
@@ -34,14 +33,10 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from robdvt import _core
-from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_multiply
 from robdvt.runtime.lcm_client import ControllerClient, ControllerFault, WorkflowFailure
 
 PHASE_TIMEOUT = 180.0  # s of wall clock for one phase
-HOVER_HEIGHT = 0.01    # m above the skin
 CONTACT_MODES = ("LAND", "SWEEP", "INTERACT")  # the controller holds the probe on the skin
 
 
@@ -56,15 +51,6 @@ class SweepSettings:
 def path(client: ControllerClient, model: _core.PathModel) -> None:
     client.publish_path(_core.path_model_data_to_lcm(model.data(), int(time.time() * 1e6)),
                         model.id)
-
-
-def hover(client: ControllerClient, model: _core.PathModel, s: float,
-          height: float = HOVER_HEIGHT, timeout: float = PHASE_TIMEOUT) -> None:
-    orientation = np.asarray(model.orientation(s))
-    if client.status is not None and client.status.probe_flipped:
-        orientation = quaternion_multiply(orientation, HALF_TURN_ABOUT_Z)
-    position = np.asarray(model.position(s)) - height * probe_axis(orientation)
-    client.command_and_wait("MOVE", timeout, position=position, orientation=orientation)
 
 
 def tare(client: ControllerClient, timeout: float = PHASE_TIMEOUT) -> None:
@@ -91,9 +77,16 @@ def sweep(client: ControllerClient, s_end: float, v_s: float, f_d: float,
     client.command_and_wait("SWEEP", timeout, f_d=f_d, v_s=v_s, s_start=s_now, s_end=s_end)
 
 
-def press(client: ControllerClient, s: float, f_d: float, timeout: float = PHASE_TIMEOUT) -> None:
+def press(client: ControllerClient, s: float, f_d: float, controller: str = "",
+          gain: float = 0.0, timeout: float = PHASE_TIMEOUT) -> None:
+    """Reaches path point s from free space and stays there at f_d, as every workflow does:
+    TARE where the probe is (free space: the F/T bias drifts between contacts), then LAND at s.
+    The controller's LAND transit takes the probe there in the posture its reachability check
+    planned for the path (the probe turned 180° about its axis where that was needed), within
+    the free-space speed limits; a Cartesian MOVE to a hover pose does not (its null space holds
+    the posture the arm is in, which for an arm turned across the table can end `not_arrived`)."""
     tare(client, timeout)
-    land(client, s, f_d, timeout=timeout)
+    land(client, s, f_d, controller, gain, timeout)
 
 
 def interact(client: ControllerClient, s: float, f_d: float,
