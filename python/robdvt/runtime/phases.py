@@ -83,8 +83,8 @@ def press(client: ControllerClient, s: float, f_d: float, controller: str = "",
     TARE where the probe is (free space: the F/T bias drifts between contacts), then LAND at s.
     The controller's LAND transit takes the probe there in the posture its reachability check
     planned for the path (the probe turned 180° about its axis where that was needed), within
-    the free-space speed limits; a Cartesian MOVE to a hover pose does not (its null space holds
-    the posture the arm is in, which for an arm turned across the table can end `not_arrived`)."""
+    the free-space speed limits (a MOVE keeps the null-space posture the arm starts in, not the
+    planned one)."""
     tare(client, timeout)
     land(client, s, f_d, controller, gain, timeout)
 
