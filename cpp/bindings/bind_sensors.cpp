@@ -6,8 +6,9 @@
 //     .image_to_probe() -> 4×4, .to_dict(), UltrasoundGeometry.from_dict(d)
 //   UltrasoundParams(): every appearance and tissue parameter as an attribute
 //     (ultrasound_simulator.h), .to_dict(), UltrasoundParams.from_dict(d) (unknown fields: error)
-//   UltrasoundSimulator(phantom, geometry=UltrasoundGeometry(), params=UltrasoundParams())
-//     .simulate(position, quaternion, twist=None) -> dict (image, mask, contact, ground truth)
+//   UltrasoundSimulator(phantom, geometry=None (the phantom's presets), params=UltrasoundParams())
+//     .simulate(position, quaternion, twist=None, time=0.0) -> dict (image, mask, labels,
+//     collapsed_walls, column_coupled, contact, ground truth of every vein and the artery)
 //     .place_on_oracle_path(s, force, lateral=0.0) -> (position, quaternion w, x, y, z)
 //     .place_probe(skin_point, axis, scan_direction, force) -> (position, quaternion)
 //     .geometry, .params
@@ -164,7 +165,9 @@ py::dict vesselDict(const VesselTruth& v) {
                   "center_b"_a = Eigen::Vector3d(v.center_B), "center_px"_a = Eigen::Vector2d(v.center_px),
                   "rest_center_b"_a = Eigen::Vector3d(v.rest_center_B), "rest_radius"_a = v.rest_radius,
                   "collapse"_a = v.collapse, "pressure_ratio"_a = v.pressure_ratio,
-                  "thrombosed"_a = v.thrombosed, "residual_open"_a = v.residual_open, "area"_a = v.area, "rest_area"_a = v.rest_area);
+                  "thrombosed"_a = v.thrombosed, "residual_open"_a = v.residual_open,
+                  "compliance"_a = v.compliance, "least_open"_a = v.least_open, "coupled"_a = v.coupled,
+                  "area"_a = v.area, "rest_area"_a = v.rest_area);
 }
 
 class PyUltrasound {
@@ -177,13 +180,13 @@ class PyUltrasound {
   }
 
   py::dict simulate(const Eigen::Vector3d& position, const Eigen::Vector4d& wxyz,
-                    const std::optional<Vector6d>& twist) {
+                    const std::optional<Vector6d>& twist, double time) {
     const Pose pose = poseFrom(position, wxyz);
     {
       py::gil_scoped_release release;
       tissue_->compute(pose.position, pose.orientation.toRotationMatrix(),
                        twist.value_or(Vector6d::Zero()), contact_);
-      simulator_->simulate(pose, contact_, frame_);
+      simulator_->simulate(pose, contact_, frame_, time);
     }
     return frameDict();
   }
@@ -205,10 +208,23 @@ class PyUltrasound {
     const UltrasoundFrame& f = frame_;
     py::dict contact("in_contact"_a = contact_.in_contact, "normal_force"_a = contact_.normal_force,
                      "indentation"_a = contact_.indentation);
+    py::list veins;
+    for (std::size_t k = 0; k < f.veins.size(); ++k) {
+      py::dict vein = vesselDict(f.veins[k]);
+      vein["id"] = phantom_->veinSpec(static_cast<int>(k)).id;
+      vein["pixels"] = f.vein_pixels[k];
+      veins.append(vein);
+    }
+    py::array_t<std::uint8_t> coupled(f.width);
+    std::memcpy(coupled.mutable_data(), f.column_coupled.data(), f.column_coupled.size());
     return py::dict("image"_a = imageArray(f.image, f.height, f.width),
-                    "mask"_a = imageArray(f.mask, f.height, f.width), "in_contact"_a = f.in_contact,
+                    "mask"_a = imageArray(f.mask, f.height, f.width),
+                    "labels"_a = imageArray(f.labels, f.height, f.width),
+                    "collapsed_walls"_a = imageArray(f.collapsed_walls, f.height, f.width),
+                    "column_coupled"_a = coupled, "coupled_fraction"_a = f.coupled_fraction,
+                    "time"_a = f.time, "in_contact"_a = f.in_contact,
                     "contact_force"_a = f.contact_force, "contact"_a = contact,
-                    "vein"_a = vesselDict(f.vein), "artery"_a = vesselDict(f.artery),
+                    "veins"_a = veins, "vein"_a = vesselDict(f.vein), "artery"_a = vesselDict(f.artery),
                     "mask_pixels"_a = f.mask_pixels, "mask_area"_a = f.maskArea(simulator_->geometry()),
                     "mask_centroid_px"_a = Eigen::Vector2d(f.mask_centroid_px),
                     "mask_centroid_b"_a = Eigen::Vector3d(f.mask_centroid_B));
@@ -348,12 +364,19 @@ void bindSensors(py::module_& module) {
   py::class_<PyUltrasound>(module, "UltrasoundSimulator",
                            "Simulated B-mode of a phantom (copy kept): image geometry per the "
                            "paper's ^P_I T, contact from the world's spring model.")
-      .def(py::init<const Phantom&, const UltrasoundGeometry&, const UltrasoundParams&>(),
-           "phantom"_a, "geometry"_a = UltrasoundGeometry{}, "params"_a = UltrasoundParams{})
+      .def(py::init([](const Phantom& phantom, const std::optional<UltrasoundGeometry>& geometry,
+                       const UltrasoundParams& params) {
+             return PyUltrasound(phantom, geometry.value_or(ultrasoundGeometry(phantom.spec())), params);
+           }),
+           "phantom"_a, "geometry"_a = py::none(), "params"_a = UltrasoundParams{},
+           "geometry None: the phantom's scanner presets (ultrasound.depth).")
       .def("simulate", &PyUltrasound::simulate, "position"_a, "quaternion"_a, "twist"_a = py::none(),
+           "time"_a = 0.0,
            "Frame for probe pose T_B_P (position m, quaternion w, x, y, z) moving with `twist` "
-           "(linear m/s, angular rad/s in B; default at rest). Returns image and mask (H×W "
-           "uint8), contact, and ground truth of vein and artery.")
+           "(linear m/s, angular rad/s in B; default at rest) at time `time` (s, the artery's "
+           "pulse). Returns image, mask (any vein), labels (0, vein k + 1, 255 artery), "
+           "collapsed_walls (H×W uint8), column_coupled (W), contact, and ground truth of every "
+           "vein (veins, vein = the target's) and of the artery.")
       .def("place_on_oracle_path", &PyUltrasound::placeOnOraclePath, "s"_a, "force"_a,
            "lateral"_a = 0.0,
            "Quasi-static probe pose over the oracle path at s with contact force `force` N, "

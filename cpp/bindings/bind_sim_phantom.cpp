@@ -6,7 +6,10 @@
 //     surface_height(x, y), surface_gradient(x, y) -> (..., 2), surface_normal(x, y) -> (..., 3),
 //     on_arm(x, y); x, y broadcast like numpy (m, B frame);
 //     vein_center(t), vein_tangent(t), artery_center(t), arm_axis_point(t) -> (..., 3);
-//     vein_depth(t), vein_lateral(t), vein_radius(t), vein_arc_length(t), thrombus_residual_open(t);
+//     vein_depth(t), vein_lateral(t), vein_radius(t), vein_arc_length(t), thrombus_residual_open(t)
+//     (the target vein); every vein k: vein_count, vein_ids, vein_index(id), vein_exists(k, t),
+//     vein_center_of(k, t), vein_radius_of(k, t), vein_depth_of(k, t), collapse_force_of(k),
+//     thrombus_at(k, t) -> dict; artery_radius_at(time); coupling_gap(x, y);
 //     t_of_point(p), lateral_of_point(p) for p (..., 3); sticker_center(start) -> (3,);
 //     oracle_path(n) -> (points n×3, axes n×3, s n); heightfield(cell=0.001) -> dict;
 //     write_heightfield(path, cell=0.001) -> dict; spec (dict), to_yaml(), bumps (dict of arrays);
@@ -181,12 +184,37 @@ py::dict plantToDict(const PhantomPlantSpec& plant) {
                                                "com"_a = numberList(plant.payload_error.com)));
 }
 
+py::dict veinToDict(const PhantomVeinSpec& vein, bool other) {
+  py::dict out("id"_a = vein.id, "radius"_a = vein.radius, "depth"_a = py::cast(vein.depth),
+               "lateral"_a = py::cast(vein.lateral), "collapse_force"_a = vein.collapse_force);
+  if (other) {
+    out["from"] = vein.from;
+    out["to"] = vein.to;
+    if (!vein.merge_into.empty()) {
+      out["merge_into"] = vein.merge_into;
+      out["merge_length"] = vein.merge_length;
+    }
+  }
+  return out;
+}
+
 py::dict specToDict(const PhantomSpec& spec) {
   const PhantomArmSpec& arm = spec.arm;
   py::list thrombi;
   for (const PhantomThrombusSpec& thrombus : spec.thrombi) {
-    thrombi.append(py::dict("from"_a = thrombus.from, "to"_a = thrombus.to, "residual_open"_a = thrombus.residual_open));
+    py::dict item("from"_a = thrombus.from, "to"_a = thrombus.to, "residual_open"_a = thrombus.residual_open,
+                  "compliance"_a = thrombus.compliance);
+    if (!thrombus.vein.empty()) item["vein"] = thrombus.vein;
+    thrombi.append(item);
   }
+  py::list other_veins;
+  for (const PhantomVeinSpec& vein : spec.other_veins) other_veins.append(veinToDict(vein, true));
+  py::list coupling_loss;
+  for (const PhantomCouplingLossSpec& patch : spec.coupling_loss) {
+    coupling_loss.append(py::dict("from"_a = patch.from, "to"_a = patch.to, "lateral"_a = numberList(patch.lateral),
+                                  "gap"_a = patch.gap));
+  }
+  const PhantomArterySpec& artery = spec.artery;
   return py::dict(
       "name"_a = spec.name, "seed"_a = spec.seed,
       "arm"_a = py::dict("origin"_a = py::cast(std::vector<double>(arm.origin.begin(), arm.origin.end())),
@@ -196,11 +224,13 @@ py::dict specToDict(const PhantomSpec& spec) {
                          "bumps"_a = py::dict("count"_a = arm.bumps.count, "amplitude"_a = arm.bumps.amplitude,
                                               "width"_a = arm.bumps.width),
                          "stiffness"_a = arm.stiffness, "damping"_a = arm.damping),
-      "vein"_a = py::dict("radius"_a = spec.vein.radius, "depth"_a = py::cast(spec.vein.depth),
-                          "lateral"_a = py::cast(spec.vein.lateral), "collapse_force"_a = spec.vein.collapse_force),
-      "artery"_a = py::dict("radius"_a = spec.artery.radius, "lateral_from_vein"_a = spec.artery.lateral_from_vein,
-                            "depth_from_vein"_a = spec.artery.depth_from_vein),
-      "thrombi"_a = thrombi, "stickers"_a = py::dict("start"_a = spec.stickers.start, "end"_a = spec.stickers.end),
+      "vein"_a = veinToDict(spec.vein, false), "other_veins"_a = other_veins,
+      "artery"_a = py::dict("radius"_a = artery.radius, "lateral_from_vein"_a = artery.lateral_from_vein,
+                            "depth_from_vein"_a = artery.depth_from_vein, "pulse"_a = artery.pulse,
+                            "heart_rate_bpm"_a = artery.heart_rate_bpm, "collapse_force"_a = artery.collapse_force),
+      "thrombi"_a = thrombi, "coupling_loss"_a = coupling_loss,
+      "ultrasound"_a = py::dict("depth"_a = spec.ultrasound.depth, "gain_db"_a = spec.ultrasound.gain_db),
+      "stickers"_a = py::dict("start"_a = spec.stickers.start, "end"_a = spec.stickers.end),
       "sensors"_a = sensorsToDict(spec.sensors), "tissue"_a = tissueToDict(spec.tissue),
       "plant"_a = plantToDict(spec.plant));
 }
@@ -213,10 +243,19 @@ py::dict heightfieldToDict(const HeightfieldGrid& grid) {
                   "nrow"_a = grid.nrow, "ncol"_a = grid.ncol, "cell_size"_a = grid.cell_size, "data"_a = data);
 }
 
+void checkVein(const Phantom& p, int k) {
+  if (k < 0 || k >= p.veinCount()) {
+    throw py::index_error("vein index " + std::to_string(k) + " out of range (the phantom has " +
+                          std::to_string(p.veinCount()) + " veins)");
+  }
+}
+
 }  // namespace
 
 void bindPhantom(py::module_& m) {
   py::register_exception<PhantomSpecError>(m, "PhantomSpecError", PyExc_ValueError);
+  m.attr("ULTRASOUND_DEPTH_PRESETS") =
+      py::tuple(py::cast(std::vector<double>(kUltrasoundDepthPresets.begin(), kUltrasoundDepthPresets.end())));
 
   m.def("load_phantom_spec", [](const std::filesystem::path& path) { return specToDict(loadPhantomSpec(path.string())); },
         "path"_a, "Read and validate a phantom spec YAML file; every field filled in (defaults for missing ones).");
@@ -241,7 +280,7 @@ void bindPhantom(py::module_& m) {
       .def_property_readonly("lateral_direction", [](const Phantom& p) { return vectorToNumpy<3>(p.lateralDirection()); })
       .def_property_readonly("stiffness", &Phantom::stiffness)
       .def_property_readonly("damping", &Phantom::damping)
-      .def_property_readonly("collapse_force", &Phantom::collapseForce)
+      .def_property_readonly("collapse_force", [](const Phantom& p) { return p.collapseForce(); })
       .def_property_readonly("tissue_law",
                              [](const Phantom& p) {
                                const TissueLaw law = tissueLaw(p.spec());
@@ -332,6 +371,58 @@ void bindPhantom(py::module_& m) {
            [](const Phantom& p, const py::object& t) { return mapTVector(t, [&p](double v) { return p.arteryCenter(v); }); },
            "t"_a)
       .def("artery_radius", &Phantom::arteryRadius)
+      .def("artery_radius_at",
+           [](const Phantom& p, const py::object& time) { return mapT(time, [&p](double v) { return p.arteryRadiusAt(v); }); },
+           "time"_a, "The artery's radius (m) at time (s): its pulse.")
+      .def_property_readonly("vein_count", &Phantom::veinCount)
+      .def_property_readonly("vein_ids",
+                             [](const Phantom& p) {
+                               std::vector<std::string> ids;
+                               for (int k = 0; k < p.veinCount(); ++k) ids.push_back(p.veinSpec(k).id);
+                               return ids;
+                             },
+                             "Vein ids by index: the target vein first, then other_veins.")
+      .def("vein_index", &Phantom::veinIndex, "id"_a, "Index of the vein with that id (−1: none).")
+      .def("vein_exists",
+           [](const Phantom& p, int k, const py::object& t) {
+             checkVein(p, k);
+             py::object values = mapT(t, [&p, k](double v) { return p.veinExists(k, v) ? 1.0 : 0.0; });
+             return py::isinstance<py::float_>(values) ? py::object(py::bool_(values.cast<double>() > 0.5))
+                                                       : values.attr("astype")("bool");
+           },
+           "k"_a, "t"_a)
+      .def("vein_center_of",
+           [](const Phantom& p, int k, const py::object& t) {
+             checkVein(p, k);
+             return mapTVector(t, [&p, k](double v) { return p.veinCenter(k, v); });
+           },
+           "k"_a, "t"_a, "Centre (B, m) of vein k at fractions t.")
+      .def("vein_radius_of",
+           [](const Phantom& p, int k, const py::object& t) {
+             checkVein(p, k);
+             return mapT(t, [&p, k](double v) { return p.veinRadius(k, v); });
+           },
+           "k"_a, "t"_a)
+      .def("vein_depth_of",
+           [](const Phantom& p, int k, const py::object& t) {
+             checkVein(p, k);
+             return mapT(t, [&p, k](double v) { return p.veinDepth(k, v); });
+           },
+           "k"_a, "t"_a)
+      .def("collapse_force_of", [](const Phantom& p, int k) { checkVein(p, k); return p.collapseForce(k); }, "k"_a)
+      .def("thrombus_at",
+           [](const Phantom& p, int k, double t) {
+             checkVein(p, k);
+             const Phantom::Thrombus thrombus = p.thrombusAt(k, t);
+             return py::dict("present"_a = thrombus.present, "residual_open"_a = thrombus.residual_open,
+                             "compliance"_a = thrombus.compliance, "least_open"_a = thrombus.leastOpen());
+           },
+           "k"_a, "t"_a, "Thrombus of vein k at fraction t: present, residual_open, compliance, least_open.")
+      .def("coupling_gap",
+           [](const Phantom& p, const py::object& x, const py::object& y) {
+             return mapXY(x, y, [&p](double a, double b) { return p.couplingGap(a, b); });
+           },
+           "x"_a, "y"_a, "Air gap (m) the face must press out at plan points (x, y); negative where there is gel.")
       .def("thrombus_residual_open",
            [](const Phantom& p, const py::object& t) {
              return mapT(t, [&p](double v) { return p.thrombusResidualOpen(v); });

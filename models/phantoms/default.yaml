@@ -14,14 +14,24 @@ arm:
   bumps: {count: 12, amplitude: 0.003, width: 0.02}   # width = Gaussian 1σ, m
   stiffness: 1500.0                    # N/m, tangent normal stiffness of the relaxed tissue at 6 N (arm average)
   damping: 30.0                        # N·s/m, Kelvin–Voigt dashpot in parallel
-vein:
+vein:                                  # the target vein: the scan path follows it
+  id: vein
   radius: 0.003
   depth: [0.014, 0.012, 0.018]         # below the skin at evenly spaced control points
   lateral: [-0.010, 0.006, 0.012]      # offset from the arm's top ridge line, same points
   collapse_force: 4.0                  # N of probe force that fully closes healthy lumen under the probe
-artery: {radius: 0.0022, lateral_from_vein: 0.008, depth_from_vein: 0.004}
-thrombi:
-  - {from: 0.55, to: 0.70, residual_open: 0.8}   # lumen fraction left open under full compression
+other_veins: []                        # paired / merging / deep veins beside it (phantom_spec.h)
+artery:                                # beside the target vein; pulses, barely flattens
+  radius: 0.0022
+  lateral_from_vein: 0.008
+  depth_from_vein: 0.004
+  pulse: 0.07                          # radius ± 7 %
+  heart_rate_bpm: 72
+  collapse_force: 60.0                 # N: flattens by f·w / 60 N, at most 30 %
+thrombi:                               # keeps (1 − compliance)·residual_open of its section under full compression
+  - {from: 0.55, to: 0.70, residual_open: 0.8, compliance: 0.0}   # a rigid clot in the target vein
+coupling_loss: []                      # skin patches without gel: {from, to, lateral: [m, m], gap: m}
+ultrasound: {depth: 0.055, gain_db: 0.0}   # the scanner's imaging depth and gain presets
 stickers: {start: 0.08, end: 0.92}     # red = start, green = end
 sensors:
   depth_noise: 0.001                   # m, RGBD depth noise (1σ)

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <string>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -24,6 +27,12 @@ double clamp01(double t) { return std::min(1.0, std::max(0.0, t)); }
 double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 
 double uniform(std::mt19937_64& rng, double lo, double hi) { return lo + (hi - lo) * uniform01(rng); }
+
+std::string shortNumber(double value) {
+  std::ostringstream out;
+  out << std::setprecision(3) << value;
+  return out.str();
+}
 
 }  // namespace
 
@@ -97,8 +106,21 @@ Phantom::Phantom(PhantomSpec spec) : spec_(std::move(spec)) {
     around_amplitude_ = spec_.tissue.variation.around;
   }
 
-  depth_spline_ = makeSpline(spec_.vein.depth);
-  lateral_spline_ = makeSpline(spec_.vein.lateral);
+  for (int k = 0; k < 1 + static_cast<int>(spec_.other_veins.size()); ++k) {
+    const PhantomVeinSpec& vein = k == 0 ? spec_.vein : spec_.other_veins[k - 1];
+    VeinCourse course;
+    course.depth = makeSpline(vein.depth);
+    course.lateral = makeSpline(vein.lateral);
+    course.radius = vein.radius;
+    course.from = vein.from;
+    course.to = vein.to;
+    course.merge_length = vein.merge_length;
+    veins_.push_back(course);
+  }
+  for (int k = 1; k < veinCount(); ++k) veins_[k].parent = veinIndex(veinSpec(k).merge_into);
+  std::mt19937_64 pulse_rng(spec_.seed ^ kPulseSeedSalt);
+  pulse_phase_ = uniform(pulse_rng, 0.0, 2.0 * kPi);
+  checkClearances();
 
   // Cumulative arc length of the vein centre line, 3-point Gauss–Legendre per interval.
   vein_arc_table_.assign(kArcTableIntervals + 1, 0.0);
@@ -108,7 +130,7 @@ Phantom::Phantom(PhantomSpec spec) : spec_(std::move(spec)) {
   const double dt = 1.0 / kArcTableIntervals;
   for (int k = 0; k < kArcTableIntervals; ++k) {
     double segment = 0.0;
-    for (int g = 0; g < 3; ++g) segment += gauss_weights[g] * veinVelocity((k + gauss_nodes[g]) * dt).norm();
+    for (int g = 0; g < 3; ++g) segment += gauss_weights[g] * veinVelocity(0, (k + gauss_nodes[g]) * dt).norm();
     vein_arc_table_[k + 1] = vein_arc_table_[k] + segment * dt;
   }
 }
@@ -286,39 +308,142 @@ double Phantom::stiffnessScale(double x, double y) const {
 
 // ------------------------------------------------------------------ anatomy
 
-double Phantom::veinDepth(double t) const { return depth_spline_.value(t); }
-
-double Phantom::veinLateral(double t) const { return lateral_spline_.value(t); }
-
-Eigen::Vector2d Phantom::veinPlanPoint(double t) const {
-  const double tc = clamp01(t);
-  return (origin_ + axis_ * (tc * length_) + lateral_ * veinLateral(tc)).head<2>();
+int Phantom::veinIndex(const std::string& id) const {
+  for (int k = 0; k < veinCount(); ++k) {
+    if (veinSpec(k).id == id) return k;
+  }
+  return -1;
 }
 
-Eigen::Vector3d Phantom::veinCenter(double t) const {
+bool Phantom::veinExists(int k, double t) const {
   const double tc = clamp01(t);
-  const Eigen::Vector2d p = veinPlanPoint(tc);
-  return Eigen::Vector3d(p.x(), p.y(), surfaceHeight(p.x(), p.y()) - veinDepth(tc));
+  return tc >= veins_[k].from && tc <= veins_[k].to;
 }
 
-Eigen::Vector3d Phantom::veinVelocity(double t) const {
+Phantom::CourseSample Phantom::course(int k, double t) const {
   const double tc = clamp01(t);
-  const Eigen::Vector2d p = veinPlanPoint(tc);
-  const Eigen::Vector2d plan_rate = (axis_ * length_ + lateral_ * lateral_spline_.derivative(tc)).head<2>();
-  const double z_rate = surfaceGradient(p.x(), p.y()).dot(plan_rate) - depth_spline_.derivative(tc);
+  const VeinCourse& vein = veins_[k];
+  CourseSample own{vein.depth.value(tc), vein.lateral.value(tc), vein.radius, vein.depth.derivative(tc),
+                   vein.lateral.derivative(tc)};
+  if (vein.parent < 0 || tc >= vein.from + vein.merge_length) return own;
+  // Merging: parent + w·(own − parent), w = smoothstep of the way through the merge.
+  const CourseSample parent = course(vein.parent, tc);
+  const double x = std::max(0.0, (tc - vein.from) / vein.merge_length);
+  const double w = x * x * (3.0 - 2.0 * x);
+  const double w_rate = 6.0 * x * (1.0 - x) / vein.merge_length;
+  CourseSample blend;
+  blend.depth = parent.depth + w * (own.depth - parent.depth);
+  blend.lateral = parent.lateral + w * (own.lateral - parent.lateral);
+  blend.radius = parent.radius + w * (own.radius - parent.radius);
+  blend.depth_rate = parent.depth_rate + w_rate * (own.depth - parent.depth) + w * (own.depth_rate - parent.depth_rate);
+  blend.lateral_rate =
+      parent.lateral_rate + w_rate * (own.lateral - parent.lateral) + w * (own.lateral_rate - parent.lateral_rate);
+  return blend;
+}
+
+double Phantom::veinDepth(int k, double t) const { return course(k, t).depth; }
+
+double Phantom::veinLateral(int k, double t) const { return course(k, t).lateral; }
+
+double Phantom::veinRadius(int k, double t) const { return course(k, t).radius; }
+
+Eigen::Vector2d Phantom::veinPlanPoint(int k, double t) const {
+  const double tc = clamp01(t);
+  return (origin_ + axis_ * (tc * length_) + lateral_ * veinLateral(k, tc)).head<2>();
+}
+
+Eigen::Vector3d Phantom::veinCenter(int k, double t) const {
+  const double tc = clamp01(t);
+  const CourseSample c = course(k, tc);
+  const Eigen::Vector2d p = (origin_ + axis_ * (tc * length_) + lateral_ * c.lateral).head<2>();
+  return Eigen::Vector3d(p.x(), p.y(), surfaceHeight(p.x(), p.y()) - c.depth);
+}
+
+Eigen::Vector3d Phantom::veinVelocity(int k, double t) const {
+  const double tc = clamp01(t);
+  const CourseSample c = course(k, tc);
+  const Eigen::Vector2d p = (origin_ + axis_ * (tc * length_) + lateral_ * c.lateral).head<2>();
+  const Eigen::Vector2d plan_rate = (axis_ * length_ + lateral_ * c.lateral_rate).head<2>();
+  const double z_rate = surfaceGradient(p.x(), p.y()).dot(plan_rate) - c.depth_rate;
   return Eigen::Vector3d(plan_rate.x(), plan_rate.y(), z_rate);
 }
 
-Eigen::Vector3d Phantom::veinTangent(double t) const { return veinVelocity(t).normalized(); }
+Eigen::Vector3d Phantom::veinTangent(int k, double t) const { return veinVelocity(k, t).normalized(); }
 
-VesselFrame Phantom::veinFrame(double t) const {
+VesselFrame Phantom::veinFrame(int k, double t) const {
   VesselFrame frame;
-  frame.center = veinCenter(t);
-  frame.tangent = veinTangent(t);
+  frame.center = veinCenter(k, t);
+  frame.tangent = veinTangent(k, t);
   frame.lateral = Eigen::Vector3d::UnitZ().cross(frame.tangent).normalized();
   frame.up = frame.tangent.cross(frame.lateral);
-  frame.radius = spec_.vein.radius;
+  frame.radius = veinRadius(k, t);
   return frame;
+}
+
+Phantom::Thrombus Phantom::thrombusAt(int k, double t) const {
+  Thrombus found;
+  const std::string& id = veinSpec(k).id;
+  for (const PhantomThrombusSpec& thrombus : spec_.thrombi) {
+    const bool in_vein = thrombus.vein.empty() ? k == 0 : thrombus.vein == id;
+    if (!in_vein || t < thrombus.from || t > thrombus.to) continue;
+    Thrombus here{true, thrombus.residual_open, thrombus.compliance};
+    if (!found.present || here.leastOpen() > found.leastOpen()) found = here;
+  }
+  return found;
+}
+
+double Phantom::arteryRadiusAt(double time) const {
+  const PhantomArterySpec& artery = spec_.artery;
+  return artery.radius * (1.0 + artery.pulse * std::sin(2.0 * kPi * artery.heart_rate_bpm / 60.0 * time + pulse_phase_));
+}
+
+double Phantom::couplingGap(double x, double y) const {
+  double gap = -1.0;
+  const Eigen::Vector3d p(x, y, origin_.z());
+  const double t = tOfPoint(p);
+  const double u = lateralOfPoint(p);
+  for (const PhantomCouplingLossSpec& patch : spec_.coupling_loss) {
+    if (t >= patch.from && t <= patch.to && u >= patch.lateral[0] && u <= patch.lateral[1]) {
+      gap = std::max(gap, patch.gap);
+    }
+  }
+  return gap;
+}
+
+void Phantom::checkClearances() const {
+  constexpr int kSamples = 401;
+  const auto fail = [this](const std::string& what) {
+    throw PhantomSpecError(spec_.name + ": " + what);
+  };
+  const auto name = [](int k) { return k == 0 ? std::string("vein") : "other_veins[" + std::to_string(k - 1) + "]"; };
+  const double artery_radius = spec_.artery.radius * (1.0 + spec_.artery.pulse);
+  for (int i = 0; i < kSamples; ++i) {
+    const double t = static_cast<double>(i) / (kSamples - 1);
+    const Eigen::Vector3d artery = arteryCenter(t);
+    for (int a = 0; a < veinCount(); ++a) {
+      if (!veinExists(a, t)) continue;
+      const Eigen::Vector3d centre = veinCenter(a, t);
+      const double radius = veinRadius(a, t);
+      const double gap = (centre - artery).norm() - radius - artery_radius;
+      if (gap < kVesselClearance) {
+        fail("field '" + name(a) + "': the vein comes within " + shortNumber(gap * 1e3) +
+             " mm of the artery's wall at t=" + shortNumber(t) + " (they must stay " +
+             shortNumber(kVesselClearance * 1e3) + " mm apart)");
+      }
+      for (int b = a + 1; b < veinCount(); ++b) {
+        if (!veinExists(b, t)) continue;
+        const VeinCourse& later = veins_[b];
+        const bool merging = later.parent == a && t <= later.from + later.merge_length;
+        if (merging) continue;
+        const double wall = (centre - veinCenter(b, t)).norm() - radius - veinRadius(b, t);
+        if (wall < kVesselClearance) {
+          fail("field '" + name(b) + "': the vein comes within " + shortNumber(wall * 1e3) + " mm of " + name(a) +
+               "'s wall at t=" + shortNumber(t) + " (veins stay " + shortNumber(kVesselClearance * 1e3) +
+               " mm apart outside a merge)");
+        }
+      }
+    }
+  }
 }
 
 Eigen::Vector3d Phantom::arteryCenter(double t) const {
@@ -350,11 +475,8 @@ double Phantom::veinTAtArcLength(double arc) const {
 }
 
 double Phantom::thrombusResidualOpen(double t) const {
-  double open = 1.0;
-  for (const PhantomThrombusSpec& thrombus : spec_.thrombi) {
-    if (t >= thrombus.from && t <= thrombus.to) open = std::min(open, thrombus.residual_open);
-  }
-  return open;
+  const Thrombus thrombus = thrombusAt(0, t);
+  return thrombus.present ? thrombus.residual_open : 1.0;
 }
 
 // ------------------------------------------------------------------ oracle path

@@ -3,6 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
@@ -177,20 +179,47 @@ void readArm(const SpecReader& reader, const YAML::Node& node, const std::string
   if (node["damping"]) arm->damping = reader.number(node["damping"], joinPath(path, "damping"));
 }
 
-void readVein(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+// The target vein (`other` false) or one of `other_veins` (which must name its id and course and
+// may give its extent and merge).
+void readVein(const SpecReader& reader, const YAML::Node& node, const std::string& path, bool other,
               PhantomVeinSpec* vein) {
-  reader.checkMapping(node, path, {"radius", "depth", "lateral", "collapse_force"});
+  if (other) {
+    reader.checkMapping(node, path, {"id", "radius", "depth", "lateral", "collapse_force", "from", "to", "merge_into",
+                                     "merge_length"});
+    for (const char* required : {"id", "depth", "lateral"}) {
+      if (!node[required]) reader.fail(joinPath(path, required), "required (every other vein names its id and course)");
+    }
+  } else {
+    reader.checkMapping(node, path, {"id", "radius", "depth", "lateral", "collapse_force"});
+  }
+  if (node["id"]) vein->id = reader.text(node["id"], joinPath(path, "id"));
   if (node["radius"]) vein->radius = reader.number(node["radius"], joinPath(path, "radius"));
   if (node["depth"]) vein->depth = reader.list(node["depth"], joinPath(path, "depth"));
   if (node["lateral"]) vein->lateral = reader.list(node["lateral"], joinPath(path, "lateral"));
   if (node["collapse_force"]) {
     vein->collapse_force = reader.number(node["collapse_force"], joinPath(path, "collapse_force"));
   }
+  if (node["from"]) vein->from = reader.number(node["from"], joinPath(path, "from"));
+  if (node["to"]) vein->to = reader.number(node["to"], joinPath(path, "to"));
+  if (node["merge_into"]) vein->merge_into = reader.text(node["merge_into"], joinPath(path, "merge_into"));
+  if (node["merge_length"]) vein->merge_length = reader.number(node["merge_length"], joinPath(path, "merge_length"));
+}
+
+void readOtherVeins(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+                    std::vector<PhantomVeinSpec>* veins) {
+  if (!node.IsSequence()) reader.fail(path, "expected a list of veins, got " + describeNode(node));
+  veins->clear();
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    PhantomVeinSpec vein;
+    readVein(reader, node[i], indexPath(path, i), true, &vein);
+    veins->push_back(vein);
+  }
 }
 
 void readArtery(const SpecReader& reader, const YAML::Node& node, const std::string& path,
                 PhantomArterySpec* artery) {
-  reader.checkMapping(node, path, {"radius", "lateral_from_vein", "depth_from_vein"});
+  reader.checkMapping(node, path,
+                      {"radius", "lateral_from_vein", "depth_from_vein", "pulse", "heart_rate_bpm", "collapse_force"});
   if (node["radius"]) artery->radius = reader.number(node["radius"], joinPath(path, "radius"));
   if (node["lateral_from_vein"]) {
     artery->lateral_from_vein = reader.number(node["lateral_from_vein"], joinPath(path, "lateral_from_vein"));
@@ -198,6 +227,9 @@ void readArtery(const SpecReader& reader, const YAML::Node& node, const std::str
   if (node["depth_from_vein"]) {
     artery->depth_from_vein = reader.number(node["depth_from_vein"], joinPath(path, "depth_from_vein"));
   }
+  if (node["pulse"]) artery->pulse = reader.number(node["pulse"], joinPath(path, "pulse"));
+  if (node["heart_rate_bpm"]) artery->heart_rate_bpm = reader.number(node["heart_rate_bpm"], joinPath(path, "heart_rate_bpm"));
+  if (node["collapse_force"]) artery->collapse_force = reader.number(node["collapse_force"], joinPath(path, "collapse_force"));
 }
 
 void readThrombi(const SpecReader& reader, const YAML::Node& node, const std::string& path,
@@ -207,7 +239,7 @@ void readThrombi(const SpecReader& reader, const YAML::Node& node, const std::st
   for (std::size_t i = 0; i < node.size(); ++i) {
     const std::string item_path = indexPath(path, i);
     const YAML::Node item = node[i];
-    reader.checkMapping(item, item_path, {"from", "to", "residual_open"});
+    reader.checkMapping(item, item_path, {"from", "to", "residual_open", "compliance", "vein"});
     PhantomThrombusSpec thrombus;
     for (const char* required : {"from", "to"}) {
       if (!item[required]) reader.fail(joinPath(item_path, required), "required (a fraction of the arm length)");
@@ -217,8 +249,37 @@ void readThrombi(const SpecReader& reader, const YAML::Node& node, const std::st
     if (item["residual_open"]) {
       thrombus.residual_open = reader.number(item["residual_open"], joinPath(item_path, "residual_open"));
     }
+    if (item["compliance"]) thrombus.compliance = reader.number(item["compliance"], joinPath(item_path, "compliance"));
+    if (item["vein"]) thrombus.vein = reader.text(item["vein"], joinPath(item_path, "vein"));
     thrombi->push_back(thrombus);
   }
+}
+
+void readCouplingLoss(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+                      std::vector<PhantomCouplingLossSpec>* patches) {
+  if (!node.IsSequence()) reader.fail(path, "expected a list of skin patches without gel, got " + describeNode(node));
+  patches->clear();
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const std::string item_path = indexPath(path, i);
+    const YAML::Node item = node[i];
+    reader.checkMapping(item, item_path, {"from", "to", "lateral", "gap"});
+    PhantomCouplingLossSpec patch;
+    for (const char* required : {"from", "to"}) {
+      if (!item[required]) reader.fail(joinPath(item_path, required), "required (a fraction of the arm length)");
+    }
+    patch.from = reader.number(item["from"], joinPath(item_path, "from"));
+    patch.to = reader.number(item["to"], joinPath(item_path, "to"));
+    if (item["lateral"]) patch.lateral = reader.fixedList<2>(item["lateral"], joinPath(item_path, "lateral"), "numbers (m)");
+    if (item["gap"]) patch.gap = reader.number(item["gap"], joinPath(item_path, "gap"));
+    patches->push_back(patch);
+  }
+}
+
+void readUltrasound(const SpecReader& reader, const YAML::Node& node, const std::string& path,
+                    PhantomUltrasoundSpec* ultrasound) {
+  reader.checkMapping(node, path, {"depth", "gain_db"});
+  if (node["depth"]) ultrasound->depth = reader.number(node["depth"], joinPath(path, "depth"));
+  if (node["gain_db"]) ultrasound->gain_db = reader.number(node["gain_db"], joinPath(path, "gain_db"));
 }
 
 void readStickers(const SpecReader& reader, const YAML::Node& node, const std::string& path,
@@ -380,6 +441,65 @@ double ellipseThickness(double r, double flatten, double u) {
   return x * x >= 1.0 ? 0.0 : flatten * r * std::sqrt(1.0 - x * x);
 }
 
+std::string knownIds(const std::set<std::string>& ids) {
+  std::string list;
+  for (const std::string& id : ids) list += (list.empty() ? "" : ", ") + id;
+  return list;
+}
+
+// One vein's own fields and control points (the target vein's or one of other_veins').
+void checkVein(const SpecChecker& check, const PhantomArmSpec& arm, const PhantomVeinSpec& vein,
+               const std::string& path) {
+  const bool id_ok = !vein.id.empty() && vein.id.size() <= 32 &&
+                     std::all_of(vein.id.begin(), vein.id.end(), [](char c) {
+                       return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+                     });
+  if (!id_ok) check.fail(path + ".id", "must be 1–32 letters, digits, '_' or '-', got '" + vein.id + "'");
+  check.within(vein.radius, kVeinRadiusMin, kVeinRadiusMax, path + ".radius", "m", "an upper-limb vein");
+  if (vein.depth.empty()) check.fail(path + ".depth", "must have at least one control point");
+  if (vein.lateral.empty()) check.fail(path + ".lateral", "must have at least one control point");
+  if (vein.depth.size() != vein.lateral.size()) {
+    check.fail(path + ".depth", "must have the same number of points as '" + path + ".lateral' (" +
+                                    std::to_string(vein.depth.size()) + " vs " + std::to_string(vein.lateral.size()) +
+                                    ")");
+  }
+  if (vein.depth.size() > kMaxVeinControlPoints) {
+    check.fail(path + ".depth", "must have at most " + std::to_string(kMaxVeinControlPoints) + " control points, got " +
+                                    std::to_string(vein.depth.size()));
+  }
+  check.within(vein.collapse_force, kCollapseForceMin, kCollapseForceMax, path + ".collapse_force", "N",
+               "a healthy vein closes below the exam's force ceiling");
+  const std::size_t points = vein.depth.size();
+  for (std::size_t i = 0; i < points; ++i) {
+    const double t = points == 1 ? 0.0 : static_cast<double>(i) / static_cast<double>(points - 1);
+    const double r = arm.radius[0] + (arm.radius[1] - arm.radius[0]) * t;
+    const std::string depth_path = indexPath(path + ".depth", i);
+    const std::string lateral_path = indexPath(path + ".lateral", i);
+    const double depth = vein.depth[i];
+    const double lateral = vein.lateral[i];
+    check.finite(depth, depth_path);
+    check.finite(lateral, lateral_path);
+    if (!(depth > vein.radius)) {
+      check.fail(depth_path, "must be deeper than '" + path + ".radius' (" + formatNumber(vein.radius) + "), got " +
+                                 formatNumber(depth));
+    }
+    if (!(depth < arm.flatten * r)) {
+      check.fail(depth_path, "must be shallower than the arm's vertical semi-axis at t=" + formatNumber(t) + " (" +
+                                 formatNumber(arm.flatten * r) + "), got " + formatNumber(depth));
+    }
+    if (!(std::abs(lateral) + vein.radius < r)) {
+      check.fail(lateral_path, "puts the vein outside the arm: |lateral| + vein radius must be below the arm's "
+                               "radius at t=" + formatNumber(t) + " (" + formatNumber(r) + "), got " +
+                                   formatNumber(lateral));
+    }
+    if (!(depth + vein.radius < ellipseThickness(r, arm.flatten, lateral))) {
+      check.fail(depth_path, "puts the vein through the table: depth + radius = " + formatNumber(depth + vein.radius) +
+                                 " but the arm is " + formatNumber(ellipseThickness(r, arm.flatten, lateral)) +
+                                 " thick at t=" + formatNumber(t) + ", lateral " + formatNumber(lateral));
+    }
+  }
+}
+
 }  // namespace
 
 void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name) {
@@ -428,59 +548,68 @@ void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name
                "soft tissue under a probe face");
   check.within(arm.damping, 0.0, 500.0, "arm.damping", "N·s/m", "soft tissue under a probe face");
 
-  const PhantomVeinSpec& vein = spec.vein;
-  check.within(vein.radius, kVeinRadiusMin, kVeinRadiusMax, "vein.radius", "m", "an upper-limb vein");
-  if (vein.depth.empty()) check.fail("vein.depth", "must have at least one control point");
-  if (vein.lateral.empty()) check.fail("vein.lateral", "must have at least one control point");
-  if (vein.depth.size() != vein.lateral.size()) {
-    check.fail("vein.depth", "must have the same number of points as 'vein.lateral' (" +
-                                 std::to_string(vein.depth.size()) + " vs " + std::to_string(vein.lateral.size()) + ")");
+  checkVein(check, arm, spec.vein, "vein");
+  std::set<std::string> ids{spec.vein.id};
+  for (std::size_t k = 0; k < spec.other_veins.size(); ++k) {
+    const PhantomVeinSpec& other = spec.other_veins[k];
+    const std::string path = indexPath("other_veins", k);
+    checkVein(check, arm, other, path);
+    if (!ids.insert(other.id).second) check.fail(path + ".id", "'" + other.id + "' names another vein already");
   }
-  check.within(vein.collapse_force, kCollapseForceMin, kCollapseForceMax, "vein.collapse_force", "N",
-               "a healthy vein closes below the exam's force ceiling");
+  for (std::size_t k = 0; k < spec.other_veins.size(); ++k) {
+    const PhantomVeinSpec& other = spec.other_veins[k];
+    const std::string path = indexPath("other_veins", k);
+    check.fraction(other.from, path + ".from");
+    check.fraction(other.to, path + ".to");
+    if (!(other.to - other.from >= kMinVeinExtent)) {
+      check.fail(path + ".to", "must be at least " + formatNumber(kMinVeinExtent) + " beyond 'from' (" +
+                                   formatNumber(other.from) + "), got " + formatNumber(other.to));
+    }
+    if (other.merge_into.empty()) {
+      if (other.merge_length != 0.0) {
+        check.fail(path + ".merge_length", "is only meaningful with 'merge_into' (the vein it parts from)");
+      }
+      continue;
+    }
+    if (other.merge_into == other.id || !ids.count(other.merge_into)) {
+      check.fail(path + ".merge_into", "must name another vein (" + knownIds(ids) + "), got '" + other.merge_into + "'");
+    }
+    for (std::size_t j = 0; j < spec.other_veins.size(); ++j) {
+      if (spec.other_veins[j].id == other.merge_into && !spec.other_veins[j].merge_into.empty()) {
+        check.fail(path + ".merge_into", "'" + other.merge_into + "' merges into another vein itself: merge into a vein "
+                                         "that does not");
+      }
+    }
+    check.finite(other.merge_length, path + ".merge_length");
+    if (!(other.merge_length > 0.0 && other.merge_length <= other.to - other.from)) {
+      check.fail(path + ".merge_length", "must be in (0, to − from] = (0, " + formatNumber(other.to - other.from) +
+                                             "] (the segment over which the veins part), got " +
+                                             formatNumber(other.merge_length));
+    }
+  }
 
   const PhantomArterySpec& artery = spec.artery;
+  const PhantomVeinSpec& vein = spec.vein;
   check.within(artery.radius, kArteryRadiusMin, kArteryRadiusMax, "artery.radius", "m", "an upper-limb artery");
   check.within(artery.lateral_from_vein, -kArteryOffsetMax, kArteryOffsetMax, "artery.lateral_from_vein", "m",
                "an artery beside its vein");
   check.within(artery.depth_from_vein, -kArteryOffsetMax, kArteryOffsetMax, "artery.depth_from_vein", "m",
                "an artery beside its vein");
+  check.within(artery.pulse, 0.0, 0.15, "artery.pulse", "of its radius", "an arterial pulse");
+  check.within(artery.heart_rate_bpm, 40.0, 180.0, "artery.heart_rate_bpm", "beats per minute", "a patient's heart");
+  check.within(artery.collapse_force, 20.0, 1000.0, "artery.collapse_force", "N",
+               "an artery flattens far less under the probe than a vein");
   const double separation = std::hypot(artery.lateral_from_vein, artery.depth_from_vein);
   if (!(separation > vein.radius + artery.radius)) {
     check.fail("artery", "the artery overlaps the vein: centres " + formatNumber(separation) +
                              " m apart, radii sum to " + formatNumber(vein.radius + artery.radius) + " m");
   }
-
   const std::size_t points = vein.depth.size();
   for (std::size_t i = 0; i < points; ++i) {
     const double t = points == 1 ? 0.0 : static_cast<double>(i) / static_cast<double>(points - 1);
     const double r = arm.radius[0] + (arm.radius[1] - arm.radius[0]) * t;
-    const std::string depth_path = indexPath("vein.depth", i);
-    const std::string lateral_path = indexPath("vein.lateral", i);
-    const double depth = vein.depth[i];
-    const double lateral = vein.lateral[i];
-    check.finite(depth, depth_path);
-    check.finite(lateral, lateral_path);
-    if (!(depth > vein.radius)) {
-      check.fail(depth_path, "must be deeper than 'vein.radius' (" + formatNumber(vein.radius) + "), got " +
-                                 formatNumber(depth));
-    }
-    if (!(depth < arm.flatten * r)) {
-      check.fail(depth_path, "must be shallower than the arm's vertical semi-axis at t=" + formatNumber(t) + " (" +
-                                 formatNumber(arm.flatten * r) + "), got " + formatNumber(depth));
-    }
-    if (!(std::abs(lateral) + vein.radius < r)) {
-      check.fail(lateral_path, "puts the vein outside the arm: |lateral| + vein radius must be below the arm's "
-                               "radius at t=" + formatNumber(t) + " (" + formatNumber(r) + "), got " +
-                                   formatNumber(lateral));
-    }
-    if (!(depth + vein.radius < ellipseThickness(r, arm.flatten, lateral))) {
-      check.fail(depth_path, "puts the vein through the table: depth + radius = " + formatNumber(depth + vein.radius) +
-                                 " but the arm is " + formatNumber(ellipseThickness(r, arm.flatten, lateral)) +
-                                 " thick at t=" + formatNumber(t) + ", lateral " + formatNumber(lateral));
-    }
-    const double artery_depth = depth + artery.depth_from_vein;
-    const double artery_lateral = lateral + artery.lateral_from_vein;
+    const double artery_depth = vein.depth[i] + artery.depth_from_vein;
+    const double artery_lateral = vein.lateral[i] + artery.lateral_from_vein;
     if (!(artery_depth > artery.radius)) {
       check.fail("artery.depth_from_vein", "puts the artery above the skin at t=" + formatNumber(t) + " (depth " +
                                                formatNumber(artery_depth) + " m)");
@@ -502,7 +631,54 @@ void validatePhantomSpec(const PhantomSpec& spec, const std::string& source_name
                                    formatNumber(thrombus.to));
     }
     check.fraction(thrombus.residual_open, path + ".residual_open");
+    check.fraction(thrombus.compliance, path + ".compliance");
+    if (thrombus.vein.empty()) continue;
+    const PhantomVeinSpec* host = thrombus.vein == vein.id ? &vein : nullptr;
+    for (const PhantomVeinSpec& other : spec.other_veins) {
+      if (other.id == thrombus.vein) host = &other;
+    }
+    if (host == nullptr) {
+      check.fail(path + ".vein", "must name a vein (" + knownIds(ids) + "), got '" + thrombus.vein + "'");
+    }
+    if (!(thrombus.to > host->from && thrombus.from < host->to)) {
+      check.fail(path + ".vein", "'" + host->id + "' runs over [" + formatNumber(host->from) + ", " +
+                                     formatNumber(host->to) + "] of the arm only, the thrombus lies outside it");
+    }
   }
+
+  for (std::size_t i = 0; i < spec.coupling_loss.size(); ++i) {
+    const PhantomCouplingLossSpec& patch = spec.coupling_loss[i];
+    const std::string path = indexPath("coupling_loss", i);
+    check.fraction(patch.from, path + ".from");
+    check.fraction(patch.to, path + ".to");
+    if (!(patch.to > patch.from)) {
+      check.fail(path + ".to", "must be greater than 'from' (" + formatNumber(patch.from) + "), got " +
+                                   formatNumber(patch.to));
+    }
+    for (std::size_t k = 0; k < 2; ++k) {
+      check.within(patch.lateral[k], -kArmRadiusMax, kArmRadiusMax, indexPath(path + ".lateral", k), "m",
+                   "across the arm from its ridge");
+    }
+    if (!(patch.lateral[1] > patch.lateral[0])) {
+      check.fail(path + ".lateral", "must be [left edge, right edge] with the right edge beyond the left, got [" +
+                                        formatNumber(patch.lateral[0]) + ", " + formatNumber(patch.lateral[1]) + "]");
+    }
+    check.within(patch.gap, 0.0, 0.01, path + ".gap", "m", "the indentation that squeezes out an air film");
+  }
+
+  const PhantomUltrasoundSpec& ultrasound = spec.ultrasound;
+  check.finite(ultrasound.depth, "ultrasound.depth");
+  bool preset = false;
+  std::string presets;
+  for (double depth : kUltrasoundDepthPresets) {
+    preset = preset || std::abs(ultrasound.depth - depth) < 1e-9;
+    presets += (presets.empty() ? "" : ", ") + formatNumber(depth);
+  }
+  if (!preset) {
+    check.fail("ultrasound.depth", "must be one of the scanner's depth presets (" + presets + " m), got " +
+                                       formatNumber(ultrasound.depth));
+  }
+  check.within(ultrasound.gain_db, -12.0, 12.0, "ultrasound.gain_db", "dB", "the scanner's gain presets");
 
   check.fraction(spec.stickers.start, "stickers.start");
   check.fraction(spec.stickers.end, "stickers.end");
@@ -642,13 +818,17 @@ PhantomSpec parsePhantomSpec(const std::string& yaml_text, const std::string& so
   const SpecReader reader(source_name);
   try {
     reader.checkMapping(root, "",
-                        {"name", "seed", "arm", "vein", "artery", "thrombi", "stickers", "sensors", "tissue", "plant"});
+                        {"name", "seed", "arm", "vein", "other_veins", "artery", "thrombi", "coupling_loss",
+                         "ultrasound", "stickers", "sensors", "tissue", "plant"});
     if (root["name"]) spec.name = reader.text(root["name"], "name");
     if (root["seed"]) spec.seed = reader.unsignedInteger(root["seed"], "seed");
     if (root["arm"]) readArm(reader, root["arm"], "arm", &spec.arm);
-    if (root["vein"]) readVein(reader, root["vein"], "vein", &spec.vein);
+    if (root["vein"]) readVein(reader, root["vein"], "vein", false, &spec.vein);
+    if (root["other_veins"]) readOtherVeins(reader, root["other_veins"], "other_veins", &spec.other_veins);
     if (root["artery"]) readArtery(reader, root["artery"], "artery", &spec.artery);
     if (root["thrombi"]) readThrombi(reader, root["thrombi"], "thrombi", &spec.thrombi);
+    if (root["coupling_loss"]) readCouplingLoss(reader, root["coupling_loss"], "coupling_loss", &spec.coupling_loss);
+    if (root["ultrasound"]) readUltrasound(reader, root["ultrasound"], "ultrasound", &spec.ultrasound);
     if (root["stickers"]) readStickers(reader, root["stickers"], "stickers", &spec.stickers);
     if (root["sensors"]) readSensors(reader, root["sensors"], "sensors", &spec.sensors);
     if (root["tissue"]) readTissue(reader, root["tissue"], "tissue", &spec.tissue);
@@ -678,12 +858,15 @@ std::string toYaml(const PhantomSpec& spec) {
     for (std::size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + exactNumber(values[i]);
     return out + "]";
   };
-  YAML::Emitter name;
-  name << YAML::DoubleQuoted << spec.name;
+  const auto quoted = [](const std::string& text) {
+    YAML::Emitter emitter;
+    emitter << YAML::DoubleQuoted << text;
+    return std::string(emitter.c_str());
+  };
 
   const PhantomArmSpec& arm = spec.arm;
   std::ostringstream out;
-  out << "name: " << name.c_str() << "\n"
+  out << "name: " << quoted(spec.name) << "\n"
       << "seed: " << spec.seed << "\n"
       << "arm:\n"
       << "  origin: " << list(arm.origin) << "\n"
@@ -696,22 +879,58 @@ std::string toYaml(const PhantomSpec& spec) {
       << "  stiffness: " << exactNumber(arm.stiffness) << "\n"
       << "  damping: " << exactNumber(arm.damping) << "\n"
       << "vein:\n"
+      << "  id: " << quoted(spec.vein.id) << "\n"
       << "  radius: " << exactNumber(spec.vein.radius) << "\n"
       << "  depth: " << list(spec.vein.depth) << "\n"
       << "  lateral: " << list(spec.vein.lateral) << "\n"
-      << "  collapse_force: " << exactNumber(spec.vein.collapse_force) << "\n"
-      << "artery: {radius: " << exactNumber(spec.artery.radius)
-      << ", lateral_from_vein: " << exactNumber(spec.artery.lateral_from_vein)
-      << ", depth_from_vein: " << exactNumber(spec.artery.depth_from_vein) << "}\n";
+      << "  collapse_force: " << exactNumber(spec.vein.collapse_force) << "\n";
+  if (spec.other_veins.empty()) {
+    out << "other_veins: []\n";
+  } else {
+    out << "other_veins:\n";
+    for (const PhantomVeinSpec& vein : spec.other_veins) {
+      out << "  - id: " << quoted(vein.id) << "\n"
+          << "    radius: " << exactNumber(vein.radius) << "\n"
+          << "    depth: " << list(vein.depth) << "\n"
+          << "    lateral: " << list(vein.lateral) << "\n"
+          << "    collapse_force: " << exactNumber(vein.collapse_force) << "\n"
+          << "    from: " << exactNumber(vein.from) << "\n"
+          << "    to: " << exactNumber(vein.to) << "\n";
+      if (!vein.merge_into.empty()) {
+        out << "    merge_into: " << quoted(vein.merge_into) << "\n"
+            << "    merge_length: " << exactNumber(vein.merge_length) << "\n";
+      }
+    }
+  }
+  const PhantomArterySpec& artery = spec.artery;
+  out << "artery: {radius: " << exactNumber(artery.radius)
+      << ", lateral_from_vein: " << exactNumber(artery.lateral_from_vein)
+      << ", depth_from_vein: " << exactNumber(artery.depth_from_vein) << ", pulse: " << exactNumber(artery.pulse)
+      << ", heart_rate_bpm: " << exactNumber(artery.heart_rate_bpm)
+      << ", collapse_force: " << exactNumber(artery.collapse_force) << "}\n";
   if (spec.thrombi.empty()) {
     out << "thrombi: []\n";
   } else {
     out << "thrombi:\n";
     for (const PhantomThrombusSpec& thrombus : spec.thrombi) {
       out << "  - {from: " << exactNumber(thrombus.from) << ", to: " << exactNumber(thrombus.to)
-          << ", residual_open: " << exactNumber(thrombus.residual_open) << "}\n";
+          << ", residual_open: " << exactNumber(thrombus.residual_open)
+          << ", compliance: " << exactNumber(thrombus.compliance);
+      if (!thrombus.vein.empty()) out << ", vein: " << quoted(thrombus.vein);
+      out << "}\n";
     }
   }
+  if (spec.coupling_loss.empty()) {
+    out << "coupling_loss: []\n";
+  } else {
+    out << "coupling_loss:\n";
+    for (const PhantomCouplingLossSpec& patch : spec.coupling_loss) {
+      out << "  - {from: " << exactNumber(patch.from) << ", to: " << exactNumber(patch.to)
+          << ", lateral: " << list(patch.lateral) << ", gap: " << exactNumber(patch.gap) << "}\n";
+    }
+  }
+  out << "ultrasound: {depth: " << exactNumber(spec.ultrasound.depth)
+      << ", gain_db: " << exactNumber(spec.ultrasound.gain_db) << "}\n";
   out << "stickers: {start: " << exactNumber(spec.stickers.start) << ", end: " << exactNumber(spec.stickers.end)
       << "}\n"
       << "sensors:\n"
@@ -761,13 +980,23 @@ bool operator==(const PhantomArmSpec& a, const PhantomArmSpec& b) {
          a.flatten == b.flatten && a.bumps == b.bumps && a.stiffness == b.stiffness && a.damping == b.damping;
 }
 bool operator==(const PhantomVeinSpec& a, const PhantomVeinSpec& b) {
-  return a.radius == b.radius && a.depth == b.depth && a.lateral == b.lateral && a.collapse_force == b.collapse_force;
+  return a.id == b.id && a.radius == b.radius && a.depth == b.depth && a.lateral == b.lateral &&
+         a.collapse_force == b.collapse_force && a.from == b.from && a.to == b.to && a.merge_into == b.merge_into &&
+         a.merge_length == b.merge_length;
 }
 bool operator==(const PhantomArterySpec& a, const PhantomArterySpec& b) {
-  return a.radius == b.radius && a.lateral_from_vein == b.lateral_from_vein && a.depth_from_vein == b.depth_from_vein;
+  return a.radius == b.radius && a.lateral_from_vein == b.lateral_from_vein && a.depth_from_vein == b.depth_from_vein &&
+         a.pulse == b.pulse && a.heart_rate_bpm == b.heart_rate_bpm && a.collapse_force == b.collapse_force;
 }
 bool operator==(const PhantomThrombusSpec& a, const PhantomThrombusSpec& b) {
-  return a.from == b.from && a.to == b.to && a.residual_open == b.residual_open;
+  return a.from == b.from && a.to == b.to && a.residual_open == b.residual_open && a.compliance == b.compliance &&
+         a.vein == b.vein;
+}
+bool operator==(const PhantomCouplingLossSpec& a, const PhantomCouplingLossSpec& b) {
+  return a.from == b.from && a.to == b.to && a.lateral == b.lateral && a.gap == b.gap;
+}
+bool operator==(const PhantomUltrasoundSpec& a, const PhantomUltrasoundSpec& b) {
+  return a.depth == b.depth && a.gain_db == b.gain_db;
 }
 bool operator==(const PhantomStickersSpec& a, const PhantomStickersSpec& b) {
   return a.start == b.start && a.end == b.end;
@@ -797,9 +1026,10 @@ bool operator==(const PhantomPlantSpec& a, const PhantomPlantSpec& b) {
          a.payload_error.com == b.payload_error.com;
 }
 bool operator==(const PhantomSpec& a, const PhantomSpec& b) {
-  return a.name == b.name && a.seed == b.seed && a.arm == b.arm && a.vein == b.vein && a.artery == b.artery &&
-         a.thrombi == b.thrombi && a.stickers == b.stickers && a.sensors == b.sensors && a.tissue == b.tissue &&
-         a.plant == b.plant;
+  return a.name == b.name && a.seed == b.seed && a.arm == b.arm && a.vein == b.vein &&
+         a.other_veins == b.other_veins && a.artery == b.artery && a.thrombi == b.thrombi &&
+         a.coupling_loss == b.coupling_loss && a.ultrasound == b.ultrasound && a.stickers == b.stickers &&
+         a.sensors == b.sensors && a.tissue == b.tissue && a.plant == b.plant;
 }
 
 }  // namespace robdvt

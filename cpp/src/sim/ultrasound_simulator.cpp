@@ -174,11 +174,23 @@ double maxCollapse(double open) {
 
 }  // namespace
 
-void UltrasoundFrame::resize(int new_width, int new_height) {
+void UltrasoundFrame::resize(int new_width, int new_height, int vein_count) {
   width = new_width;
   height = new_height;
-  image.resize(static_cast<std::size_t>(new_width) * new_height);
-  mask.resize(static_cast<std::size_t>(new_width) * new_height);
+  const std::size_t pixels = static_cast<std::size_t>(new_width) * new_height;
+  image.resize(pixels);
+  mask.resize(pixels);
+  labels.resize(pixels);
+  collapsed_walls.resize(pixels);
+  column_coupled.resize(static_cast<std::size_t>(new_width));
+  veins.resize(static_cast<std::size_t>(vein_count));
+  vein_pixels.resize(static_cast<std::size_t>(vein_count));
+}
+
+UltrasoundGeometry ultrasoundGeometry(const PhantomSpec& spec) {
+  UltrasoundGeometry geometry;
+  geometry.depth = spec.ultrasound.depth;
+  return geometry;
 }
 
 TissueContactParams probeContactParams(const Phantom& phantom) {
@@ -197,6 +209,8 @@ UltrasoundSimulator::UltrasoundSimulator(const Phantom& phantom, const TissueCon
                                          const UltrasoundParams& params)
     : phantom_(phantom), geometry_(geometry), params_(params) {
   validate(geometry_, params_);
+  gain_db_ = params_.gain_db + phantom.spec().ultrasound.gain_db;
+  vessels_.resize(static_cast<std::size_t>(phantom.veinCount()) + 1);
   seed_ = splitmix(phantom.spec().seed ^ kSpeckleSeedSalt ^ splitmix(params_.seed));
   for (int i = 0; i < TissueContactState::kPoints; ++i) {
     face_points_[i] = tissue.facePoint(i);
@@ -224,8 +238,13 @@ UltrasoundSimulator::UltrasoundSimulator(const Phantom& phantom, const TissueCon
   const double dz = geometry_.rowSpacing();
   const double dy = geometry_.colSpacing();
   row_tgc_.resize(H);
+  row_reverb_.resize(H);
   for (int r = 0; r < H; ++r) {
     row_tgc_[r] = static_cast<float>(std::pow(10.0, params_.tgc_db_per_m * r * dz / 20.0));
+    // Lines at multiples of kReverbSpacing (the first at the face), each ~0.2 mm thick.
+    const double phase = std::fmod(r * dz, kReverbSpacing) / kReverbSpacing;
+    const double line = std::pow(std::cos(kPi * phase), 8);
+    row_reverb_[r] = static_cast<float>(kReverbEcho * line * std::exp(-r * dz / kReverbDecay));
   }
   // Baseband PSF, separable, each 1-D kernel of unit energy (unit-power speckle stays unit power).
   const double axial_sigma_px = params_.psf_axial_sigma / dz;
@@ -275,13 +294,13 @@ UltrasoundSimulator::UltrasoundSimulator(const Phantom& phantom, const TissueCon
   echo_[kBlood] = static_cast<float>(params_.echo_blood);
   echo_[kClot] = static_cast<float>(params_.echo_clot);
   echo_[kWall] = static_cast<float>(params_.echo_wall);
+  echo_[kArteryWall] = static_cast<float>(kArteryWallGain * params_.echo_wall);
   const double attenuation[kTissueCount] = {
       0.0, params_.attenuation_gel, params_.attenuation_skin, params_.attenuation_fat,
       params_.attenuation_fat, params_.attenuation_muscle, params_.attenuation_muscle,
       params_.attenuation_muscle, params_.attenuation_bone, params_.attenuation_bone,
       params_.attenuation_bone, params_.attenuation_bone, params_.attenuation_blood,
-      params_.attenuation_clot,
-      params_.attenuation_muscle};
+      params_.attenuation_clot, params_.attenuation_muscle, params_.attenuation_muscle};
   for (int k = 0; k < kTissueCount; ++k) {
     step_transmission_[k] = static_cast<float>(std::pow(10.0, -attenuation[k] * dz / 20.0));
   }
@@ -336,13 +355,16 @@ void UltrasoundSimulator::prepareColumns(const Pose& T_B_P, const Eigen::Matrix3
     Column& col = columns_[c];
     const double y = geometry_.colSpacing() * c - 0.5 * geometry_.footprint;
     const double d = axialIndentation(y);
-    col.indentation = d;
-    col.coupled = d > -kMaxGelGap;
-    col.fade = static_cast<float>(smoothstep((d + kMaxGelGap) / kGelFade));
-    if (!col.coupled) continue;
     const Eigen::Vector3d face = T_B_P.position + R.col(1) * y;
-    columnMapping(face, z_axis, d, &col.scale, &col.offset);
     const Eigen::Vector3d skin = face - d * z_axis;  // undeformed skin on this column
+    // Coupled beyond −kMaxGelGap (gel), or beyond the air gap over a patch without gel.
+    const double gap = phantom_.couplingGap(skin.x(), skin.y());
+    const double threshold = gap >= 0.0 ? gap : -kMaxGelGap;
+    col.indentation = d;
+    col.coupled = d > threshold;
+    col.fade = static_cast<float>(smoothstep((d - threshold) / kGelFade));
+    if (!col.coupled) continue;
+    columnMapping(face, z_axis, d, &col.scale, &col.offset);
     const double along = (skin - origin).dot(a);
     const double across = (skin - origin).dot(n);
     // Layers follow the skin; their thickness varies smoothly in tissue coordinates.
@@ -388,12 +410,13 @@ void UltrasoundSimulator::prepareColumns(const Pose& T_B_P, const Eigen::Matrix3
   }
 }
 
-bool UltrasoundSimulator::solveCrossing(bool artery, const Eigen::Vector3d& p,
+Eigen::Vector3d UltrasoundSimulator::vesselCenter(int vessel, double t) const {
+  return isArtery(vessel) ? phantom_.arteryCenter(t) : phantom_.veinCenter(vessel, t);
+}
+
+bool UltrasoundSimulator::solveCrossing(int vessel, const Eigen::Vector3d& p,
                                         const Eigen::Vector3d& x_axis, double* t) const {
-  const auto f = [&](double s) {
-    const Eigen::Vector3d c = artery ? phantom_.arteryCenter(s) : phantom_.veinCenter(s);
-    return (c - p).dot(x_axis);
-  };
+  const auto f = [&](double s) { return (vesselCenter(vessel, s) - p).dot(x_axis); };
   double lo = 0.0, hi = 1.0;
   double f_lo = f(lo), f_hi = f(hi);
   if (f_lo * f_hi > 0.0) return false;
@@ -439,15 +462,20 @@ double UltrasoundSimulator::pressureRatio(const TissueContactState& contact, dou
   return at_centre > 0.0 ? at_vessel / at_centre : 0.0;
 }
 
-void UltrasoundSimulator::prepareVessel(bool artery, const Pose& T_B_P, const Eigen::Matrix3d& R,
-                                        const TissueContactState& contact, Vessel& vessel,
+void UltrasoundSimulator::prepareVessel(int vessel, const Pose& T_B_P, const Eigen::Matrix3d& R,
+                                        const TissueContactState& contact, double time, Vessel& out,
                                         VesselTruth& truth) const {
-  vessel.active = false;
-  vessel.vein = !artery;
+  const bool artery = isArtery(vessel);
+  out.active = false;
+  out.vein = !artery;
+  out.label = artery ? kArteryLabel : static_cast<std::uint8_t>(vessel + 1);
+  out.collapsed = false;
   truth = VesselTruth{};
   double t = 0.0;
-  if (!solveCrossing(artery, T_B_P.position, R.col(0), &t)) return;
-  const VesselFrame frame = artery ? phantom_.arteryFrame(t) : phantom_.veinFrame(t);
+  if (!solveCrossing(vessel, T_B_P.position, R.col(0), &t)) return;
+  if (!artery && !phantom_.veinExists(vessel, t)) return;
+  VesselFrame frame = artery ? phantom_.arteryFrame(t) : phantom_.veinFrame(vessel, t);
+  if (artery) frame.radius = phantom_.arteryRadiusAt(time);
   truth.present = true;
   truth.t = t;
   truth.rest_center_B = frame.center;
@@ -460,8 +488,8 @@ void UltrasoundSimulator::prepareVessel(bool artery, const Pose& T_B_P, const Ei
   const Eigen::Vector3d face = T_B_P.position + R.col(1) * y;
   columnMapping(face, R.col(2), d, &scale, &offset);
   const double z = (c_P.z() + d - offset) / scale;  // displaced centre's image depth
-  vessel.y0 = y;
-  vessel.z0 = z;
+  out.y0 = y;
+  out.z0 = z;
   truth.center_B = T_B_P.position + R * Eigen::Vector3d(0.0, y, z);
   truth.center_px = geometry_.probeToPixel(Eigen::Vector3d(0.0, y, z));
 
@@ -471,52 +499,69 @@ void UltrasoundSimulator::prepareVessel(bool artery, const Pose& T_B_P, const Ei
   if (e_c.norm() < 1e-6) return;  // vessel along the probe axis: no section in this plane
   e_c.normalize();
   const Eigen::Vector3d e_w = tangent.cross(e_c);
-  vessel.w = Eigen::Vector2d(e_w.y(), e_w.z());
-  vessel.c = Eigen::Vector2d(e_c.y(), e_c.z());
+  out.w = Eigen::Vector2d(e_w.y(), e_w.z());
+  out.c = Eigen::Vector2d(e_c.y(), e_c.z());
   const double obliquity = std::max(std::abs(tangent.x()), 1e-3);  // section → plane area factor
 
   const double r0 = frame.radius;
+  truth.pressure_ratio = pressureRatio(contact, y, z);
+  const double load = contact.normal_force * truth.pressure_ratio;  // N, the force the vessel feels
   double collapse = 0.0;
-  if (!artery) {
-    for (const PhantomThrombusSpec& thrombus : phantom_.spec().thrombi) {
-      truth.thrombosed = truth.thrombosed || (t >= thrombus.from && t <= thrombus.to);
+  double clot_open = 0.0;  // section fraction the clot fills
+  if (artery) {
+    collapse = std::min(kArteryMaxFlattening, load / phantom_.spec().artery.collapse_force);
+  } else {
+    const double collapse_force = phantom_.collapseForce(vessel);
+    collapse = std::min(1.0, load / collapse_force);
+    const Phantom::Thrombus thrombus = phantom_.thrombusAt(vessel, t);
+    truth.thrombosed = thrombus.present;
+    truth.residual_open = thrombus.residual_open;
+    truth.compliance = thrombus.compliance;
+    truth.least_open = thrombus.leastOpen();
+    if (thrombus.present) {
+      const double yielded = std::min(1.0, load / (kClotYieldRatio * collapse_force));
+      clot_open = thrombus.residual_open * (1.0 - thrombus.compliance * yielded);
+      collapse = std::min(collapse, maxCollapse(clot_open));
     }
-    truth.residual_open = phantom_.thrombusResidualOpen(t);
-    truth.pressure_ratio = pressureRatio(contact, y, z);
-    collapse = std::min(1.0, contact.normal_force * truth.pressure_ratio / phantom_.collapseForce());
-    if (truth.thrombosed) collapse = std::min(collapse, maxCollapse(truth.residual_open));
   }
   truth.collapse = collapse;
-  vessel.A = r0 * (1.0 + kVeinWidening * collapse);
-  vessel.B = r0 * (1.0 - collapse);
-  vessel.wall = artery ? kArteryWall : kWallThickness;
-  truth.area = kPi * vessel.A * vessel.B / obliquity;
+  out.A = r0 * (1.0 + kVeinWidening * collapse);
+  out.B = r0 * (1.0 - collapse);
+  out.wall = artery ? kArteryWall : kWallThickness;
+  out.collapsed = !artery && collapse >= kCollapsedWallCollapse;
+  truth.area = kPi * out.A * out.B / obliquity;
   truth.rest_area = kPi * r0 * r0 / obliquity;
-  vessel.clot = truth.thrombosed;
-  if (vessel.clot) {
-    const double k = std::sqrt(std::min(1.0, truth.residual_open * r0 * r0 / (vessel.A * vessel.B)));
-    vessel.clot_scale = k;
-    vessel.clot_offset = kClotWallOffset * (1.0 - k) * vessel.B;  // towards the deep wall (+e_c)
+  out.clot = truth.thrombosed && clot_open > 0.0;
+  if (out.clot) {
+    const double k = std::sqrt(std::min(1.0, clot_open * r0 * r0 / (out.A * out.B)));
+    out.clot_scale = k;
+    out.clot_offset = kClotWallOffset * (1.0 - k) * out.B;  // towards the deep wall (+e_c)
   }
 
   // Bounding box of the outer section in the image: q = M⁻¹ diag(A + wall, B + wall) u, |u| ≤ 1.
   Eigen::Matrix2d M;
-  M.row(0) = vessel.w.transpose();
-  M.row(1) = vessel.c.transpose();
+  M.row(0) = out.w.transpose();
+  M.row(1) = out.c.transpose();
   if (std::abs(M.determinant()) < 1e-9) return;
   const Eigen::Matrix2d E = M.inverse() *
-                            Eigen::Vector2d(vessel.A + vessel.wall, vessel.B + vessel.wall).asDiagonal();
+                            Eigen::Vector2d(out.A + out.wall, out.B + out.wall).asDiagonal();
   const double half_y = E.row(0).norm();
   const double half_z = E.row(1).norm();
   const double col_c = (y + 0.5 * geometry_.footprint) / geometry_.colSpacing();
   const double row_c = z / geometry_.rowSpacing();
-  vessel.col0 = std::max(0, static_cast<int>(std::floor(col_c - half_y / geometry_.colSpacing())) - 1);
-  vessel.col1 = std::min(geometry_.width - 1,
-                         static_cast<int>(std::ceil(col_c + half_y / geometry_.colSpacing())) + 1);
-  vessel.row0 = std::max(0, static_cast<int>(std::floor(row_c - half_z / geometry_.rowSpacing())) - 1);
-  vessel.row1 = std::min(geometry_.height - 1,
-                         static_cast<int>(std::ceil(row_c + half_z / geometry_.rowSpacing())) + 1);
-  vessel.active = vessel.col0 <= vessel.col1 && vessel.row0 <= vessel.row1;
+  out.col0 = std::max(0, static_cast<int>(std::floor(col_c - half_y / geometry_.colSpacing())) - 1);
+  out.col1 = std::min(geometry_.width - 1,
+                      static_cast<int>(std::ceil(col_c + half_y / geometry_.colSpacing())) + 1);
+  out.row0 = std::max(0, static_cast<int>(std::floor(row_c - half_z / geometry_.rowSpacing())) - 1);
+  out.row1 = std::min(geometry_.height - 1,
+                      static_cast<int>(std::ceil(row_c + half_z / geometry_.rowSpacing())) + 1);
+  out.active = out.col0 <= out.col1 && out.row0 <= out.row1;
+  int spanned = 0, coupled = 0;
+  for (int c = out.col0; c <= out.col1; ++c) {
+    ++spanned;
+    coupled += columns_[c].coupled ? 1 : 0;
+  }
+  truth.coupled = spanned > 0 ? static_cast<double>(coupled) / spanned : 0.0;
   const bool centre_in_image = row_c >= 0.0 && row_c <= geometry_.height - 1 && col_c >= 0.0 &&
                                col_c <= geometry_.width - 1;
   truth.visible = contact.in_contact && centre_in_image &&
@@ -524,27 +569,48 @@ void UltrasoundSimulator::prepareVessel(bool artery, const Pose& T_B_P, const Ei
 }
 
 void UltrasoundSimulator::simulate(const Pose& T_B_P, const TissueContactState& contact,
-                                   UltrasoundFrame& frame) {
-  if (frame.width != geometry_.width || frame.height != geometry_.height) {
-    frame.resize(geometry_.width, geometry_.height);
+                                   UltrasoundFrame& frame, double time) {
+  const int vein_count = phantom_.veinCount();
+  if (frame.width != geometry_.width || frame.height != geometry_.height ||
+      static_cast<int>(frame.veins.size()) != vein_count) {
+    frame.resize(geometry_.width, geometry_.height, vein_count);
   }
   frame.T_B_P = T_B_P;
+  frame.time = time;
   frame.in_contact = contact.in_contact;
   frame.contact_force = contact.normal_force;
+  std::fill(frame.veins.begin(), frame.veins.end(), VesselTruth{});
+  std::fill(frame.vein_pixels.begin(), frame.vein_pixels.end(), 0);
   frame.vein = VesselTruth{};
   frame.artery = VesselTruth{};
   frame.mask_pixels = 0;
   frame.mask_centroid_px.setZero();
   frame.mask_centroid_B.setZero();
+  frame.coupled_fraction = 0.0;
   std::fill(frame.mask.begin(), frame.mask.end(), std::uint8_t{0});
+  std::fill(frame.labels.begin(), frame.labels.end(), std::uint8_t{0});
+  std::fill(frame.collapsed_walls.begin(), frame.collapsed_walls.end(), std::uint8_t{0});
+  std::fill(frame.column_coupled.begin(), frame.column_coupled.end(), std::uint8_t{0});
   if (!contact.in_contact) {
     std::fill(frame.image.begin(), frame.image.end(), std::uint8_t{0});
     return;
   }
-  const Eigen::Matrix3d R = T_B_P.orientation.toRotationMatrix();
-  prepareColumns(T_B_P, R, contact);
-  prepareVessel(false, T_B_P, R, contact, vessels_[0], frame.vein);
-  prepareVessel(true, T_B_P, R, contact, vessels_[1], frame.artery);
+  // The probe in the phantom's frame: the one place a pose of the patient would apply (B while
+  // the patient holds still).
+  const Pose& probe = T_B_P;
+  const Eigen::Matrix3d R = probe.orientation.toRotationMatrix();
+  prepareColumns(probe, R, contact);
+  for (int vessel = 0; vessel <= vein_count; ++vessel) {
+    VesselTruth& truth = vessel < vein_count ? frame.veins[vessel] : frame.artery;
+    prepareVessel(vessel, probe, R, contact, time, vessels_[vessel], truth);
+  }
+  frame.vein = frame.veins[0];
+  int coupled = 0;
+  for (int c = 0; c < geometry_.width; ++c) {
+    frame.column_coupled[c] = columns_[c].coupled ? 1 : 0;
+    coupled += frame.column_coupled[c];
+  }
+  frame.coupled_fraction = static_cast<double>(coupled) / geometry_.width;
   render(frame);
   convolve();
   compress(frame);
@@ -575,10 +641,22 @@ void UltrasoundSimulator::render(UltrasoundFrame& frame) {
     float* re_row = field_re_.data() + static_cast<std::size_t>(r) * W;
     float* im_row = field_im_.data() + static_cast<std::size_t>(r) * W;
     std::uint8_t* mask_row = frame.mask.data() + static_cast<std::size_t>(r) * W;
+    std::uint8_t* label_row = frame.labels.data() + static_cast<std::size_t>(r) * W;
+    std::uint8_t* wall_row = frame.collapsed_walls.data() + static_cast<std::size_t>(r) * W;
     for (int c = 0; c < W; ++c) {
       const Column& col = columns_[c];
       if (!col.coupled) {
-        re_row[c] = im_row[c] = 0.0f;
+        // Shadow: the face's reverberations between the transducer and the air under it.
+        const float reverb = row_reverb_[r] * (1.0f - col.fade);
+        if (reverb > 0.0f) {
+          float sre, sim;
+          scatterer(latticeHash(c, r, 7, seed_), &sre, &sim);
+          re_row[c] = reverb * (0.7f + 0.3f * sre);
+          im_row[c] = reverb * 0.3f * sim;
+          last_echo_row_ = std::max(last_echo_row_, r);
+        } else {
+          re_row[c] = im_row[c] = 0.0f;
+        }
         continue;
       }
       const double zeta = z * col.scale + col.offset;
@@ -600,7 +678,11 @@ void UltrasoundSimulator::render(UltrasoundFrame& frame) {
       } else {
         tissue = kMuscle;
       }
+      // Vessels: a lumen (blood or clot) anywhere wins over a wall.
       float wall_gain = 1.0f;
+      int wall_tissue = -1;
+      const Vessel* lumen_of = nullptr;
+      bool in_clot = false;
       for (const Vessel& v : vessels_) {
         if (!v.active || r < v.row0 || r > v.row1 || c < v.col0 || c > v.col1) continue;
         const double ey = c * dy - 0.5 * geometry_.footprint - v.y0;
@@ -611,28 +693,38 @@ void UltrasoundSimulator::render(UltrasoundFrame& frame) {
         if ((aw * aw) / (outer_a * outer_a) + (ac * ac) / (outer_b * outer_b) >= 1.0) continue;
         const bool lumen = v.B > 0.0 && (aw * aw) / (v.A * v.A) + (ac * ac) / (v.B * v.B) < 1.0;
         if (lumen) {
-          tissue = kBlood;
+          lumen_of = &v;
           if (v.clot) {
             const double ka = v.clot_scale * v.A, kb = v.clot_scale * v.B;
             const double cc = ac - v.clot_offset;
-            if ((aw * aw) / (ka * ka) + (cc * cc) / (kb * kb) < 1.0) tissue = kClot;
+            in_clot = (aw * aw) / (ka * ka) + (cc * cc) / (kb * kb) < 1.0;
           }
-          if (v.vein) {
-            mask_row[c] = 1;
-            ++mask_count;
-            sum_row += r;
-            sum_col += c;
-          }
-        } else {
+          break;
+        }
+        if (wall_tissue < 0) {
           // Specular wall: brightest where its normal is along the beam (top and bottom).
           const double nw = aw / (outer_a * outer_a), nc = ac / (outer_b * outer_b);
           const double along_beam = (nc * nc) / (nw * nw + nc * nc + 1e-30);
           wall_gain = static_cast<float>(0.35 + 0.65 * along_beam);
-          tissue = kWall;
+          wall_tissue = v.vein ? kWall : kArteryWall;
+          if (v.collapsed) wall_row[c] = 1;
         }
-        break;
       }
-      float amplitude = echo_[tissue] * (tissue == kBone ? col.bone_gain : wall_gain);
+      if (lumen_of != nullptr) {
+        tissue = in_clot ? kClot : kBlood;
+        label_row[c] = lumen_of->label;
+        if (lumen_of->vein) {
+          mask_row[c] = 1;
+          ++frame.vein_pixels[lumen_of->label - 1];
+          ++mask_count;
+          sum_row += r;
+          sum_col += c;
+        }
+      } else if (wall_tissue >= 0) {
+        tissue = wall_tissue;
+      }
+      const bool wall = tissue == kWall || tissue == kArteryWall;
+      float amplitude = echo_[tissue] * (tissue == kBone ? col.bone_gain : wall ? wall_gain : 1.0f);
       if (amplitude > 0.0f) {
         const Eigen::Vector3d xi = col.lattice0 + zeta * col.lattice_step;
         float re, im;
@@ -709,7 +801,7 @@ void UltrasoundSimulator::compress(UltrasoundFrame& frame) const {
   // White at kWhiteDb above unit (muscle) power; dynamic_range_db down to black.
   constexpr float kWhiteDb = 30.0f;
   const float range = static_cast<float>(params_.dynamic_range_db);
-  const float lift = static_cast<float>(params_.gain_db) - kWhiteDb + range;
+  const float lift = static_cast<float>(gain_db_) - kWhiteDb + range;
   const float to_grey = 255.0f / range;
   const std::size_t n = frame.image.size();
   for (std::size_t i = 0; i < n; ++i) {

@@ -110,7 +110,7 @@ void SensorThread::start() {
       }
       state_->tissue = std::make_unique<TissueContact>(phantom_, probeContactParams(phantom_));
       state_->ultrasound = std::make_unique<UltrasoundSimulator>(
-          phantom_, *state_->tissue, options_.us_geometry, options_.us_params);
+          phantom_, *state_->tissue, ultrasoundGeometry(phantom_.spec()), options_.us_params);
       if (options_.rgbd) {
         try {
           state_->camera = std::make_unique<RgbdCamera>(phantom_, options_.camera);
@@ -216,7 +216,7 @@ void SensorThread::publishUltrasound(const TickSample& sample) {
   const Clock::time_point start = Clock::now();
   State& s = *state_;
   s.tissue->compute(sample.pose.position, sample.pose.orientation.toRotationMatrix(), sample.twist, s.contact);
-  s.ultrasound->simulate(sample.pose, s.contact, s.us_frame);
+  s.ultrasound->simulate(sample.pose, s.contact, s.us_frame, sample.state.time);
 
   robdvt_lcm::us_frame_t& m = s.us_message;
   const UltrasoundGeometry& g = s.ultrasound->geometry();

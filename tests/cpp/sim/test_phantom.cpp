@@ -46,6 +46,21 @@ void expectSpecError(const std::string& yaml, std::initializer_list<std::string>
   }
 }
 
+// The same for a spec that parses but whose phantom cannot be built (the constructor checks the
+// vessels' clearances along the arm).
+void expectPhantomError(const std::string& yaml, std::initializer_list<std::string> fragments) {
+  std::string message = "<no error>";
+  try {
+    Phantom::fromYaml(yaml, "test.yaml");
+  } catch (const PhantomSpecError& error) {
+    message = error.what();
+  }
+  for (const std::string& fragment : fragments) {
+    EXPECT_NE(message.find(fragment), std::string::npos)
+        << "YAML:\n" << yaml << "\nmessage: " << message << "\nmissing: " << fragment;
+  }
+}
+
 PhantomSpec specWithoutBumps() {
   PhantomSpec spec;
   spec.arm.bumps.count = 0;
@@ -157,6 +172,67 @@ TEST(PhantomSpec, ToYamlRoundTrips) {
   EXPECT_EQ(parsePhantomSpec(toYaml(spec), "round.yaml"), spec);
   spec.thrombi.clear();
   EXPECT_EQ(parsePhantomSpec(toYaml(spec), "round.yaml"), spec);
+  // The anatomy of issue 23: other veins (one merging), artery pulse, thrombi in any vein with a
+  // compliance, skin patches without gel, the scanner's presets.
+  spec.vein.id = "basilic-1";
+  PhantomVeinSpec paired = spec.vein;
+  paired.id = "paired";
+  for (double& u : paired.lateral) u += 0.016;
+  PhantomVeinSpec tributary = spec.vein;
+  tributary.id = "tributary";
+  tributary.radius = 0.0017;
+  for (double& u : tributary.lateral) u -= 0.009;
+  tributary.from = 0.3;
+  tributary.to = 0.9;
+  tributary.merge_into = "basilic-1";
+  tributary.merge_length = 1.0 / 7.0;
+  spec.other_veins = {paired, tributary};
+  spec.artery.pulse = 0.085;
+  spec.artery.heart_rate_bpm = 101.5;
+  spec.artery.collapse_force = 75.0;
+  spec.thrombi = {{0.1, 0.2, 0.6, 0.45, "paired"}, {0.5, 0.6, 0.9, 0.0, ""}};
+  spec.coupling_loss = {{0.2, 0.3, {-0.02, 0.005}, 0.0015}};
+  spec.ultrasound = {0.07, -3.0};
+  EXPECT_EQ(parsePhantomSpec(toYaml(spec), "round.yaml"), spec);
+}
+
+TEST(PhantomSpec, TheAnatomyFieldsAreValidatedByName) {
+  const std::string pair = "other_veins: [{id: paired, depth: [0.014, 0.012, 0.018], lateral: [0.008, 0.022, 0.028]";
+  EXPECT_NO_THROW(parsePhantomSpec(pair + "}]", "t.yaml"));
+  expectSpecError("other_veins: [{id: paired, depth: [0.014]}]", {"field 'other_veins[0].lateral': required"});
+  expectSpecError(pair + ", id: x}]", {"field 'other_veins[0].id': given more than once"});
+  expectSpecError(pair + ", colour: blue}]", {"field 'other_veins[0].colour': unknown field"});
+  expectSpecError("vein: {from: 0.2}", {"field 'vein.from': unknown field"});  // the target spans the arm
+  expectSpecError(pair + ", id: vein}]", {"given more than once"});
+  expectSpecError("other_veins: [{id: vein, depth: [0.014, 0.012, 0.018], lateral: [0.008, 0.022, 0.028]}]",
+                  {"field 'other_veins[0].id': 'vein' names another vein already"});
+  expectSpecError("other_veins: [{id: 'no spaces', depth: [0.014], lateral: [0.02]}]",
+                  {"field 'other_veins[0].id': must be 1–32 letters, digits"});
+  expectSpecError(pair + ", merge_into: ghost, merge_length: 0.1}]",
+                  {"field 'other_veins[0].merge_into': must name another vein (paired, vein), got 'ghost'"});
+  expectSpecError(pair + ", merge_length: 0.1}]", {"field 'other_veins[0].merge_length': is only meaningful"});
+  expectSpecError(pair + ", from: 0.5, to: 0.52}]", {"field 'other_veins[0].to': must be at least 0.05 beyond"});
+  expectSpecError(pair + ", merge_into: vein, merge_length: 0}]", {"field 'other_veins[0].merge_length': must be in (0,"});
+  expectSpecError(pair + ", radius: 0.01}]", {"field 'other_veins[0].radius': must be in [0.0015, 0.005] m"});
+  expectPhantomError("other_veins: [{id: p, depth: [0.014, 0.012, 0.018], lateral: [-0.010, 0.006, 0.012]}]",
+                     {"field 'other_veins[0]': the vein comes within", "of vein's wall at t=0"});
+  expectPhantomError("other_veins: [{id: p, depth: [0.018, 0.016, 0.022], lateral: [-0.002, 0.014, 0.02]}]",
+                     {"field 'other_veins[0]': the vein comes within", "of the artery's wall"});
+  expectSpecError("artery: {pulse: 0.4}", {"field 'artery.pulse': must be in [0, 0.15] of its radius"});
+  expectSpecError("artery: {heart_rate_bpm: 300}", {"field 'artery.heart_rate_bpm': must be in [40, 180]"});
+  expectSpecError("artery: {collapse_force: 5}", {"field 'artery.collapse_force': must be in [20, 1000] N"});
+  expectSpecError("thrombi: [{from: 0.1, to: 0.2, compliance: 1.5}]", {"field 'thrombi[0].compliance': must be a fraction"});
+  expectSpecError("thrombi: [{from: 0.1, to: 0.2, vein: cephalic}]",
+                  {"field 'thrombi[0].vein': must name a vein (vein), got 'cephalic'"});
+  expectSpecError(pair + ", from: 0.5}]\nthrombi: [{from: 0.1, to: 0.2, vein: paired}]",
+                  {"field 'thrombi[0].vein': 'paired' runs over [0.5, 1] of the arm only"});
+  expectSpecError("coupling_loss: [{from: 0.3}]", {"field 'coupling_loss[0].to': required"});
+  expectSpecError("coupling_loss: [{from: 0.3, to: 0.4, lateral: [0.01, -0.01]}]",
+                  {"field 'coupling_loss[0].lateral': must be [left edge, right edge]"});
+  expectSpecError("coupling_loss: [{from: 0.3, to: 0.4, gap: 0.05}]", {"field 'coupling_loss[0].gap': must be in [0, 0.01] m"});
+  expectSpecError("ultrasound: {depth: 0.06}",
+                  {"field 'ultrasound.depth': must be one of the scanner's depth presets (0.04, 0.055, 0.07, 0.08 m)"});
+  expectSpecError("ultrasound: {gain_db: 20}", {"field 'ultrasound.gain_db': must be in [-12, 12] dB"});
 }
 
 TEST(PhantomSpec, NoiseSeedChangesTheSensorNoiseNotThePatient) {

@@ -20,11 +20,21 @@
 //     sit on the arm's upper surface and the table stays flat.
 //   * The ridge line is u = 0 (the top of the undisturbed cross-section); stickers sit on it.
 //
-// Anatomy: the vein centre at fraction t lies at lateral offset lateral(t) from the ridge and
-// depth(t) vertically below the skin (bumps included) at that plan position; depth and lateral are
-// natural cubic splines (C2) through control points spread evenly over t ∈ [0, 1]. The artery
-// centre is the vein centre + lateral_from_vein·n − depth_from_vein·z. Anatomy queries clamp t to
-// [0, 1].
+// Anatomy: veins are indexed k = 0 (the target vein, spec.vein, which the oracle path follows)
+// to veinCount() − 1 (spec.other_veins in order). Vein k's centre at fraction t lies at lateral
+// offset lateral_k(t) from the ridge and depth_k(t) vertically below the skin (bumps included) at
+// that plan position; depth and lateral are natural cubic splines (C2) through control points
+// spread evenly over t ∈ [0, 1]. A vein that merges into vein m (PhantomVeinSpec) blends its
+// depth, lateral and radius from m's at t = from to its own over merge_length (smoothstep
+// weight). Vein k exists for t in [from_k, to_k] (the target vein everywhere). The artery centre is
+// the target vein's centre + lateral_from_vein·n − depth_from_vein·z; its radius pulses in time
+// (arteryRadiusAt). Anatomy queries clamp t to [0, 1]. The constructor refuses (PhantomSpecError)
+// vessels closer than kVesselClearance wall to wall anywhere along the arm, except a merging vein
+// and its parent over the merge.
+//
+// Frames: every anatomy query is in the phantom's own frame, which is B while the patient holds
+// still (arm.origin and yaw_deg place the arm in it). A consumer that images the phantom from a
+// pose in B converts that pose into this frame in one place (UltrasoundSimulator::simulate).
 //
 // Tissue stiffness map (PhantomStiffnessVariationSpec): scale s(t, v) = 1 + along·A(t) + around·B(v)
 // with t the fraction along the arm (clamped to [0, 1]) and v = u / r(t) the lateral position over
@@ -134,21 +144,49 @@ class Phantom {
   bool onArm(double x, double y) const;                       // surface there is the arm, not the table
   Eigen::Vector3d armAxisPoint(double t) const;               // ridge point at fraction t, on the skin
 
-  // ---- anatomy, ground truth (real-time safe); t is clamped to [0, 1]
-  double veinDepth(double t) const;    // m below the skin, spline through vein.depth
-  double veinLateral(double t) const;  // m from the ridge along n, spline through vein.lateral
-  Eigen::Vector3d veinCenter(double t) const;
-  Eigen::Vector3d veinTangent(double t) const;  // unit dC/dt
-  VesselFrame veinFrame(double t) const;
-  double veinRadius(double t) const { return spec_.vein.radius; }
-  double veinArcLength(double t) const;          // m along the centre line from t = 0
+  // ---- anatomy, ground truth (real-time safe); t is clamped to [0, 1], k is a vein index
+  static constexpr double kVesselClearance = 0.0005;  // m between vessel walls
+  static constexpr std::uint64_t kPulseSeedSalt = 0x70756c7365ULL;  // "pulse"
+  int veinCount() const { return static_cast<int>(veins_.size()); }
+  const PhantomVeinSpec& veinSpec(int k) const { return k == 0 ? spec_.vein : spec_.other_veins[k - 1]; }
+  int veinIndex(const std::string& id) const;   // −1 when no vein has that id (allocates: not for a tick)
+  bool veinExists(int k, double t) const;       // t within the vein's [from, to]
+  double veinDepth(int k, double t) const;      // m below the skin
+  double veinLateral(int k, double t) const;    // m from the ridge along n
+  double veinRadius(int k, double t) const;     // m, at rest
+  Eigen::Vector3d veinCenter(int k, double t) const;
+  Eigen::Vector3d veinTangent(int k, double t) const;  // unit dC/dt
+  VesselFrame veinFrame(int k, double t) const;
+  double collapseForce(int k) const { return veinSpec(k).collapse_force; }
+  // The thrombus of vein k at t (the one keeping the largest section open where several overlap).
+  struct Thrombus {
+    bool present = false;
+    double residual_open = 1.0;  // PhantomThrombusSpec; 1 and compliance 1 when there is none
+    double compliance = 1.0;
+    // Section fraction it keeps under full compression: (1 − compliance)·residual_open, 0 if none.
+    double leastOpen() const { return present ? (1.0 - compliance) * residual_open : 0.0; }
+  };
+  Thrombus thrombusAt(int k, double t) const;
+  // The target vein (k = 0):
+  double veinDepth(double t) const { return veinDepth(0, t); }
+  double veinLateral(double t) const { return veinLateral(0, t); }
+  Eigen::Vector3d veinCenter(double t) const { return veinCenter(0, t); }
+  Eigen::Vector3d veinTangent(double t) const { return veinTangent(0, t); }
+  VesselFrame veinFrame(double t) const { return veinFrame(0, t); }
+  double veinRadius(double t) const { return veinRadius(0, t); }
+  double veinArcLength(double t) const;          // m along the target vein's centre line from t = 0
   double veinLength() const { return vein_arc_table_.back(); }
   double veinTAtArcLength(double arc) const;     // inverse of veinArcLength, arc clamped to [0, veinLength()]
+  // The target vein's thrombus: 1 outside every thrombus, else its residual_open.
+  double thrombusResidualOpen(double t) const;
+  double collapseForce() const { return collapseForce(0); }
   Eigen::Vector3d arteryCenter(double t) const;
-  VesselFrame arteryFrame(double t) const;
+  VesselFrame arteryFrame(double t) const;                // radius: the mean radius
   double arteryRadius() const { return spec_.artery.radius; }
-  double thrombusResidualOpen(double t) const;   // 1 outside every thrombus, else the smallest residual_open
-  double collapseForce() const { return spec_.vein.collapse_force; }
+  double arteryRadiusAt(double time) const;               // m at time (s): the pulse
+  // Air gap (m) a probe face point over plan point (x, y) must press out to couple there: the
+  // largest gap of the coupling_loss patches under it, negative where the skin has gel.
+  double couplingGap(double x, double y) const;
   double stiffness() const { return spec_.arm.stiffness; }
   double damping() const { return spec_.arm.damping; }
   // Local tissue stiffness scale s under the plan point (x, y) in B, in [0.2, 1.8] (see above).
@@ -186,11 +224,28 @@ class Phantom {
     double mask_s, mask_u;
   };
 
+  // A vein's own course and, when it merges, the vein it blends from.
+  struct VeinCourse {
+    CubicSpline depth;
+    CubicSpline lateral;
+    double radius = 0.0;
+    double from = 0.0, to = 1.0;
+    int parent = -1;             // vein index it parts from at `from`, −1 none
+    double merge_length = 0.0;
+  };
+  // depth, lateral (m) and radius of vein k at t, and their derivatives per unit t.
+  struct CourseSample {
+    double depth, lateral, radius;
+    double depth_rate, lateral_rate;
+  };
+
   static CubicSpline makeSpline(const std::vector<double>& values);
   void sampleArm(double s, double u, ArmSample* out) const;
   double bumpSum(double x, double y, Eigen::Vector2d* gradient) const;
-  Eigen::Vector2d veinPlanPoint(double t) const;
-  Eigen::Vector3d veinVelocity(double t) const;  // dC/dt, m per unit t
+  CourseSample course(int k, double t) const;
+  Eigen::Vector2d veinPlanPoint(int k, double t) const;
+  Eigen::Vector3d veinVelocity(int k, double t) const;  // dC/dt, m per unit t
+  void checkClearances() const;  // throws PhantomSpecError (see the class comment)
 
   PhantomSpec spec_;
   Eigen::Vector3d origin_;
@@ -213,9 +268,9 @@ class Phantom {
   std::array<double, 3> along_phase_{};    // φ_k, rad
   std::array<double, 2> around_weight_{};  // b_k / Σ b
   std::array<double, 2> around_phase_{};   // ψ_k, rad
-  CubicSpline depth_spline_;
-  CubicSpline lateral_spline_;
-  std::vector<double> vein_arc_table_;  // arc length at t = k / (size − 1)
+  std::vector<VeinCourse> veins_;      // index k, the target vein first
+  double pulse_phase_ = 0.0;           // rad, φ of the artery's pulse
+  std::vector<double> vein_arc_table_;  // target vein's arc length at t = k / (size − 1)
 };
 
 }  // namespace robdvt

@@ -10,8 +10,13 @@
 // defaults; `plant.ideal: true` turns all of them off (PhantomPlantSpec).
 //
 // Every field is optional: a default-constructed PhantomSpec holds the DESIGN.md values, and a field
-// missing from the YAML keeps its default. Exception: each entry of `thrombi` must give `from` and
-// `to` (a clot without an extent is meaningless); its `residual_open` defaults to 0.8.
+// missing from the YAML keeps its default. Exceptions: each entry of `thrombi` and of
+// `coupling_loss` must give `from` and `to` (neither is meaningless without an extent); each entry
+// of `other_veins` must give its `id`, `depth` and `lateral`.
+//
+// Anatomy: the target vein `vein`, `other_veins` beside it (paired veins either side of the
+// artery, a vein merging into another, deep veins), the artery beside the target vein, thrombi in
+// any vein, skin patches without gel (`coupling_loss`), and the scanner's presets (`ultrasound`).
 //
 // Not real-time safe (parsing allocates and throws); call at start-up only.
 #pragma once
@@ -52,24 +57,66 @@ struct PhantomArmSpec {
   double damping = 30.0;                          // N·s/m, normal contact damping (Kelvin–Voigt dashpot)
 };
 
+// One vein. The target vein (`vein:`, the one the scan path follows) spans the whole arm; every
+// other vein (`other_veins:`) exists over [from, to] of the arm and may part from another vein:
+// with `merge_into` set, at t = from its centre line and radius are that vein's (the two are one
+// lumen there) and over the next `merge_length` (fraction of the arm) they blend into its own
+// (smoothstep weight), so two veins merge (or fork) in a short segment.
 struct PhantomVeinSpec {
+  std::string id = "vein";                                 // unique name, [A-Za-z0-9_-]
   double radius = 0.003;                                   // m, lumen radius at rest
   std::vector<double> depth{0.014, 0.012, 0.018};          // m below the skin, control points over t in [0, 1]
   std::vector<double> lateral{-0.010, 0.006, 0.012};       // m from the ridge line along n = z × axis
   double collapse_force = 4.0;                             // N of probe force that closes a healthy lumen
+  double from = 0.0;                                       // fraction of the arm where it starts (other veins)
+  double to = 1.0;                                         // fraction where it ends, > from
+  std::string merge_into;                                  // id of the vein it parts from at `from`; "" none
+  double merge_length = 0.0;                               // fraction of the arm over which it parts, > 0 with merge_into
 };
 
+// The artery runs beside the target vein. It pulses: radius R·(1 + pulse·sin(2π·rate·τ + φ)) at
+// time τ (φ from the seed), and deforms little under the probe: its section flattens by
+// c = min(kArteryMaxFlattening, f·w/collapse_force) (f the probe force, w the pressure ratio at the
+// artery, as for a vein).
 struct PhantomArterySpec {
-  double radius = 0.0022;             // m
-  double lateral_from_vein = 0.008;   // m along n = z × axis, from the vein centre
-  double depth_from_vein = 0.004;     // m, deeper (more negative z) than the vein centre
+  double radius = 0.0022;             // m, mean radius
+  double lateral_from_vein = 0.008;   // m along n = z × axis, from the target vein's centre
+  double depth_from_vein = 0.004;     // m, deeper (more negative z) than the target vein's centre
+  double pulse = 0.07;                // relative radius amplitude of the pulse, [0, 0.15]
+  double heart_rate_bpm = 72.0;       // beats per minute, [40, 180]
+  double collapse_force = 60.0;       // N, [20, 1000]: ≫ a vein's (an artery barely flattens)
 };
+inline constexpr double kArteryMaxFlattening = 0.3;
 
+// A thrombus in one vein. Under full compression the thrombosed section keeps at least
+// (1 − compliance)·residual_open of its rest area: the clot fills residual_open of it and yields
+// by `compliance` over twice the vein's collapse force (ultrasound_simulator.h). compliance 0: a
+// rigid clot (the vein closes down onto it); 1: a soft one that lets the lumen close at last.
 struct PhantomThrombusSpec {
   double from = 0.55;           // fraction of arm length where the clot starts
   double to = 0.70;             // fraction where it ends, > from
-  double residual_open = 0.8;   // lumen fraction left open under full compression, in [0, 1]
+  double residual_open = 0.8;   // section fraction the clot keeps open under compression, in [0, 1]
+  double compliance = 0.0;      // fraction by which the clot yields under full compression, in [0, 1]
+  std::string vein;             // id of the vein it is in; "" = the target vein
 };
+
+// A patch of skin without gel: under it the probe face couples only where it presses the skin in
+// by more than `gap` (the air film it must squeeze out); elsewhere the gel couples any face–skin
+// gap up to UltrasoundSimulator::kMaxGelGap. Its columns of the image are an acoustic shadow
+// (reverberations of the face) that grows or shrinks with the contact.
+struct PhantomCouplingLossSpec {
+  double from = 0.4;                          // fraction of the arm where the patch starts
+  double to = 0.5;                            // fraction where it ends, > from
+  std::array<double, 2> lateral{0.0, 0.05};   // m from the ridge along n: the patch's side edges
+  double gap = 0.002;                         // m of indentation the face needs there to couple
+};
+
+// The ultrasound scanner's presets: imaging depth (one of kUltrasoundDepthPresets) and gain.
+struct PhantomUltrasoundSpec {
+  double depth = 0.055;   // m, D_img of the image (rows span it)
+  double gain_db = 0.0;   // dB, added to the image's overall gain, [-12, 12]
+};
+inline constexpr std::array<double, 4> kUltrasoundDepthPresets{0.04, 0.055, 0.07, 0.08};
 
 struct PhantomStickersSpec {
   double start = 0.08;   // fraction of arm length of the red (start) sticker
@@ -165,6 +212,8 @@ inline constexpr double kCollapseForceMax = 14.0;      // N, below the exam's 15
 inline constexpr double kArteryRadiusMin = 0.001;      // m
 inline constexpr double kArteryRadiusMax = 0.006;      // m
 inline constexpr double kArteryOffsetMax = 0.04;       // m, |lateral_from_vein|, |depth_from_vein|
+inline constexpr double kMinVeinExtent = 0.05;         // fraction of the arm an other vein runs at least
+inline constexpr std::size_t kMaxVeinControlPoints = 32;  // per vein (a tortuous course needs ~10)
 inline constexpr double kMaxFrictionShare = 0.05;      // joint friction ≤ 5 % of kPandaTauMax
 inline constexpr double kMaxRotorInertia = 1.0;        // kg·m²
 inline constexpr double kSimulationStep = 0.001;       // s, the world's step (models/panda/panda.xml)
@@ -208,9 +257,12 @@ struct PhantomSpec {
   std::string name = "default-arm";
   std::uint64_t seed = 7;   // all randomness (bumps, stiffness map, speckle, noise) derives from it
   PhantomArmSpec arm;
-  PhantomVeinSpec vein;
+  PhantomVeinSpec vein;                       // the target vein
+  std::vector<PhantomVeinSpec> other_veins;   // paired, merging, deep veins beside it
   PhantomArterySpec artery;
   std::vector<PhantomThrombusSpec> thrombi{PhantomThrombusSpec{}};
+  std::vector<PhantomCouplingLossSpec> coupling_loss;
+  PhantomUltrasoundSpec ultrasound;
   PhantomStickersSpec stickers;
   PhantomSensorsSpec sensors;
   PhantomTissueSpec tissue;
@@ -228,6 +280,8 @@ bool operator==(const PhantomArmSpec& a, const PhantomArmSpec& b);
 bool operator==(const PhantomVeinSpec& a, const PhantomVeinSpec& b);
 bool operator==(const PhantomArterySpec& a, const PhantomArterySpec& b);
 bool operator==(const PhantomThrombusSpec& a, const PhantomThrombusSpec& b);
+bool operator==(const PhantomCouplingLossSpec& a, const PhantomCouplingLossSpec& b);
+bool operator==(const PhantomUltrasoundSpec& a, const PhantomUltrasoundSpec& b);
 bool operator==(const PhantomStickersSpec& a, const PhantomStickersSpec& b);
 bool operator==(const PhantomHandEyeErrorSpec& a, const PhantomHandEyeErrorSpec& b);
 bool operator==(const PhantomSensorsSpec& a, const PhantomSensorsSpec& b);

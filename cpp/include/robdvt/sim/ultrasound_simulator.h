@@ -24,14 +24,22 @@
 //  * Vessels are incompressible inclusions placed at their displaced centres: each vessel is
 //    approximated by its tangent line where its centre line crosses the image plane (exact for a
 //    straight vessel; error ≈ r²/(2ρ) for curvature radius ρ); its cross-section (perpendicular to
-//    the tangent) is cut by the image plane. The artery keeps its circular section. The vein's
-//    section collapses along the probe axis: semi-axes R(1 + kVeinWidening·c) across and R(1 − c)
-//    along the compression, c = min(1, f·w/collapse_force), where f is the contact force and
-//    w = σ_z(vein)/σ_z(centre) the Boussinesq point-load pressure of the face points (weighted by
-//    their indentation) at the vein relative to the point straight under the probe centre at the
-//    same depth (w = 1 directly under the probe, less off-centre). Inside a thrombus segment c is
-//    capped so the section keeps at least residual_open of its rest area, and an echogenic clot of
-//    residual_open × rest area lies against the deep wall.
+//    the tangent) is cut by the image plane. Every vein of the phantom is imaged, and the artery.
+//    A section collapses along the probe axis: semi-axes R(1 + kVeinWidening·c) across and R(1 − c)
+//    along the compression. Each vein collapses by its own collapse force F: c = min(1, f·w/F),
+//    where f is the contact force and w = σ_z(vessel)/σ_z(centre) the Boussinesq point-load pressure
+//    of the face points (weighted by their indentation) at the vessel relative to the point
+//    straight under the probe centre at the same depth (w = 1 directly under the probe, less
+//    off-centre). Inside a thrombus the section keeps at least the clot's share of its rest area,
+//    residual_open·(1 − compliance·y), y = min(1, f·w/(kClotYieldRatio·F)): a rigid clot
+//    (compliance 0) stops the walls at residual_open, a compliant one yields as the force grows;
+//    the echogenic clot of that area lies against the deep wall. The artery's radius pulses with
+//    the frame's time (Phantom::arteryRadiusAt) and it flattens by at most kArteryMaxFlattening
+//    (c = f·w/artery.collapse_force); its wall is thicker and brighter than a vein's.
+//  * Coupling: a column couples where its indentation d exceeds −kMaxGelGap (gel fills a smaller
+//    gap), or exceeds the patch's air gap over a skin patch without gel (coupling_loss); an
+//    uncoupled column is an acoustic shadow showing only the face's reverberations (bright lines
+//    every kReverbSpacing, fading with depth), so pressing harder shrinks a patch's shadow.
 //  * Echo: per-tissue backscatter amplitude × complex speckle (hashed scatterers on a lattice in
 //    tissue coordinates — arm axis, lateral, vertical; coarser along the arm axis, the elevation
 //    direction of a transverse scan — trilinearly interpolated) + specular interfaces (skin line,
@@ -40,13 +48,18 @@
 //    enhancement; bone transmits ~1 % → acoustic shadow) with time-gain compensation; baseband
 //    PSF (Gaussian, axial and depth-dependent lateral width); envelope; log compression.
 //
-// Ground truth (training and evaluation only, never published to the pipeline): the vein mask
-// (pixels inside the vein's section, clot included), its centroid in pixels and in B, the vein and
-// artery sections' analytic areas and centres.
+// Ground truth (training and evaluation only, never published to the pipeline): a label image
+// (per pixel the vessel whose lumen it lies in: vein k → k + 1, the artery → kArteryLabel, clot
+// included), the walls of veins collapsed beyond kCollapsedWallCollapse (a closed vein's coapted
+// walls), the vein mask (any vein) with its centroid in pixels and in B, per column whether it is
+// coupled, and per vessel its analytic section, centre and state.
+//
+// Frames: the phantom's anatomy is queried in the phantom's frame (phantom.h); simulate() converts
+// the probe pose T_B_P into that frame in one place.
 //
 // Units: SI (m, N, m²); `_db` in dB, `_db_per_m` in dB per metre of depth (two-way).
 // Threads and real time: an UltrasoundSimulator owns preallocated buffers; simulate() does not
-// allocate once its frame has the simulator's size, takes ~3 ms for 256×256 at -O2 on one core,
+// allocate once its frame has the simulator's size (and vein count), takes ~3 ms for 256×256 at -O2 on one core,
 // and is not for the control tick (run it on a sensor thread). One simulate() at a time per
 // instance; instances are independent. The Phantom must outlive the simulator.
 #pragma once
@@ -117,37 +130,49 @@ struct UltrasoundParams {
 
 // Ground truth of one vessel in one frame.
 struct VesselTruth {
-  bool present = false;          // centre line crosses the image plane inside the arm's length
+  bool present = false;          // centre line crosses the image plane where the vessel exists
   bool visible = false;          // present, and its centre inside the image and coupled
   double t = 0.0;                // fraction along the arm where it crosses the plane
   Eigen::Vector3d center_B = Eigen::Vector3d::Zero();       // displaced centre, in B
   Eigen::Vector2d center_px = Eigen::Vector2d::Zero();      // (row, col) of center_B
   Eigen::Vector3d rest_center_B = Eigen::Vector3d::Zero();  // undeformed centre line point, B
-  double rest_radius = 0.0;      // m
-  double collapse = 0.0;         // c in [0, 1] (0 for the artery)
-  double pressure_ratio = 0.0;   // w (vein), see above
-  bool thrombosed = false;       // crossing inside a thrombus segment (vein only)
+  double rest_radius = 0.0;      // m (the artery: its radius at this frame's time)
+  double collapse = 0.0;         // c in [0, 1]
+  double pressure_ratio = 0.0;   // w, see above
+  bool thrombosed = false;       // crossing inside a thrombus of this vein
   double residual_open = 1.0;    // the thrombus' residual_open (1 when healthy)
+  double compliance = 1.0;       // the thrombus' compliance (1 when healthy)
+  double least_open = 0.0;       // section fraction the thrombus keeps under full compression
+  double coupled = 0.0;          // fraction of the columns its section spans that are coupled
   double area = 0.0;             // m², analytic section area in the image plane
   double rest_area = 0.0;        // m², same at zero force
 };
+
+inline constexpr std::uint8_t kArteryLabel = 255;  // UltrasoundFrame::labels of the artery's lumen
 
 // One simulated frame. Sizes follow the simulator's geometry.
 struct UltrasoundFrame {
   int width = 0;
   int height = 0;
+  double time = 0.0;                // s, acquisition time (the artery's pulse)
   std::vector<std::uint8_t> image;  // B-mode, row-major, row 0 = face
-  std::vector<std::uint8_t> mask;   // ground truth vein section: 1 inside, 0 outside
+  std::vector<std::uint8_t> mask;   // ground truth: 1 inside any vein's section, 0 outside
+  std::vector<std::uint8_t> labels; // ground truth lumen per pixel: 0 none, k + 1 vein k, kArteryLabel
+  std::vector<std::uint8_t> collapsed_walls;  // 1 on the walls of a vein collapsed ≥ kCollapsedWallCollapse
+  std::vector<std::uint8_t> column_coupled;   // per column: 1 coupled, 0 shadow (or no contact)
+  double coupled_fraction = 0.0;    // share of the columns that are coupled
   bool in_contact = false;
   double contact_force = 0.0;       // N, probe on tissue along +z_P (spring + damping model)
   Pose T_B_P;                       // probe pose at acquisition
-  VesselTruth vein;
+  std::vector<VesselTruth> veins;   // per phantom vein k (Phantom::veinCount())
+  VesselTruth vein;                 // veins[0], the target vein
   VesselTruth artery;
-  int mask_pixels = 0;
-  Eigen::Vector2d mask_centroid_px = Eigen::Vector2d::Zero();  // (row, col), NaN-free: 0 if empty
+  std::vector<int> vein_pixels;     // per vein k, pixels labelled k + 1
+  int mask_pixels = 0;              // pixels inside any vein
+  Eigen::Vector2d mask_centroid_px = Eigen::Vector2d::Zero();  // (row, col) of mask, NaN-free: 0 if empty
   Eigen::Vector3d mask_centroid_B = Eigen::Vector3d::Zero();   // ^B_I T of the centroid
 
-  void resize(int new_width, int new_height);
+  void resize(int new_width, int new_height, int vein_count);
   double maskArea(const UltrasoundGeometry& geometry) const {  // m²
     return mask_pixels * geometry.colSpacing() * geometry.rowSpacing();
   }
@@ -156,6 +181,12 @@ struct UltrasoundFrame {
 class UltrasoundSimulator {
  public:
   static constexpr double kMaxGelGap = 0.0015;     // m of face–skin gap the gel still couples
+  static constexpr double kClotYieldRatio = 2.0;   // a compliant clot yields fully at this × the vein's collapse force
+  static constexpr double kCollapsedWallCollapse = 0.85;  // c from which a vein's walls count as coapted
+  static constexpr double kArteryWallGain = 1.5;   // artery wall echo / vein wall echo
+  static constexpr double kReverbSpacing = 0.0011; // m between a shadowed column's reverberation lines
+  static constexpr double kReverbDecay = 0.006;    // m of depth over which they fade by e
+  static constexpr double kReverbEcho = 3.0;       // amplitude of the first line (muscle = 1)
   static constexpr double kVeinWidening = 0.57;    // ≈ perimeter-preserving flattening
   static constexpr double kClotWallOffset = 0.8;   // clot shift towards the deep wall, 0..1
   static constexpr double kWallThickness = 0.0005; // m, vessel wall echo
@@ -174,14 +205,16 @@ class UltrasoundSimulator {
   const UltrasoundParams& params() const { return params_; }
   const Phantom& phantom() const { return phantom_; }
 
-  // The frame for probe pose T_B_P and the contact state TissueContact computed for that pose.
-  void simulate(const Pose& T_B_P, const TissueContactState& contact, UltrasoundFrame& frame);
+  // The frame for probe pose T_B_P and the contact state TissueContact computed for that pose, at
+  // time `time` (s: robot time of acquisition, which the artery's pulse follows).
+  void simulate(const Pose& T_B_P, const TissueContactState& contact, UltrasoundFrame& frame,
+                double time = 0.0);
 
 
   // Tissue classes of a pixel (index into the per-class echo and attenuation tables).
   enum Tissue : int {
     kUncoupled, kGel, kSkin, kFat, kSepta, kFascia, kMuscle, kFibre, kBone, kBoneInterior, kTable,
-    kBelowTable, kBlood, kClot, kWall, kTissueCount
+    kBelowTable, kBlood, kClot, kWall, kArteryWall, kTissueCount
   };
 
  private:
@@ -206,6 +239,8 @@ class UltrasoundSimulator {
   struct Vessel {
     bool active = false;
     bool vein = false;
+    std::uint8_t label = 0;   // UltrasoundFrame::labels value of its lumen
+    bool collapsed = false;   // vein collapsed ≥ kCollapsedWallCollapse: walls marked in collapsed_walls
     double y0 = 0.0, z0 = 0.0;
     Eigen::Vector2d w = Eigen::Vector2d::Zero(), c = Eigen::Vector2d::Zero();
     double A = 0.0, B = 0.0, wall = 0.0;
@@ -226,10 +261,14 @@ class UltrasoundSimulator {
   double axialIndentation(double y) const;  // d(y), m, interpolated over the middle face row
   void columnMapping(const Eigen::Vector3d& face_point, const Eigen::Vector3d& z_axis, double d,
                      double* scale, double* offset) const;
-  bool solveCrossing(bool artery, const Eigen::Vector3d& p, const Eigen::Vector3d& x_axis,
+  // Vessel index: 0 … veinCount − 1 the veins, veinCount the artery.
+  bool isArtery(int vessel) const { return vessel == phantom_.veinCount(); }
+  Eigen::Vector3d vesselCenter(int vessel, double t) const;
+  bool solveCrossing(int vessel, const Eigen::Vector3d& p, const Eigen::Vector3d& x_axis,
                      double* t) const;
-  void prepareVessel(bool artery, const Pose& T_B_P, const Eigen::Matrix3d& R,
-                     const TissueContactState& contact, Vessel& vessel, VesselTruth& truth) const;
+  void prepareVessel(int vessel, const Pose& T_B_P, const Eigen::Matrix3d& R,
+                     const TissueContactState& contact, double time, Vessel& out,
+                     VesselTruth& truth) const;
   double pressureRatio(const TissueContactState& contact, double y, double depth) const;
   void render(UltrasoundFrame& frame);
   void convolve();
@@ -239,6 +278,7 @@ class UltrasoundSimulator {
   UltrasoundGeometry geometry_;
   UltrasoundParams params_;
   std::uint64_t seed_;
+  double gain_db_ = 0.0;                 // params.gain_db + the phantom's ultrasound.gain_db
   std::array<Eigen::Vector3d, TissueContactState::kPoints> face_points_;
   std::vector<int> middle_row_;          // face point indices with x_P = 0, by increasing y_P
   std::vector<double> middle_indentation_;  // per middle-row point, along the probe axis, m
@@ -247,6 +287,7 @@ class UltrasoundSimulator {
   std::vector<float> column_transmission_;
   std::vector<CornerCache> corner_cache_;
   std::vector<float> row_tgc_;
+  std::vector<float> row_reverb_;        // per row, a shadowed column's reverberation amplitude
   std::vector<float> axial_kernel_;
   std::vector<float> lateral_kernels_;  // per row, lateral_stride_ taps (centred, zero padded)
   std::vector<int> lateral_half_;        // per row, taps used on each side
@@ -255,8 +296,11 @@ class UltrasoundSimulator {
   int last_echo_row_ = -1;  // deepest row render() gave an echo, this frame
   std::array<float, kTissueCount> echo_{};               // backscatter amplitude per class
   std::array<float, kTissueCount> step_transmission_{};  // two-way amplitude factor per row
-  std::array<Vessel, 2> vessels_;                        // vein, artery
+  std::vector<Vessel> vessels_;                          // the veins, then the artery
 };
+
+// The image geometry of the phantom's scanner presets (ultrasound.depth; 256 × 256 over L_p).
+UltrasoundGeometry ultrasoundGeometry(const PhantomSpec& spec);
 
 // Contact model parameters of the simulated probe face on `phantom`: the same spring model and
 // face (10 mm × L_p) as MujocoWorld's (tests/cpp/test_ultrasound_simulator.cpp checks they agree).

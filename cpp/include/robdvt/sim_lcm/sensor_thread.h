@@ -48,8 +48,7 @@ struct SensorThreadOptions {
   bool rgbd = true;           // false: no camera at all (no renderer is created)
   bool idle_scheduling = true;  // SCHED_IDLE; false: SCHED_BATCH at nice +`nice`
   int nice = 10;              // added niceness (SCHED_BATCH only)
-  UltrasoundGeometry us_geometry;
-  UltrasoundParams us_params;
+  UltrasoundParams us_params;  // appearance; the image geometry is the phantom's scanner presets
   RgbdCameraOptions camera;
 };
 
