@@ -6,6 +6,7 @@ import json
 import re
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from robdvt import _core
@@ -14,7 +15,7 @@ from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim import randomize
 
 
-def test_dataset_layout_and_masks_match_their_records(tmp_path):
+def test_dataset_layout_and_labels_match_their_records(tmp_path):
     assert main(["sim", "us-dataset", "--phantom", str(DEFAULT_PHANTOM), "--n", "12",
                  "--out", str(tmp_path), "--seed", "3"]) == 0
     summary = json.loads((tmp_path / "dataset.json").read_text())
@@ -23,32 +24,46 @@ def test_dataset_layout_and_masks_match_their_records(tmp_path):
     pixel_mm2 = summary["geometry"]["col_spacing"] * summary["geometry"]["row_spacing"] * 1e6
     for record in records:
         image = np.array(Image.open(tmp_path / record["image"]))
-        mask = np.array(Image.open(tmp_path / record["mask"])) > 0
-        assert image.shape == mask.shape == (256, 256)
-        assert abs(mask.sum() * pixel_mm2 - record["lumen_area_mm2"]) < 1e-6
+        labels = np.array(Image.open(tmp_path / record["labels"]))
+        walls = np.array(Image.open(tmp_path / record["walls"])) > 0
+        assert image.shape == labels.shape == walls.shape == (256, 256)
+        (vein,) = record["veins"]
+        assert (labels == 1).sum() == vein["pixels"]
+        assert abs(vein["pixels"] * pixel_mm2 - vein["area_mm2"]) < 1e-6
+        assert (labels == 255).sum() == record["artery"]["pixels"]
         assert 0.2 <= record["force"] <= 15.0
-        if mask.any():
-            rows, cols = np.nonzero(mask)
-            assert np.allclose(record["centroid_px"], [rows.mean(), cols.mean()])
+        assert len(record["column_coupled"]) == 256
+        assert record["coupled_fraction"] == pytest.approx(record["column_coupled"].count("1") / 256)
+        if vein["pixels"]:
+            rows, cols = np.nonzero(labels == 1)
+            assert np.allclose(vein["center_px"], [rows.mean(), cols.mean()], atol=2.0)
+        assert walls.any() == (vein["collapse"] >= 0.85 and vein["visible"])
 
 
-def test_randomized_phantoms_vary_and_keep_consistent_anatomy(tmp_path):
-    assert main(["sim", "us-dataset", "--n", "40", "--out", str(tmp_path), "--randomize",
+def test_randomized_phantoms_vary_show_every_variant_and_keep_consistent_anatomy(tmp_path):
+    assert main(["sim", "us-dataset", "--n", "96", "--out", str(tmp_path), "--randomize",
                  "--seed", "5"]) == 0
     records = [json.loads(line) for line in (tmp_path / "samples.jsonl").read_text().splitlines()]
     phantoms = {record["phantom"]: record for record in records}
-    assert len(phantoms) == 3  # 16 samples per phantom
+    assert len(phantoms) == 6  # 16 samples per phantom
     radii = {record["spec"]["vein"]["radius"] for record in phantoms.values()}
     gains = {record["ultrasound_params"]["gain_db"] for record in phantoms.values()}
-    assert len(radii) == len(gains) == 3
+    assert len(radii) == len(gains) == 6
     for record in phantoms.values():
         for key, (lo, hi) in randomize.ULTRASOUND_RANGES.items():
             assert lo <= record["ultrasound_params"][key] <= hi, key
         phantom = randomize.phantom_from_spec(record["spec"])
         assert randomize.check_anatomy(
             phantom, _core.UltrasoundParams.from_dict(record["ultrasound_params"])) is None
-        assert randomize.PHANTOM_RANGES["vein.radius"][0] <= phantom.spec["vein"]["radius"] \
-            <= randomize.PHANTOM_RANGES["vein.radius"][1]
+        assert record["variants"] == list(randomize.variants_of(record["spec"]))
+    seen = {name for record in records for name in record["variants"]}
+    assert len(seen) >= 4, seen  # each variant is drawn with probability ½
+    kinds = {record["kind"] for record in records}
+    assert kinds == {"scan", "ramp", "out_of_view"}
+    summary = json.loads((tmp_path / "dataset.json").read_text())
+    assert summary["stream"] == 4242 and summary["phantoms"] == 6
+    # Every frame is in the model's geometry, whatever its phantom's depth preset.
+    assert all(np.array(Image.open(tmp_path / r["image"])).shape == (256, 256) for r in records)
 
 
 def test_anatomy_check_rejects_vessels_in_the_bone():

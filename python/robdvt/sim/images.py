@@ -1,4 +1,5 @@
-"""PNG writing for sensor images (8-bit grey, RGB, colour-mapped depth)."""
+"""PNG writing for sensor images (8-bit grey, RGB, colour-mapped depth), and ultrasound frames
+resampled to another imaging depth."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+
+from robdvt import _core
 
 
 def write_grey(path: Path, image: np.ndarray) -> None:
@@ -36,3 +39,29 @@ def depth_colour(depth: np.ndarray, near: float | None = None, far: float | None
     rgb = (colormaps["turbo"](scaled)[..., :3] * 255).astype(np.uint8)
     rgb[~valid] = 0
     return rgb
+
+
+def row_scale(frame: _core.UltrasoundGeometry, model: _core.UltrasoundGeometry) -> float:
+    """Model rows per frame row: the frame's row spacing over the model's."""
+    return float(frame.row_spacing / model.row_spacing)
+
+
+def to_model_rows(image: np.ndarray, frame: _core.UltrasoundGeometry,
+                  model: _core.UltrasoundGeometry, interpolation: int | None = None) -> np.ndarray:
+    """An H×W ultrasound frame (image, or a label map with cv2.INTER_NEAREST) of geometry `frame`
+    resampled along its rows to `model`'s row spacing (area averaging when shrinking, linear when
+    enlarging) and cropped or padded with 0 to the model's height: what a model trained for one
+    imaging depth sees of a frame of another depth preset. Unchanged when the spacings agree."""
+    import cv2
+
+    scale = row_scale(frame, model)
+    if abs(scale - 1.0) < 1e-9 and image.shape[0] == model.height:
+        return image
+    rows = max(1, int(round(image.shape[0] * scale)))
+    if interpolation is None:
+        interpolation = cv2.INTER_AREA if rows < image.shape[0] else cv2.INTER_LINEAR
+    resized = cv2.resize(image, (image.shape[1], rows), interpolation=interpolation)
+    out = np.zeros((model.height, image.shape[1]), dtype=image.dtype)
+    keep = min(rows, model.height)
+    out[:keep] = resized[:keep]
+    return out
