@@ -63,6 +63,23 @@ std::optional<std::string> decodeVesselObs(const void* data, std::size_t size,
     return reader.truncated(kType);
   }
   if (auto problem = reader.string(kType, "lumen_state")) return problem;
+  // state_probability, rate_divisor, cpu_share; then the veins (lcmtypes/vein_obs_t.lcm, nested
+  // without a fingerprint): utime, centroid_px, centroid_b, area_mm2, confidence, state,
+  // coupling, artery_share, pulsatility, track.
+  if (!reader.skip(4 * 8 + 4 + 8)) return reader.truncated(kType);
+  constexpr std::size_t kVeinFixedBytes = 8 + 2 * 8 + 3 * 8 + 8 + 8 + 4 * 8;
+  std::int32_t veins = 0;
+  if (auto problem = reader.counted(kType, "vein_count", kVeinFixedBytes + 4 + 1, veins)) return problem;
+  for (std::int32_t i = 0; i < veins; ++i) {
+    if (!reader.skip(8 + 2 * 8 + 3 * 8 + 8 + 8)) return reader.truncated(kType);
+    if (auto problem = reader.string(kType, "veins.state")) return problem;
+    if (!reader.skip(4 * 8)) return reader.truncated(kType);
+  }
+  // target_vein, artery_found, artery_centroid_px, artery_centroid_b, artery_area_mm2,
+  // artery_confidence, coupling_quality; then the coupled columns.
+  if (!reader.skip(4 + 1 + 2 * 8 + 3 * 8 + 8 + 8 + 8)) return reader.truncated(kType);
+  std::int32_t columns = 0;
+  if (auto problem = reader.counted(kType, "column_count", 1, columns)) return problem;
   return decodeLcmMessage(data, size, message, kType);
 }
 

@@ -123,5 +123,53 @@ TEST(ClientDecode, AnImageCountThatDoesNotFitOrIsNotWidthTimesHeightIsRefused) {
   EXPECT_NE(problem->find("is not width × height"), std::string::npos) << *problem;
 }
 
+// VESSEL_OBS lists every vein (nested vein_obs_t, each with a string) and the coupled columns:
+// a vein count, a vein's state length or a column count that does not fit is refused, named.
+TEST(ClientDecode, AVesselObservationsVeinsAndColumnsAreWalkedBeforeDecoding) {
+  robdvt_lcm::vessel_obs_t vessel{};
+  vessel.lumen_state = "open";
+  for (const char* state : {"open", "closed"}) {
+    robdvt_lcm::vein_obs_t vein{};
+    vein.state = state;
+    vein.area_mm2 = 12.5;
+    vessel.veins.push_back(vein);
+  }
+  vessel.vein_count = 2;
+  vessel.target_vein = 1;
+  vessel.column_coupled.assign(256, true);
+  vessel.column_count = 256;
+  const auto bytes = encoded(vessel);
+  robdvt_lcm::vessel_obs_t got;
+  ASSERT_FALSE(decodeVesselObs(bytes.data(), bytes.size(), got));
+  ASSERT_EQ(got.veins.size(), 2u);
+  EXPECT_EQ(got.veins[1].state, "closed");
+  EXPECT_EQ(got.column_coupled.size(), 256u);
+  for (std::size_t size = 0; size < bytes.size(); ++size) {
+    EXPECT_TRUE(decodeVesselObs(bytes.data(), size, got)) << size << " bytes";
+  }
+  // The vein count follows the fixed fields and lumen_state ("open": 4 + 5 bytes).
+  const std::size_t count_at = 8 + 8 + 8 + 1 + 2 * 8 + 3 * 8 + 8 + 8 + 3 * 8 + 4 * 8 + 8 + 8 + 8 + 4 + 5 +
+                               4 * 8 + 4 + 8;
+  for (std::uint32_t count : {0x7FFFFFFFu, 0x80000000u, 3u}) {
+    auto corrupted = bytes;
+    putInt32(corrupted, count_at, count);
+    const auto problem = decodeVesselObs(corrupted.data(), corrupted.size(), got);
+    ASSERT_TRUE(problem) << count;
+  }
+  auto huge = bytes;
+  putInt32(huge, count_at, 0x7FFFFFFF);
+  EXPECT_NE(decodeVesselObs(huge.data(), huge.size(), got)->find("field 'vein_count'"), std::string::npos);
+  // The first vein's state length: after its fixed fields.
+  auto bad_state = bytes;
+  putInt32(bad_state, count_at + 4 + 8 + 2 * 8 + 3 * 8 + 8 + 8, 0xFFFFFFFFu);
+  EXPECT_NE(decodeVesselObs(bad_state.data(), bad_state.size(), got)->find("field 'veins.state'"),
+            std::string::npos);
+  // The column count is the int32 right before the 256 column bytes at the end.
+  auto bad_columns = bytes;
+  putInt32(bad_columns, bytes.size() - 256 - 4, 0x80000000u);
+  EXPECT_NE(decodeVesselObs(bad_columns.data(), bad_columns.size(), got)->find("field 'column_count'"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace robdvt
