@@ -6,7 +6,7 @@ APT_PACKAGES := build-essential cmake pkg-config git iproute2 util-linux \
   libeigen3-dev liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev libmujoco-dev \
   libyaml-cpp-dev liblcm-dev liblcm-bin liblcm-java libjchart2d-java default-jdk-headless \
   libosmesa6-dev libgl-dev libglib2.0-dev libqhull-dev libgtest-dev libbenchmark-dev python3-dev \
-  python3-ament-package libglfw3-dev xvfb xdotool libusb-1.0-0
+  python3-ament-package libglfw3-dev xvfb xdotool libusb-1.0-0 chromium
 VENV := .venv
 PYTHON := $(VENV)/bin/python
 BUILD := build

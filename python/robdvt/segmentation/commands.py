@@ -1,13 +1,13 @@
 """`robdvt seg train|eval|serve` and `robdvt bench segmentation`.
 
     robdvt seg train --out models/segmentation/unet.pt [--epochs E] [--train-n N] ...
-        trains the vein UNet on randomised simulator frames (robdvt.segmentation.train);
-        writes the checkpoint and OUT.json (command, seeds, data sizes, metrics)
-    robdvt seg eval --phantom P --n N --json OUT [--random-phantoms K] [--seed S] [--ramps R]
-        segments N frames along the oracle path of P (or of K unseen random phantoms drawn
-        around P) at a spread of forces, and R compression ramps per phantom; dice, iou,
-        centroid_err_mm, detection_rate, false_positive_rate, lumen states, infer_ms_p50/p99
-        (robdvt.segmentation.evaluate)
+        trains the UNet on randomised simulator frames (robdvt.segmentation.train); writes the
+        checkpoint and OUT.json (command, seeds, data sizes, metrics)
+    robdvt seg eval --phantom P --n N --json OUT [--random-phantoms K] [--seed S]
+        segments N frames of P along its oracle path at a spread of forces (or N frames of each
+        of K benchmark phantoms from seed S, with their variants, compression ramps and
+        out-of-view frames): per vein dice and detection, artery/vein confusion, coupling,
+        infer_ms_p50/p99 (robdvt.segmentation.evaluate)
     robdvt seg serve [--lcm-url URL] [--duration S] [--rate K]
         US_FRAME → VESSEL_OBS on the newest frame, dropping stale ones (robdvt.segmentation.serve);
         runs in a private network namespace (as every robdvt command that speaks LCM)
@@ -26,10 +26,10 @@ from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.segmentation.settings import DEFAULT_CACHE, TrainSettings
 
 SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
-PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v1.pt"
+PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v2.pt"
 BACKENDS = ("onnxruntime", "torch")  # robdvt.segmentation.segmenter.BACKENDS (torch-free here)
-EVAL_KEYS = ("dice", "iou", "centroid_err_mm", "detection_rate", "false_positive_rate",
-             "artery_as_vein", "infer_ms_p50", "infer_ms_p99")
+EVAL_KEYS = ("veins", "closed", "false_veins_per_frame", "confusion", "coupling", "infer_ms_p50",
+             "infer_ms_p99")
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -38,11 +38,11 @@ def _train(args: argparse.Namespace) -> int:
     defaults = TrainSettings()
     settings = TrainSettings(**{key: getattr(args, key) for key in vars(defaults)})
     metadata = train(settings, args.out, args.cache)
-    validation = metadata["validation"]
+    veins = metadata["validation"]["veins"]
     print(f"seg train: wrote {args.out} ({metadata['checkpoint_bytes'] / 1e6:.2f} MB, "
           f"{metadata['model']['parameters']} parameters) and {args.out.with_suffix('.json')}; "
-          f"validation dice {validation['dice']:.4f}, detection {validation['detection_rate']:.3f}, "
-          f"false positives {validation['false_positive_rate']:.3f}; "
+          f"validation vein dice {veins['dice']:.4f}, detection {veins['detection_rate']:.3f}, "
+          f"false veins {metadata['validation']['false_veins_per_frame']:.3f} per frame; "
           f"{metadata['wall_time_s']['total'] / 60:.1f} min")
     return 0
 
@@ -51,8 +51,7 @@ def _eval(args: argparse.Namespace) -> int:
     from robdvt.segmentation.evaluate import run_eval, write_report
 
     report = run_eval(args.model, args.phantom, args.n, args.seed, args.random_phantoms,
-                      args.threads, picture=args.picture, ramps=args.ramps,
-                      out_of_view=args.out_of_view, backend=args.backend)
+                      args.threads, picture=args.picture, backend=args.backend)
     write_report(report, args.json)
     print(json.dumps({key: report[key] for key in EVAL_KEYS}))
     print(f"seg eval: wrote {args.json}" + (f" and {args.picture}" if args.picture else ""))
@@ -93,24 +92,21 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                            help=f"default {shown}")
     train.set_defaults(run=_train)
 
-    evaluate = seg.add_parser("eval", help="accuracy and speed on frames along the oracle path")
+    evaluate = seg.add_parser("eval", help="accuracy and speed on frames of known truth")
     evaluate.add_argument("--model", type=Path, default=SHIPPED_MODEL)
     evaluate.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
-    evaluate.add_argument("--n", type=int, required=True, help="frames (per phantom)")
+    evaluate.add_argument("--n", type=integer_in(1, 10**6), required=True, help="frames (per phantom)")
     evaluate.add_argument("--json", type=Path, required=True, help="report to write")
-    evaluate.add_argument("--random-phantoms", type=int, default=0,
-                          help="evaluate on this many random phantoms drawn around --phantom")
-    evaluate.add_argument("--seed", type=int, default=1000,
-                          help="seed of the forces (and random phantoms)")
+    evaluate.add_argument("--random-phantoms", type=integer_in(0, 10**4), default=0,
+                          help="evaluate on this many benchmark phantoms (robdvt phantom random "
+                               "--seed S, S+1, ...) instead of --phantom")
+    evaluate.add_argument("--seed", type=integer_in(0, 2**62), default=1000,
+                          help="seed of the placements (and the first benchmark phantom)")
     evaluate.add_argument("--threads", type=integer_in(1, 64), default=1,
                           help="inference threads")
-    evaluate.add_argument("--ramps", type=int, default=0,
-                          help="compression ramps per phantom (evaluate.RAMP_COLLAPSES)")
-    evaluate.add_argument("--out-of-view", type=int, default=0,
-                          help="frames per phantom with the vein out of view")
     evaluate.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0])
     evaluate.add_argument("--picture", type=Path,
-                          help="PNG of a few frames: image | ground truth | prediction")
+                          help="PNG of a few frames: image | ground truth | segmentation")
     evaluate.set_defaults(run=_eval)
 
     serve = seg.add_parser("serve", help="segment US_FRAME traffic, publish VESSEL_OBS")
@@ -129,17 +125,17 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     serve.set_defaults(run=_serve)
 
     bench_parser = bench.add_parser(
-        "segmentation", help="shipped UNet vs its predecessor on unseen random phantoms")
+        "segmentation", help="shipped UNet vs its predecessor on benchmark phantoms, by variant")
     bench_parser.add_argument("--json", type=Path, required=True, help="JSON to write")
-    bench_parser.add_argument("--model", type=Path, default=SHIPPED_MODEL)
-    bench_parser.add_argument("--predecessor", type=Path, default=PREDECESSOR)
-    bench_parser.add_argument("--phantoms", type=int, default=20, help="unseen random phantoms")
-    bench_parser.add_argument("--n", type=int, default=60, help="oracle frames per phantom")
-    bench_parser.add_argument("--ramps", type=int, default=2, help="compression ramps per phantom")
-    bench_parser.add_argument("--out-of-view", type=int, default=4,
-                              help="frames per phantom with the vein out of view")
-    bench_parser.add_argument("--seed", type=int, default=1000)
-    bench_parser.add_argument("--tables", type=Path, help="also write the README tables here")
+    bench_parser.add_argument("--model", type=input_file, default=SHIPPED_MODEL)
+    bench_parser.add_argument("--predecessor", type=input_file, default=PREDECESSOR)
+    bench_parser.add_argument("--phantoms", type=integer_in(1, 10**4), default=20,
+                              help="benchmark phantoms (default 20)")
+    bench_parser.add_argument("--n", type=integer_in(1, 10**5), default=64,
+                              help="frames per phantom (default 64)")
+    bench_parser.add_argument("--seed", type=integer_in(0, 2**62), default=1000,
+                              help="the first benchmark phantom's seed (default 1000)")
+    bench_parser.add_argument("--tables", type=Path, help="also write the results tables here")
     bench_parser.set_defaults(run=_bench)
 
 
@@ -147,8 +143,7 @@ def _bench(args: argparse.Namespace) -> int:
     from robdvt.segmentation.bench import readme_tables, run_bench
     from robdvt.segmentation.evaluate import write_report
 
-    result = run_bench(args.model, args.predecessor, args.phantoms, args.n, args.seed,
-                       args.ramps, args.out_of_view)
+    result = run_bench(args.model, args.predecessor, args.phantoms, args.n, args.seed)
     write_report(result, args.json)
     tables = readme_tables(result)
     print(tables)

@@ -1,8 +1,10 @@
-"""The UNet that separates the target vein from everything else in a B-mode frame.
+"""The UNet that finds the veins, the artery and the acoustic shadow in a B-mode frame.
 
 A UNet (Ronneberger et al. 2015, as in the paper's Alg. 2 line 5): `levels` encoder stages of
 two 3×3 conv–BN–ReLU layers with 2×2 max pooling between them, a bottleneck, and a decoder of
-2×2 transposed convolutions with skip connections; one output channel, the vein logit. Widths
+2×2 transposed convolutions with skip connections; `classes` output channels of independent
+logits: SEGMENT_CLASSES[:classes] (v3: the lumen of any vein, the coapted walls of a closed or
+nearly closed vein, the artery's lumen, uncoupled columns; v1 and v2 have the vein only). Widths
 are `channels` per level, or double per level from `base_channels`.
 
 Input handling (UNetConfig): the network sees the frame's first `roi_rows` rows only (row 0 is
@@ -23,7 +25,8 @@ rest area), closed (the vein in view, fully compressed: no lumen), absent (no ve
 
 Checkpoints are plain dicts (torch.save; loaded with weights_only=True): FORMAT, the UNetConfig,
 the state dict, the frame geometry the model was trained for, the detection settings and the
-training metadata. robdvt-unet-1 checkpoints (no ROI, no unshuffle, no state head) still load.
+training metadata. robdvt-unet-1 checkpoints (no ROI, no unshuffle, no state head) and
+robdvt-unet-2 ones (the vein only, with a state head) still load.
 """
 
 from __future__ import annotations
@@ -39,8 +42,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-FORMAT = "robdvt-unet-2"
-READABLE_FORMATS = ("robdvt-unet-1", FORMAT)
+FORMAT = "robdvt-unet-3"
+READABLE_FORMATS = ("robdvt-unet-1", "robdvt-unet-2", FORMAT)
+SEGMENT_CLASSES = ("vein", "collapsed", "artery", "shadow")  # output channels, in this order
 HEAD_BIAS = -4.0  # initial logit: the vein covers well under 1 % of a frame
 LUMEN_STATES = ("open", "sliver", "closed", "absent")  # state head outputs, in this order
 SLIVER_OPEN_FRACTION = 0.25  # a lumen open under this fraction of its rest area is a sliver
@@ -58,15 +62,20 @@ class UNetConfig:
     unshuffle_rows: int = 1    # space-to-depth factor along rows (see the module docstring)
     unshuffle_cols: int = 1    # same along columns
     state_head: bool = False   # frame-level lumen state logits (LUMEN_STATES)
+    classes: int = 1           # output channels: SEGMENT_CLASSES[:classes]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "channels", tuple(int(c) for c in self.channels))
-        for key in ("base_channels", "levels", "input_size", "unshuffle_rows", "unshuffle_cols"):
+        for key in ("base_channels", "levels", "input_size", "unshuffle_rows", "unshuffle_cols",
+                    "classes"):
             if getattr(self, key) < 1:
                 raise ValueError(f"{key} must be ≥ 1, got {getattr(self, key)}")
         for key in ("stem_channels", "input_rows", "roi_rows"):
             if getattr(self, key) < 0:
                 raise ValueError(f"{key} must be ≥ 0, got {getattr(self, key)}")
+        if self.classes > len(SEGMENT_CLASSES):
+            raise ValueError(f"classes {self.classes}: at most {len(SEGMENT_CLASSES)} "
+                             f"({', '.join(SEGMENT_CLASSES)})")
         if self.channels and (len(self.channels) != self.levels + 1 or min(self.channels) < 1):
             raise ValueError(f"channels {list(self.channels)} must be {self.levels + 1} widths ≥ 1 "
                              f"(levels + 1)")
@@ -160,12 +169,12 @@ class UNet(nn.Module):
             for level in range(config.levels))
         self.decoders = nn.ModuleList(
             _double_conv(2 * widths[level], widths[level]) for level in range(config.levels))
-        self.head = nn.Conv2d(stem or widths[0], self.folding, 1)
+        self.head = nn.Conv2d(stem or widths[0], self.folding * config.classes, 1)
         nn.init.constant_(self.head.bias, HEAD_BIAS)
         self.state = nn.Linear(2 * widths[-1], len(LUMEN_STATES)) if config.state_head else None
 
     def outputs(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """N×1×R×C input in [0, 1] (R × C = input_shape) → (N×1×R×C vein logits, N×4 lumen
+        """N×1×R×C input in [0, 1] (R × C = input_shape) → (N×classes×R×C logits, N×4 lumen
         state logits or None without a state head)."""
         config = self.config
         if config.stem_channels:
@@ -192,12 +201,12 @@ class UNet(nn.Module):
         return logits, state
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """N×1×R×C input in [0, 1] → N×1×R×C vein logits."""
+        """N×1×R×C input in [0, 1] → N×classes×R×C logits."""
         return self.outputs(x)[0]
 
     def roi_outputs(self, roi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """N×1×roi_rows×W frame pixels scaled to [0, 1] (the frame's ROI, see roi_of) → (N×1×
-        roi_rows×W vein logits, resampled in and out; state logits or None)."""
+        """N×1×roi_rows×W frame pixels scaled to [0, 1] (the frame's ROI, see roi_of) → (N×classes×
+        roi_rows×W logits, resampled in and out; state logits or None)."""
         shape = self.config.input_shape
         height, width = roi.shape[-2:]
         x = roi if (height, width) == shape else F.interpolate(roi, size=shape, mode="area")
@@ -212,7 +221,7 @@ class UNet(nn.Module):
         return frames[..., :self.config.roi_rows, :] if self.config.roi_rows else frames
 
     def frame_logits(self, frames: torch.Tensor) -> torch.Tensor:
-        """N×1×H×W frames scaled to [0, 1] → N×1×H×W vein logits (FRAME_OUTSIDE_ROI_LOGIT
+        """N×1×H×W frames scaled to [0, 1] → N×classes×H×W logits (FRAME_OUTSIDE_ROI_LOGIT
         below the ROI)."""
         logits = self.roi_outputs(self.roi_of(frames))[0]
         height = frames.shape[-2]
@@ -298,7 +307,8 @@ class OnnxRuntimeModel:
                                                     providers=["CPUExecutionProvider"])
 
     def __call__(self, roi: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """1×1×rows×cols float32 in [0, 1] → (1×1×rows×cols logits, 1×4 state logits or None)."""
+        """1×1×rows×cols float32 in [0, 1] → (1×classes×rows×cols logits, 1×4 state logits or
+        None)."""
         outputs = self.session.run(None, {"roi": roi})
         return outputs[0], (outputs[1] if len(outputs) > 1 else None)
 

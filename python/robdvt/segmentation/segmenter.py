@@ -1,29 +1,36 @@
-"""Segmenting one B-mode frame: vein mask, found flag, centroid (pixels and B), lumen area and
-lumen state.
+"""Segmenting one B-mode frame: every vein, the artery, the acoustic shadow.
 
-The network's logits over the frame's ROI are thresholded at Detection.threshold; of the
-connected components the one with the most probability mass is the vein candidate, reported as
-found when it has at least Detection.min_area_px pixels and a mean probability (its confidence)
-of at least Detection.min_confidence. With a state head, P(lumen) = P(open) + P(sliver) can
-accept a candidate below min_confidence (≥ head_accept) or reject one (< head_reject). Everything
-else is cleared from the mask, so at most one vein is reported per frame.
+The network's logits over the frame's ROI (SEGMENT_CLASSES) become per-pixel probabilities;
+pixels where the vessel probability (vein + collapsed walls + artery, each a sigmoid) exceeds
+Detection.threshold form connected components, and each component of at least
+Detection.min_area_px pixels whose mean vessel probability (its confidence) is at least
+Detection.min_confidence is a vessel. Its artery share is the mean of p_artery / (p_vein +
+p_collapsed + p_artery) over it: above ARTERY_SHARE it is the artery (the most artery-like one if
+several), below it a vein; VesselTracker (segmentation/tracking.py) revisits the ambiguous ones
+with their pulsation over frames.
 
-Lumen state (LUMEN_STATES plus "no_contact", which the service sets for black frames): when
-found, "sliver" if P(sliver) > P(open) else "open"; when not found, "closed" if P(closed) >
-P(absent) else "absent". The state probabilities are the state head's softmax at the calibrated
-temperature Detection.state_temperature. A model without a state head reports "open" when found
-and "absent" otherwise, with no probabilities.
+A vein's lumen is its pixels with p_vein above the threshold, its area their count; its state:
+    open     a lumen that is not flat
+    sliver   a flat lumen (height over width below SLIVER_ASPECT) or one beside coapted walls
+    closed   coapted walls, no lumen (fewer than Detection.min_area_px lumen pixels)
+The shadow: a column is uncoupled when the mean p_shadow over the ROI's rows exceeds one half;
+the frame's coupling quality is the share of coupled columns, a vessel's coupling the share over
+the columns it spans. The target vein is the vein nearest the image's centre column (the probe is
+centred over the vein it follows; the service keeps following it from frame to frame).
 
-Pixel (row, col) → B is the paper's ^B_I T = T_B_P · ^P_I T with the frame's own T_B_P:
-x_P = 0, y_P = footprint/width · col − footprint/2, z_P = depth/height · row.
+Frames of another imaging depth (a depth preset) are resampled along their rows to the model's
+row spacing (to_model_rows) and the results mapped back: centroids and masks are in the frame's
+own pixels. Pixel (row, col) → B is the paper's ^B_I T = T_B_P · ^P_I T with the frame's own
+T_B_P: x_P = 0, y_P = footprint/width · col − footprint/2, z_P = depth/height · row.
+
+Models with one class (v1, v2) give veins only (no artery, no shadow, no coapted walls).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +38,9 @@ import torch
 from scipy import ndimage
 
 from robdvt import _core
+from robdvt.sim.images import row_scale, to_model_rows
 from robdvt.segmentation.model import (
+    SEGMENT_CLASSES,
     Checkpoint,
     Detection,
     OnnxRuntimeModel,
@@ -41,20 +50,75 @@ from robdvt.segmentation.model import (
 )
 
 BACKENDS = ("onnxruntime", "torch")
-# ROI float32 pixels in [0, 1], 1×1×rows×W → (1×1×rows×W vein logits, 1×4 state logits or None)
+ARTERY_SHARE = 0.5       # artery share above which a component is the artery
+SLIVER_ASPECT = 0.15     # lumen height / width (mm / mm) below which it is flat (≈ c > 0.8, under
+                         # a quarter of its rest area open)
+SLIVER_WALLS = 0.2       # coapted-wall share of a component above which its lumen is a sliver
+VEIN_STATES = ("open", "sliver", "closed")
+# ROI float32 pixels in [0, 1], 1×1×rows×W → (1×classes×rows×W logits, 1×4 state logits or None)
 Engine = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray | None]]
 
 
 @dataclass
+class VesselSegment:
+    mask: np.ndarray          # H×W bool, frame pixels: the lumen (a closed vein: its walls)
+    centroid_px: np.ndarray   # (row, col), frame pixels
+    area_px: int              # lumen pixels, frame pixels (0 for a closed vein)
+    confidence: float         # mean vessel probability over the component
+    state: str                # VEIN_STATES entry, or "artery"
+    artery_share: float       # mean p_artery / (p_vein + p_collapsed + p_artery) over it
+    coupling: float           # share of coupled columns over the columns it spans
+    columns: tuple[int, int]  # first and last column it spans
+
+
+@dataclass
 class Segmentation:
-    found: bool
-    mask: np.ndarray                # H×W bool, the reported vein (empty when not found)
-    centroid_px: np.ndarray | None  # (row, col)
-    area_px: int
-    confidence: float               # mean probability of the candidate component (0 if none)
-    infer_ms: float                 # wall time of segment(), ms
-    state: str                      # LUMEN_STATES entry (module docstring)
-    state_probability: np.ndarray | None  # calibrated P per LUMEN_STATES, None without a head
+    veins: list[VesselSegment]            # left to right
+    artery: VesselSegment | None
+    coupling_quality: float               # share of the frame's columns that are coupled
+    shadow_columns: np.ndarray            # W bool, uncoupled columns
+    target: int = -1                      # index into veins of the target vein, −1: none
+    infer_ms: float = 0.0                 # wall time of segment(), ms
+    frame_shape: tuple[int, int] = (0, 0)
+    vessels: list[VesselSegment] = field(default_factory=list)  # every component, veins and arteries
+
+    @property
+    def found(self) -> bool:
+        return self.target >= 0 and self.veins[self.target].state != "closed"
+
+    @property
+    def target_vein(self) -> VesselSegment | None:
+        return self.veins[self.target] if self.target >= 0 else None
+
+    @property
+    def mask(self) -> np.ndarray:
+        """The target vein's lumen (empty when none was found)."""
+        vein = self.target_vein
+        return vein.mask if vein is not None and self.found else np.zeros(self.frame_shape, bool)
+
+    @property
+    def centroid_px(self) -> np.ndarray | None:
+        return self.veins[self.target].centroid_px if self.found else None
+
+    @property
+    def area_px(self) -> int:
+        return self.veins[self.target].area_px if self.found else 0
+
+    @property
+    def confidence(self) -> float:
+        return self.veins[self.target].confidence if self.target >= 0 else 0.0
+
+    @property
+    def state(self) -> str:
+        return self.veins[self.target].state if self.target >= 0 else "absent"
+
+    def choose_target(self, near_col: float) -> None:
+        """Makes the vein nearest to column `near_col` the target (−1 without veins)."""
+        if not self.veins:
+            self.target = -1
+            return
+        distances = [abs(v.centroid_px[1] - near_col) for v in self.veins]
+        self.target = int(np.argmin(distances))
 
 
 class TorchModel:
@@ -72,8 +136,9 @@ class TorchModel:
 
 def check_geometry(frame: _core.UltrasoundGeometry, trained: _core.UltrasoundGeometry,
                    where: str) -> None:
-    """Raises ValueError naming the field if a frame's geometry differs from the model's."""
-    for key in ("width", "height", "footprint", "depth"):
+    """ValueError naming the field if a frame cannot be segmented by a model trained for
+    `trained`: its width or footprint differ (its depth and rows may: they are resampled)."""
+    for key in ("width", "footprint"):
         if not np.isclose(float(getattr(frame, key)), float(getattr(trained, key)), rtol=1e-6, atol=0.0):
             raise ValueError(f"{where}: field '{key}' is {getattr(frame, key)}, the segmentation "
                              f"model was trained for {getattr(trained, key)}")
@@ -94,6 +159,7 @@ class Segmenter:
         self.detection = self.checkpoint.detection
         self.geometry = _core.UltrasoundGeometry.from_dict(self.checkpoint.geometry)
         model = self.checkpoint.model
+        self.classes = model.config.classes
         self.roi_rows = model.config.roi_rows or self.geometry.height
         roi_shape = (self.roi_rows, self.geometry.width)
         if engine is not None:
@@ -104,93 +170,99 @@ class Segmenter:
             self.engine = TorchModel(model)
         self.backend = "custom" if engine is not None else backend
 
-    def outputs(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """One H×W uint8 frame → (roi_rows×W vein logits, 4 state logits or None)."""
+    def probabilities(self, image: np.ndarray) -> np.ndarray:
+        """One model-geometry H×W uint8 frame → len(SEGMENT_CLASSES)×roi_rows×W probabilities
+        (classes the model lacks are 0)."""
         roi = np.multiply(image[:self.roi_rows], np.float32(1.0 / 255.0), dtype=np.float32)
-        logits, state = self.engine(roi[None, None])
-        return logits[0, 0], (None if state is None else state[0])
+        logits, _ = self.engine(roi[None, None])
+        out = np.zeros((len(SEGMENT_CLASSES), *logits.shape[2:]), dtype=np.float32)
+        out[:logits.shape[1]] = 1.0 / (1.0 + np.exp(-logits[0]))
+        return out
 
-    def segment(self, image: np.ndarray) -> Segmentation:
-        """One H×W uint8 frame (the model's geometry) → Segmentation."""
+    def segment(self, image: np.ndarray, geometry: _core.UltrasoundGeometry | None = None
+                ) -> Segmentation:
+        """One H×W uint8 frame of `geometry` (default: the model's) → Segmentation, the target
+        vein nearest the image's centre column."""
         start = time.perf_counter()
         if image.ndim != 2:
             raise ValueError(f"segment: expected an H×W image, got shape {image.shape}")
-        logits, state = self.outputs(image)
-        result = segmentation_of(logits, state, self.detection, image.shape)
+        geometry = geometry or self.geometry
+        model_image = to_model_rows(image, geometry, self.geometry)
+        result = segmentation_of(self.probabilities(model_image), self.detection,
+                                 image.shape, row_scale(geometry, self.geometry))
+        result.choose_target((image.shape[1] - 1) / 2.0)
         result.infer_ms = (time.perf_counter() - start) * 1e3
         return result
 
 
-@dataclass
-class Candidate:
-    """The thresholded component with the most probability mass, before the found decision."""
-
-    mask: np.ndarray   # rows×W bool over the logits' rows (empty when nothing passed)
-    area_px: int
-    confidence: float  # its mean probability (0 when empty)
+def _columns_span(mask: np.ndarray) -> tuple[int, int]:
+    columns = np.flatnonzero(mask.any(axis=0))
+    return int(columns[0]), int(columns[-1])
 
 
-def vein_candidate(logits: np.ndarray, threshold: float) -> Candidate:
-    """The candidate component of one logit map (module docstring)."""
-    binary = logits > math.log(threshold / (1.0 - threshold))
+def _to_frame(mask: np.ndarray, frame_shape: tuple[int, int], scale: float) -> np.ndarray:
+    """A mask over the model's ROI rows mapped to frame pixels (nearest row)."""
+    rows = np.minimum((np.arange(frame_shape[0]) * scale).round().astype(int), 10**9)
+    out = np.zeros(frame_shape, dtype=bool)
+    inside = rows < mask.shape[0]
+    out[inside] = mask[rows[inside]]
+    return out
+
+
+MODEL_PIXEL_ASPECT = _core.UltrasoundGeometry().row_spacing / _core.UltrasoundGeometry().col_spacing
+
+
+def segmentation_of(probability: np.ndarray, detection: Detection,
+                    frame_shape: tuple[int, int], scale: float = 1.0,
+                    pixel_aspect: float = MODEL_PIXEL_ASPECT) -> Segmentation:
+    """The Segmentation of one frame from its class probabilities over the model's ROI rows
+    (module docstring). `scale`: model rows per frame row; `pixel_aspect`: the model's row
+    spacing over its column spacing. infer_ms 0, target −1: the caller times the network and
+    picks the target."""
+    vein, collapsed, artery, shadow = probability
+    vessel = vein + collapsed + artery
+    binary = vessel > detection.threshold
     labels, count = ndimage.label(binary)
-    if count == 0:
-        return Candidate(binary, 0, 0.0)
-    component = labels[binary]
-    probability = 1.0 / (1.0 + np.exp(-logits[binary]))
-    mass = np.bincount(component, weights=probability, minlength=count + 1)
-    best = int(np.argmax(mass[1:])) + 1
-    area = int(np.count_nonzero(component == best))
-    return Candidate(labels == best, area, float(mass[best] / area))
-
-
-def state_probabilities(state_logits: np.ndarray | None, temperature: float) -> np.ndarray | None:
-    """Softmax of the state logits at `temperature` (None without a state head)."""
-    if state_logits is None:
-        return None
-    scaled = np.asarray(state_logits, dtype=np.float64) / temperature
-    scaled = np.exp(scaled - scaled.max())
-    return scaled / scaled.sum()
-
-
-def accept(candidate: Candidate, probabilities: np.ndarray | None, detection: Detection) -> bool:
-    """The found decision for a candidate (module docstring)."""
-    if candidate.area_px < detection.min_area_px:
-        return False
-    if probabilities is None:
-        return candidate.confidence >= detection.min_confidence
-    lumen = float(probabilities[0] + probabilities[1])
-    if lumen < detection.head_reject:
-        return False
-    return candidate.confidence >= detection.min_confidence or lumen >= detection.head_accept
-
-
-def lumen_state(found: bool, probabilities: np.ndarray | None) -> str:
-    if probabilities is None:
-        return "open" if found else "absent"
-    if found:
-        return "sliver" if probabilities[1] > probabilities[0] else "open"
-    return "closed" if probabilities[2] > probabilities[3] else "absent"
-
-
-def segmentation_of(logits: np.ndarray, state_logits: np.ndarray | None, detection: Detection,
-                    frame_shape: tuple[int, int]) -> Segmentation:
-    """The Segmentation of one frame from its ROI logits (rows×W, the frame's first rows) and
-    state logits (infer_ms 0: the caller times the network)."""
-    candidate = vein_candidate(logits, detection.threshold)
-    probabilities = state_probabilities(state_logits, detection.state_temperature)
-    return decided(candidate, probabilities, accept(candidate, probabilities, detection),
-                   frame_shape)
-
-
-def decided(candidate: Candidate, probabilities: np.ndarray | None, found: bool,
-            frame_shape: tuple[int, int]) -> Segmentation:
-    """The Segmentation of a candidate once found is decided (found needs a non-empty one)."""
-    mask = np.zeros(frame_shape, dtype=bool)
-    centroid = None
-    if found:
-        mask[:candidate.mask.shape[0]] = candidate.mask
-        centroid = np.argwhere(candidate.mask).mean(axis=0)
-    return Segmentation(found, mask, centroid, candidate.area_px if found else 0,
-                        candidate.confidence, 0.0, lumen_state(found, probabilities),
-                        probabilities)
+    width = probability.shape[-1]
+    shadow_columns = shadow.mean(axis=0) > 0.5
+    coupled = ~shadow_columns
+    segments: list[VesselSegment] = []
+    if count:
+        index = np.arange(1, count + 1)
+        area = ndimage.sum_labels(np.ones_like(vessel), labels, index)
+        confidence = ndimage.mean(np.minimum(vessel, 1.0), labels, index)
+        share = ndimage.mean(artery / np.maximum(vessel, 1e-6), labels, index)
+        walls_share = ndimage.mean(collapsed / np.maximum(vessel, 1e-6), labels, index)
+        for k in range(count):
+            if area[k] < detection.min_area_px or confidence[k] < detection.min_confidence:
+                continue
+            component = labels == k + 1
+            lumen = component & (vein > detection.threshold)
+            is_artery = share[k] > ARTERY_SHARE
+            if is_artery:
+                lumen = component & (artery > detection.threshold)
+            lumen_px = int(np.count_nonzero(lumen))
+            if is_artery:
+                state = "artery"
+            elif lumen_px < detection.min_area_px:
+                state = "closed"
+            else:
+                rows, cols = np.nonzero(lumen)
+                aspect = (np.ptp(rows) + 1) * pixel_aspect / (np.ptp(cols) + 1)  # in mm / mm
+                flat = aspect < SLIVER_ASPECT or walls_share[k] > SLIVER_WALLS
+                state = "sliver" if flat else "open"
+            shown = lumen if state != "closed" else component
+            first, last = _columns_span(component)
+            frame_mask = _to_frame(shown, frame_shape, scale)
+            centroid = np.argwhere(shown).mean(axis=0)
+            centroid[0] /= scale
+            segments.append(VesselSegment(
+                frame_mask, centroid, int(round(lumen_px / scale)) if state != "closed" else 0,
+                float(confidence[k]), state, float(share[k]),
+                float(coupled[first:last + 1].mean()), (first, last)))
+    segments.sort(key=lambda v: v.centroid_px[1])
+    arteries = [v for v in segments if v.state == "artery"]
+    main_artery = max(arteries, key=lambda v: v.artery_share) if arteries else None
+    veins = [v for v in segments if v.state != "artery"]
+    return Segmentation(veins, main_artery, float(coupled.mean()) if width else 0.0, shadow_columns,
+                        frame_shape=frame_shape, vessels=segments)

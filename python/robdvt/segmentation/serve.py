@@ -11,9 +11,15 @@ multiple of K are candidates; the others are counted as skipped by rate and neve
 K is stated in every VESSEL_OBS (rate_divisor), as is the service's CPU share: its process CPU
 time over wall time in the last CPU_WINDOW_S (all threads, so 1.0 is one core busy).
 
-Frames without contact (in_contact false: a black image) are answered with found = false and
-lumen state "no_contact" without running the network. Frames whose geometry (width, height,
-footprint, depth) differs from the model's are rejected with a message naming the field, and
+Each observation lists every vein of the frame (veins, left to right), the artery and the
+frame's coupling quality (segmentation/segmenter.py); a VesselTracker follows the vessels from
+frame to frame, tells an ambiguous artery from a vein by its pulse and keeps the target vein (the
+one the top-level fields describe: vessel_obs_t.lcm) on the vein it followed.
+
+Frames without contact (in_contact false: a black image) are answered with found = false, no
+vessels, coupling quality 0 and lumen state "no_contact" without running the network. Frames of
+another imaging depth (a depth preset) are resampled to the model's row spacing; frames whose
+width or footprint differs from the model's are rejected with a message naming the field, and
 counted.
 """
 
@@ -29,14 +35,15 @@ from pathlib import Path
 
 import lcm
 import numpy as np
-from robdvt_lcm import us_frame_t, vessel_obs_t
+from robdvt_lcm import us_frame_t, vein_obs_t, vessel_obs_t
 from tqdm import tqdm
 
 from robdvt import _core
 from robdvt.runtime.lcm_client import open_lcm
 from robdvt.runtime.processes import set_niceness
 from robdvt.runtime.sensors import UsFrame
-from robdvt.segmentation.segmenter import Segmenter, check_geometry
+from robdvt.segmentation.segmenter import Segmentation, Segmenter, VesselSegment, check_geometry
+from robdvt.segmentation.tracking import VesselTracker
 
 US_FRAME = _core.channels.US_FRAME
 VESSEL_OBS = _core.channels.VESSEL_OBS
@@ -113,6 +120,7 @@ class VesselService:
         self._pending: tuple[us_frame_t, float] | None = None
         self._last_index: int | None = None
         self._warned: set[str] = set()
+        self.tracker = VesselTracker()
         self._subscription = lc.subscribe(in_channel, self._on_frame)
 
     def close(self) -> None:
@@ -164,34 +172,13 @@ class VesselService:
             self.stats.rejected += 1
             self._warn(str(error))
             return None
-        message = vessel_obs_t()
-        message.utime = frame.utime
-        message.frame_index = frame.index
-        message.position = frame.position.tolist()
-        message.orientation = frame.orientation.tolist()
-        message.force = frame.force
-        message.found = False
-        message.centroid_px = [0.0, 0.0]
-        message.centroid_b = [0.0, 0.0, 0.0]
-        message.lumen_area_mm2 = 0.0
-        message.confidence = 0.0
-        message.lumen_state = "no_contact"
-        message.state_probability = [0.0] * 4
-        message.rate_divisor = self.rate
+        message = empty_observation(frame, self.rate)
         if frame.in_contact:
-            result = self.segmenter.segment(frame.image)
+            result = self.segmenter.segment(frame.image, frame.geometry)
             self.stats.infer_ms.append(result.infer_ms)
-            message.confidence = result.confidence
-            message.lumen_state = result.state
-            if result.state_probability is not None:
-                message.state_probability = [float(p) for p in result.state_probability]
-            if result.found:
-                row, col = (float(v) for v in result.centroid_px)
-                message.found = True
-                message.centroid_px = [row, col]
-                message.centroid_b = frame.pixel_to_base(row, col)[0].tolist()
-                message.lumen_area_mm2 = result.area_px * frame.geometry.pixel_area * 1e6
-                self.stats.found += 1
+            self.tracker.update(result, frame.utime * 1e-6, frame.force)
+            fill_observation(message, result, frame, self.tracker)
+            self.stats.found += int(message.found)
         message.dropped = self.stats.dropped
         self.stats.states[message.lumen_state] = self.stats.states.get(message.lumen_state, 0) + 1
         message.cpu_share = self.cpu.update()
@@ -232,6 +219,80 @@ class VesselService:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         return self.stats.summary()
+
+
+def empty_observation(frame: UsFrame, rate: int) -> vessel_obs_t:
+    """The VESSEL_OBS of a frame with nothing segmented (no contact: lumen state no_contact)."""
+    message = vessel_obs_t()
+    message.utime = frame.utime
+    message.frame_index = frame.index
+    message.position = frame.position.tolist()
+    message.orientation = frame.orientation.tolist()
+    message.force = frame.force
+    message.found = False
+    message.centroid_px = [0.0, 0.0]
+    message.centroid_b = [0.0, 0.0, 0.0]
+    message.lumen_area_mm2 = 0.0
+    message.confidence = 0.0
+    message.lumen_state = "no_contact"
+    message.state_probability = [0.0] * 4
+    message.rate_divisor = rate
+    message.vein_count = 0
+    message.veins = []
+    message.target_vein = -1
+    message.artery_found = False
+    message.artery_centroid_px = [0.0, 0.0]
+    message.artery_centroid_b = [0.0, 0.0, 0.0]
+    message.artery_area_mm2 = 0.0
+    message.artery_confidence = 0.0
+    message.coupling_quality = 0.0
+    message.column_count = 0
+    message.column_coupled = []
+    return message
+
+
+def _vein_message(vein: VesselSegment, frame: UsFrame, tracker: VesselTracker) -> vein_obs_t:
+    entry = vein_obs_t()
+    entry.utime = frame.utime
+    row, col = (float(v) for v in vein.centroid_px)
+    entry.centroid_px = [row, col]
+    entry.centroid_b = frame.pixel_to_base(row, col)[0].tolist()
+    entry.area_mm2 = vein.area_px * frame.geometry.pixel_area * 1e6
+    entry.confidence = vein.confidence
+    entry.state = vein.state
+    entry.coupling = vein.coupling
+    entry.artery_share = vein.artery_share
+    pulse = tracker.pulsatility_of(vein)
+    entry.pulsatility = -1.0 if pulse is None else pulse
+    entry.track = tracker.track_of(vein)
+    return entry
+
+
+def fill_observation(message: vessel_obs_t, result: Segmentation, frame: UsFrame,
+                     tracker: VesselTracker) -> None:
+    """The observation of a segmented frame: every vein, the artery, the coupling, and the
+    target vein in the top-level fields (vessel_obs_t.lcm)."""
+    message.veins = [_vein_message(vein, frame, tracker) for vein in result.veins]
+    message.vein_count = len(message.veins)
+    message.target_vein = result.target
+    message.coupling_quality = result.coupling_quality
+    message.column_coupled = [not bool(shadow) for shadow in result.shadow_columns]
+    message.column_count = len(message.column_coupled)
+    message.lumen_state = result.state
+    message.confidence = result.confidence
+    if result.found:
+        target = message.veins[result.target]
+        message.found = True
+        message.centroid_px = list(target.centroid_px)
+        message.centroid_b = list(target.centroid_b)
+        message.lumen_area_mm2 = target.area_mm2
+    if result.artery is not None:
+        row, col = (float(v) for v in result.artery.centroid_px)
+        message.artery_found = True
+        message.artery_centroid_px = [row, col]
+        message.artery_centroid_b = frame.pixel_to_base(row, col)[0].tolist()
+        message.artery_area_mm2 = result.artery.area_px * frame.geometry.pixel_area * 1e6
+        message.artery_confidence = result.artery.confidence
 
 
 SERVE_NICENESS = 10  # the nice value of `seg serve`: after the controller and the workflow

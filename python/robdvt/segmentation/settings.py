@@ -18,15 +18,11 @@ DEFAULT_CACHE = REPO_ROOT / "out" / "seg" / "data"
 @dataclass
 class TrainSettings:
     train_n: int = 8000
-    ramp_n: int = 6000
-    out_of_view_n: int = 800
-    val_n: int = 600
-    val_ramp_n: int = 480
-    val_out_of_view_n: int = 96
+    val_n: int = 800
     data_seed: int = 1
     val_seed: int = 2
     seed: int = 0
-    epochs: int = 8
+    epochs: int = 3
     batch_size: int = 16
     learning_rate: float = 3e-3
     weight_decay: float = 1e-4
@@ -34,13 +30,15 @@ class TrainSettings:
     levels: int = 3
     input_size: int = 256
     stem_channels: int = 0
-    input_rows: int = 144
-    roi_rows: int = 144
+    input_rows: int = 224
+    roi_rows: int = 224
     channels: str = "16,16,32,64"   # widths per level, comma-separated; "": doubling
     unshuffle_rows: int = 2
     unshuffle_cols: int = 4
-    state_head: bool = True
-    threads: int = 1
+    state_head: bool = False
+    classes: int = 4
+    init: str = "models/segmentation/unet_v2.pt"  # weights to start from ("": random); relative: to the repository
+    threads: int = 2
     phantom: str = str(DEFAULT_PHANTOM.relative_to(REPO_ROOT))  # relative: to the repository
 
     def command(self, out: Path) -> str:
@@ -55,9 +53,8 @@ class TrainSettings:
         for key in ("train_n", "val_n", "epochs", "batch_size", "threads"):
             if getattr(self, key) < 1:
                 raise ValueError(f"--{key.replace('_', '-')}: must be ≥ 1, got {getattr(self, key)}")
-        for key in ("ramp_n", "out_of_view_n", "val_ramp_n", "val_out_of_view_n"):
-            if getattr(self, key) < 0:
-                raise ValueError(f"--{key.replace('_', '-')}: must be ≥ 0, got {getattr(self, key)}")
+        if self.init and not (REPO_ROOT / self.init).is_file():
+            raise ValueError(f"--init {self.init}: no such checkpoint")
         if self.learning_rate <= 0:
             raise ValueError(f"--learning-rate: must be > 0, got {self.learning_rate}")
         self.unet_config()
