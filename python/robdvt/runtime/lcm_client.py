@@ -10,6 +10,11 @@ sent by a heartbeat keeper (robdvt/runtime/heartbeat_keeper.py), a process of it
 real-time priority, while this one is starved of CPU. Every way a command can fail raises a
 WorkflowFailure naming why: the controller faulted, rejected the command, refused the path, or
 another commander took over.
+
+A controller in lockstep (CONTROLLER_STATUS.lockstep; robdvt_controller --lockstep) lets its
+robot time run only a little ahead of what its owner has handled: this client, once it owns it,
+acknowledges on LOCKSTEP_ACK the newest state it has handled whenever it has caught up with the
+messages waiting (handle()), and says it leaves when it is closed.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from collections.abc import Callable, Sequence
 
 import lcm
 import numpy as np
-from robdvt_lcm import controller_status_t, exam_command_t, robot_state_t
+from robdvt_lcm import controller_status_t, exam_command_t, lockstep_ack_t, robot_state_t
 
 from robdvt import _core
 from robdvt.runtime.failures import ProcessEnded, WorkflowFailure
@@ -35,6 +40,7 @@ ROBOT_STATE = _core.channels.ROBOT_STATE
 CONTROLLER_STATUS = _core.channels.CONTROLLER_STATUS
 EXAM_COMMAND = _core.channels.EXAM_COMMAND
 PATH_MODEL = _core.channels.PATH_MODEL
+LOCKSTEP_ACK = _core.channels.LOCKSTEP_ACK
 HEARTBEAT_PERIOD = 0.05        # s of wall clock
 HEARTBEAT_ROBOT_PERIOD = 0.05  # s of robot time (--fast runs tens of times faster than the wall)
 # What a client writes to its heartbeat keeper's stdin: the id of the command to keep alive, or
@@ -63,8 +69,16 @@ class ControllerFault(WorkflowFailure):
                          f"(now in {mode})")
 
 
+REJECTION_KIND_NAMES = {kind.value: kind.name for kind in _core.REJECTION_KINDS}
+
+
 class CommandRejected(WorkflowFailure):
-    """The controller dropped a command (invalid field, not the owner, stale id)."""
+    """The controller dropped a command; `rejection_kind` names why (robdvt._core.REJECTION_KINDS:
+    invalid_field, owned_by_another, not_owner, unknown_heartbeat, ...)."""
+
+    def __init__(self, message: str, rejection_kind: str) -> None:
+        self.rejection_kind = rejection_kind
+        super().__init__(message)
 
 
 class PathRefused(WorkflowFailure):
@@ -86,6 +100,51 @@ def open_lcm(url: str | None = None) -> lcm.LCM:
 
 def new_owner_id() -> int:
     return random.SystemRandom().randrange(1, 2**62)
+
+
+def command_message(
+    owner_id: int,
+    command_id: int,
+    mode: str,
+    *,
+    position: Sequence[float] = (0.0, 0.0, 0.0),
+    orientation: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
+    max_speed: float = 0.0,
+    f_d: float = 0.0,
+    v_s: float = 0.0,
+    s_start: float = 0.0,
+    s_end: float = 1.0,
+    controller: str = "",
+    controller_gain: float = 0.0,
+    takeover: bool = False,
+) -> exam_command_t:
+    """An EXAM_COMMAND (not a heartbeat) of owner `owner_id`. Orientation is w, x, y, z."""
+    message = exam_command_t()
+    message.utime = int(time.time() * 1e6)
+    message.owner_id = owner_id
+    message.command_id = command_id
+    message.heartbeat = False
+    message.takeover = takeover
+    message.mode = mode
+    message.controller = controller
+    message.controller_gain = controller_gain
+    message.target_position = list(position)
+    message.target_orientation = list(orientation)
+    message.max_speed = max_speed
+    message.f_d = f_d
+    message.v_s = v_s
+    message.s_start = s_start
+    message.s_end = s_end
+    return message
+
+
+def command_refusal(mode: str, config: str | os.PathLike | None = None,
+                    **fields: object) -> str | None:
+    """Why a controller with `config` (default config/controller.yaml) would refuse this command
+    — its own decoding, validation and limits (robdvt._core.check_exam_command) — or None."""
+    refusal = _core.check_exam_command(command_message(1, 1, mode, **fields).encode(),
+                                       None if config is None else str(config))
+    return None if refusal is None else refusal.reason
 
 
 def heartbeat_message(owner_id: int, command_id: int) -> bytes:
@@ -168,6 +227,7 @@ class ControllerClient:
         self._last_heartbeat_wall = 0.0
         self._last_heartbeat_robot = 0.0
         self._owned = False  # the controller has reported this client as its owner
+        self._acked_utime: int | None = None  # lockstep: the robot time this client last acked
         self._watched: list = []  # processes whose end fails every wait (exit_problem())
         self._recording: list[tuple] | None = None  # rows of RECORDED_COLUMNS (start_recording)
         self._subscriptions = [self.lcm.subscribe(ROBOT_STATE, self._on_state),
@@ -178,6 +238,9 @@ class ControllerClient:
         with the client: the handlers are bound methods, a reference cycle through the LCM object
         that Python's garbage collector cannot see, so without close() every client leaks its
         file descriptors (a benchmark of hundreds of runs ran out of them)."""
+        if self._acked_utime is not None:
+            self._publish_ack(self._acked_utime, leaving=True)
+            self._acked_utime = None
         for subscription in self._subscriptions:
             self.lcm.unsubscribe(subscription)
         self._subscriptions = []
@@ -238,9 +301,35 @@ class ControllerClient:
         deadline = time.monotonic() + timeout
         while (remaining := deadline - time.monotonic()) > 0:
             self.heartbeat_if_due()
-            ready, _, _ = select.select([self.lcm.fileno()], [], [], min(remaining, 0.005))
+            ready, _, _ = select.select([self.lcm.fileno()], [], [], 0.0)
+            if not ready:
+                self.acknowledge_if_lockstep()  # caught up: every message received is handled
+                ready, _, _ = select.select([self.lcm.fileno()], [], [], min(remaining, 0.005))
             if ready:
                 self.lcm.handle()
+
+    def acknowledge_if_lockstep(self) -> None:
+        """Lockstep: tells the controller this client (its owner) has handled every state up to
+        the newest one's robot time, unless it said so already. Judged from the status this
+        client last decoded (lockstep and the owner change rarely), so that a client of a
+        controller in real time decodes nothing more than it reads."""
+        status = self._status
+        if status is None or not status.lockstep or status.owner_id != self.owner_id:
+            return
+        state = self.state
+        if state is None or state.utime == self._acked_utime:
+            return
+        self._publish_ack(state.utime, leaving=False)
+        self._acked_utime = state.utime
+
+    def _publish_ack(self, utime: int, leaving: bool) -> None:
+        message = lockstep_ack_t()
+        message.utime = utime
+        message.participant = "commander"
+        message.owner_id = self.owner_id
+        message.frame_index = -1
+        message.leaving = leaving
+        self.lcm.publish(LOCKSTEP_ACK, message.encode())
 
     def heartbeat_if_due(self) -> None:
         """Sends a heartbeat for the last command when one is due (none before any command, nor
@@ -306,39 +395,10 @@ class ControllerClient:
         self.wait_for(lambda c: c.state is not None and c.status is not None, timeout,
                       "ROBOT_STATE and CONTROLLER_STATUS")
 
-    def send(
-        self,
-        mode: str,
-        *,
-        position: Sequence[float] = (0.0, 0.0, 0.0),
-        orientation: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
-        max_speed: float = 0.0,
-        f_d: float = 0.0,
-        v_s: float = 0.0,
-        s_start: float = 0.0,
-        s_end: float = 1.0,
-        controller: str = "",
-        controller_gain: float = 0.0,
-        takeover: bool = False,
-    ) -> int:
-        """Publishes an EXAM_COMMAND; returns its command id. Orientation is w, x, y, z."""
-        message = exam_command_t()
-        message.utime = int(time.time() * 1e6)
-        message.owner_id = self.owner_id
+    def send(self, mode: str, **fields: object) -> int:
+        """Publishes an EXAM_COMMAND (fields of command_message); returns its command id."""
         self._next_command_id += 1
-        message.command_id = self._next_command_id
-        message.heartbeat = False
-        message.takeover = takeover
-        message.mode = mode
-        message.controller = controller
-        message.controller_gain = controller_gain
-        message.target_position = list(position)
-        message.target_orientation = list(orientation)
-        message.max_speed = max_speed
-        message.f_d = f_d
-        message.v_s = v_s
-        message.s_start = s_start
-        message.s_end = s_end
+        message = command_message(self.owner_id, self._next_command_id, mode, **fields)
         self.lcm.publish(EXAM_COMMAND, message.encode())
         self._last_command_id = message.command_id
         self._last_heartbeat_wall = time.monotonic()
@@ -372,9 +432,15 @@ class ControllerClient:
             return None
         if status.rejected_owner_id == self.owner_id and status.rejected_command_id == command_id:
             raise CommandRejected(f"controller rejected {mode} (command {command_id}): "
-                                  f"{status.command_rejection}")
+                                  f"{status.command_rejection}",
+                                  REJECTION_KIND_NAMES.get(status.command_rejection_kind, "unknown"))
         if status.last_command_id != command_id:
-            if status.mode == "FAULT" and mode != "HOLD" and status.owner_id == self.owner_id:
+            # The controller holds a fault reaction until a HOLD acknowledges it (FAULT; RETRACT
+            # with its flags, where a RETRACT is still taken): any other command is ignored.
+            unacknowledged = status.mode == "FAULT" or (status.mode == "RETRACT"
+                                                        and status.fault_flags != 0)
+            if (unacknowledged and mode != "HOLD" and not (mode == "RETRACT" == status.mode)
+                    and status.owner_id == self.owner_id):
                 raise ControllerFault(mode, status.mode, status.fault_flags)
             return None
         return status

@@ -1,4 +1,4 @@
-"""`robdvt seg train|eval|serve` and `robdvt bench segmentation`.
+"""`robdvt seg train|eval|serve`.
 
     robdvt seg train --out models/segmentation/unet.pt [--epochs E] [--train-n N] ...
         trains the UNet on randomised simulator frames (robdvt.segmentation.train); writes the
@@ -11,8 +11,6 @@
     robdvt seg serve [--lcm-url URL] [--duration S] [--rate K]
         US_FRAME → VESSEL_OBS on the newest frame, dropping stale ones (robdvt.segmentation.serve);
         runs in a private network namespace (as every robdvt command that speaks LCM)
-    robdvt bench segmentation --json OUT
-        the shipped model against its predecessor and inference paths (robdvt.segmentation.bench)
 """
 
 from __future__ import annotations
@@ -26,7 +24,7 @@ from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.segmentation.settings import DEFAULT_CACHE, TrainSettings
 
 SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
-PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v2.pt"
+PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v2.pt"  # the model before (one vein class)
 BACKENDS = ("onnxruntime", "torch")  # robdvt.segmentation.segmenter.BACKENDS (torch-free here)
 EVAL_KEYS = ("veins", "closed", "false_veins_per_frame", "confusion", "coupling", "infer_ms_p50",
              "infer_ms_p99")
@@ -123,32 +121,3 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     serve.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0])
     serve.add_argument("--quiet", action="store_true", help="no progress bar")
     serve.set_defaults(run=_serve)
-
-    bench_parser = bench.add_parser(
-        "segmentation", help="shipped UNet vs its predecessor on benchmark phantoms, by variant")
-    bench_parser.add_argument("--json", type=Path, required=True, help="JSON to write")
-    bench_parser.add_argument("--model", type=input_file, default=SHIPPED_MODEL)
-    bench_parser.add_argument("--predecessor", type=input_file, default=PREDECESSOR)
-    bench_parser.add_argument("--phantoms", type=integer_in(1, 10**4), default=20,
-                              help="benchmark phantoms (default 20)")
-    bench_parser.add_argument("--n", type=integer_in(1, 10**5), default=64,
-                              help="frames per phantom (default 64)")
-    bench_parser.add_argument("--seed", type=integer_in(0, 2**62), default=1000,
-                              help="the first benchmark phantom's seed (default 1000)")
-    bench_parser.add_argument("--tables", type=Path, help="also write the results tables here")
-    bench_parser.set_defaults(run=_bench)
-
-
-def _bench(args: argparse.Namespace) -> int:
-    from robdvt.segmentation.bench import readme_tables, run_bench
-    from robdvt.segmentation.evaluate import write_report
-
-    result = run_bench(args.model, args.predecessor, args.phantoms, args.n, args.seed)
-    write_report(result, args.json)
-    tables = readme_tables(result)
-    print(tables)
-    if args.tables is not None:
-        args.tables.parent.mkdir(parents=True, exist_ok=True)
-        args.tables.write_text(tables + "\n")
-    print(f"bench segmentation: wrote {args.json}")
-    return 0

@@ -2,7 +2,8 @@
 artery and the shadow.
 
 Frames (evaluation_frames): scan placements of one phantom, or the scan, compression-ramp and
-out-of-view placements (robdvt.sim.dataset) of benchmark phantoms with their variants.
+out-of-view placements (robdvt.sim.dataset) of the segmentation benchmark's phantoms with their
+variants (phantom_sources).
 
 score_frame compares one Segmentation with its frame's truth (FrameTruth: the label map, the
 coapted walls, per vessel its state and open fraction, the coupled columns), summarise pools
@@ -227,28 +228,34 @@ class EvaluationFrames:
     phantoms: list[str]
 
 
-def evaluation_frames(phantom_path: Path, n: int, seed: int, random_phantoms: int = 0,
-                      progress: bool = True) -> EvaluationFrames:
-    """n frames of the phantom at phantom_path (scan placements, robdvt.sim.dataset), or n
-    frames of each of `random_phantoms` benchmark phantoms (robdvt.sim.randomize.bench_phantom,
-    seeds seed … seed + random_phantoms − 1, variants drawn as the benchmarks draw them; their
-    scan, compression-ramp and out-of-view placements)."""
-    if n < 1:
-        raise ValueError(f"--n: need at least one frame per phantom, got {n}")
+Source = tuple[_core.Phantom, dict, "_core.UltrasoundParams | None", bool]  # (…, randomized)
+
+
+def phantom_sources(phantom_path: Path, seed: int, random_phantoms: int = 0) -> list[Source]:
+    """The phantom at phantom_path (scan placements only), or `random_phantoms` phantoms of the
+    segmentation benchmark's stream (robdvt.sim.randomize.bench_phantom, numbers seed …
+    seed + random_phantoms − 1, variants drawn as the benchmarks draw them; their scan,
+    compression-ramp and out-of-view placements)."""
     if random_phantoms < 0:
         raise ValueError(f"--random-phantoms: must be ≥ 0, got {random_phantoms}")
-    sources = []
     if random_phantoms:
-        for k in range(random_phantoms):
-            phantom, spec, params = randomize.bench_phantom(seed + k)
-            sources.append((_core.UltrasoundSimulator(phantom, params=params), spec, True))
-    else:
-        phantom = _core.Phantom.from_file(str(phantom_path))
-        sources.append((_core.UltrasoundSimulator(phantom), phantom.spec, False))
+        return [(*randomize.bench_phantom(seed + k, stream=randomize.SEGMENTATION_STREAM), True)
+                for k in range(random_phantoms)]
+    phantom = _core.Phantom.from_file(str(phantom_path))
+    return [(phantom, phantom.spec, None, False)]
+
+
+def evaluation_frames(sources: list[Source], n: int, seed: int,
+                      progress: bool = True) -> EvaluationFrames:
+    """n frames of each source phantom (robdvt.sim.dataset placements), from seed."""
+    if n < 1:
+        raise ValueError(f"--n: need at least one frame per phantom, got {n}")
     images, labels, records, names = [], [], [], []
     rng = np.random.default_rng([seed, 1])
     bar = tqdm(total=n * len(sources), desc="frames", unit="frame", disable=not progress)
-    for simulator, spec, randomized in sources:
+    for phantom, spec, params, randomized in sources:
+        simulator = (_core.UltrasoundSimulator(phantom) if params is None
+                     else _core.UltrasoundSimulator(phantom, params=params))
         names.append(spec["name"])
         made = 0
         while made < n:
@@ -287,7 +294,7 @@ def run_eval(model: Path, phantom: Path, n: int, seed: int, random_phantoms: int
              progress: bool = True) -> dict:
     """`robdvt seg eval`: the summary over the frames (and the picture if asked)."""
     segmenter = Segmenter(model, threads, backend)
-    frames = evaluation_frames(phantom, n, seed, random_phantoms, progress)
+    frames = evaluation_frames(phantom_sources(phantom, seed, random_phantoms), n, seed, progress)
     summary = summarise(evaluate_segmenter(segmenter, frames, progress))
     summary.update({"model": str(model), "phantom": str(phantom), "n": n, "seed": seed,
                     "random_phantoms": random_phantoms, "phantoms": frames.phantoms,

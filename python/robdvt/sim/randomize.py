@@ -8,8 +8,7 @@ table, clear of the bone and of each other, inside the arm's cross-section.
 
 PLANT_RANGES (tissue mechanics and the simulated robot's errors, phantom spec `tissue:` and
 `plant:`) are drawn from a generator of their own, seeded from the drawn phantom's seed, so the
-draws of PHANTOM_RANGES and ULTRASOUND_RANGES for a given generator are the ones they were before
-those fields existed.
+anatomy and appearance drawn for a given generator do not depend on which plant fields exist.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ from robdvt.runtime.controller_process import DEFAULT_PHANTOM
 
 DEPTH_PRESETS_M = tuple(_core.ULTRASOUND_DEPTH_PRESETS)
 
-# Phantom spec fields (DESIGN.md "Phantom spec"; SI units).
+# Phantom spec fields (docs/design.md "Phantom spec"; SI units).
 PHANTOM_RANGES: dict[str, tuple[float, float]] = {
     "arm.length": (0.28, 0.38),              # m
     "arm.radius.proximal": (0.038, 0.052),   # m
@@ -236,16 +235,19 @@ def random_phantom(base: dict, rng: np.random.Generator, variants=(), draw_varia
     raise RuntimeError(f"no consistent random phantom in {MAX_ATTEMPTS} draws (last: {problem})")
 
 
-BENCH_STREAM = 2026  # the benchmarks' phantom stream: default_rng([BENCH_STREAM, seed])
+BENCH_STREAM = 2026           # the exam benchmark's phantoms: default_rng([BENCH_STREAM, seed])
+SEGMENTATION_STREAM = 4004    # the segmentation benchmark's (robdvt.bench.phantoms.STREAMS)
 
 
-def bench_phantom(seed: int, variants=None) -> tuple[_core.Phantom, dict, _core.UltrasoundParams]:
-    """The benchmarks' phantom number `seed` (a non-negative integer): its variants drawn as the
-    benchmarks draw them, or exactly `variants` when given (`robdvt phantom random`)."""
+def bench_phantom(seed: int, variants=None, stream: int = BENCH_STREAM,
+                  ) -> tuple[_core.Phantom, dict, _core.UltrasoundParams]:
+    """The benchmarks' phantom number `seed` (a non-negative integer) of `stream`: its variants
+    drawn as the benchmarks draw them, or exactly `variants` when given (`robdvt phantom random
+    --seed N` is the exam benchmark's N-th draw)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {seed!r}")
     base = _core.load_phantom_spec(str(DEFAULT_PHANTOM))
-    rng = np.random.default_rng([BENCH_STREAM, int(seed)])
+    rng = np.random.default_rng([stream, int(seed)])
     if variants is None:
         return random_phantom(base, rng, draw_variants=True)
     return random_phantom(base, rng, variants)

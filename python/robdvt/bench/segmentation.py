@@ -1,10 +1,10 @@
 """`robdvt bench segmentation`: the shipped UNet (v3: every vein, the artery, the shadow) against
 its predecessor (v2: one vein class), in one run, broken down by phantom variant.
 
-Frames (robdvt.segmentation.evaluate.evaluation_frames): `phantoms` benchmark phantoms
-(robdvt.sim.randomize.bench_phantom, seeds from `seed`: the benchmarks' stream, disjoint from the
-training stream; every variant drawn with its probability) × `n` frames each (scan,
-compression-ramp and out-of-view placements, the artery at a random phase of its pulse).
+Frames (robdvt.segmentation.evaluate.evaluation_frames): the first `phantoms` phantoms of the
+segmentation stream (robdvt.bench.phantoms: unseen by the UNet; every variant drawn with its
+probability) × `n` frames each (scan, compression-ramp and out-of-view placements, the artery at
+a random phase of its pulse), from `seed`.
 Every frame goes through each segmenter in turn (so machine load affects both alike), one thread,
 ONNX Runtime (as `seg serve` runs them). The JSON records the CPU model name (lscpu), the load
 averages before and after, and the torch / ONNX Runtime versions.
@@ -17,11 +17,12 @@ from pathlib import Path
 
 import torch
 
-from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.bench.phantoms import STREAMS, bench_phantoms
 from robdvt.runtime.machine import cpu_model_name
 from robdvt.segmentation.evaluate import evaluate_segmenter, evaluation_frames, summarise
 from robdvt.segmentation.model import parameter_count
 from robdvt.segmentation.segmenter import Segmenter
+from robdvt.sim import randomize
 
 
 def run_bench(model: Path, predecessor: Path | None, phantoms: int, n: int, seed: int,
@@ -30,7 +31,9 @@ def run_bench(model: Path, predecessor: Path | None, phantoms: int, n: int, seed
     if phantoms < 1:
         raise ValueError(f"--phantoms: need at least one phantom, got {phantoms}")
     load_before = os.getloadavg()
-    frames = evaluation_frames(DEFAULT_PHANTOM, n, seed, phantoms, progress)
+    kept, skipped = bench_phantoms(STREAMS["segmentation"], phantoms, reachable_only=False)
+    sources = [(*randomize.bench_phantom(p.k, stream=STREAMS["segmentation"]), True) for p in kept]
+    frames = evaluation_frames(sources, n, seed, progress)
     segmenters = {"v3 onnxruntime (shipped)": model}
     if predecessor is not None:
         segmenters["v2 onnxruntime (the model before)"] = predecessor
@@ -48,6 +51,8 @@ def run_bench(model: Path, predecessor: Path | None, phantoms: int, n: int, seed
         "segmenters": results,
         "frames": len(frames.images),
         "phantoms": frames.phantoms,
+        "stream": STREAMS["segmentation"],
+        "skipped_draws": {str(k): reason for k, reason in skipped.items()},
         "seed": seed,
         "frames_per_phantom": n,
         "variants": {name: sum(name in record["variants"] for record in frames.records)
