@@ -1,16 +1,21 @@
-"""`robdvt report` on a small exam log written here: two sites with known answers (a healthy vein
-that closes, a thrombosed one that keeps 80 % of its lumen), rendered to report.json and a
-self-contained report.html; a log cut short and a file that is not a log."""
+"""`robdvt report` on small exam logs written here: two sites with known answers (a healthy vein
+that closes, a thrombosed one that keeps 80 % of its lumen), and one site with two veins (one
+closes, one keeps 40 %: partially compressible), rendered to report.json and a self-contained
+report.html that Debian's headless chromium renders with every vein of every site on its arm
+map; a log cut short and a file that is not a log."""
 
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
 from pathlib import Path
 
 import lcm
 import numpy as np
 import pytest
-from robdvt_lcm import controller_status_t, exam_event_t, us_frame_t, vessel_obs_t
+from PIL import Image
+from robdvt_lcm import controller_status_t, exam_event_t, us_frame_t, vein_obs_t, vessel_obs_t
 
 from robdvt import _core, cli
 from robdvt.exam.compression import CompressionSettings, settings_record
@@ -38,7 +43,9 @@ class LogWriter:
         message.s, message.f_d, message.detail = s, f_d, json.dumps(detail or {})
         self.write(CHANNELS.EXAM_EVENT, message, t)
 
-    def observation(self, t, force, area, position):
+    def observation(self, t, force, area, position, veins=None):
+        """A US frame, its VESSEL_OBS and a status at t; `veins`: (column, area, position_b) of
+        every vein (default: the target vein alone, in the old single-vein form)."""
         self.frame += 1
         frame = us_frame_t()
         geometry = _core.UltrasoundGeometry()  # the shipped segmenter's
@@ -60,6 +67,20 @@ class LogWriter:
         message.lumen_state = "open" if area > 0 else "closed"
         message.state_probability = [0.0] * 4
         message.rate_divisor, message.cpu_share = 1, 0.3
+        for column, vein_area, where in veins or []:
+            vein = vein_obs_t()
+            vein.utime = int(t * 1e6)
+            vein.centroid_px, vein.centroid_b = [60.0, column], list(where)
+            vein.area_mm2, vein.confidence = vein_area, 0.9
+            vein.state = "open" if vein_area > 0 else "closed"
+            vein.coupling, vein.artery_share, vein.pulsatility, vein.track = 1.0, 0.0, -1.0, 0
+            message.veins.append(vein)
+        message.vein_count = len(message.veins)
+        if veins:
+            message.artery_found = True
+            message.artery_centroid_px, message.artery_centroid_b = [70.0, 130.0], list(position)
+            message.column_coupled, message.column_count = [True] * 256, 256
+            message.coupling_quality = 1.0
         self.write(CHANNELS.VESSEL_OBS, message, t)
         status = controller_status_t()
         status.utime, status.tick, status.mode, status.phase = int(t * 1e6), int(t * 1e3), \
@@ -109,6 +130,48 @@ def small_log(tmp_path_factory) -> Path:
     return path
 
 
+PAIRED_RIGHT_B = [0.51, 0.02, 0.05]
+
+
+@pytest.fixture(scope="module")
+def paired_log(tmp_path_factory) -> Path:
+    """One site with two veins: v1 healthy (closes at 4 N), v2 keeping 40 % (partially
+    compressible, ratio 0.6), the artery between them."""
+    path = tmp_path_factory.mktemp("paired") / "exam.lcmlog"
+    writer = LogWriter(path)
+    phantom = _core.Phantom.from_file(str(DEFAULT_PHANTOM))
+    model = oracle_path_model(DEFAULT_PHANTOM, model_id=4)
+    writer.event(0.0, "exam_start", detail={
+        "phantom": "paired", "phantom_yaml": phantom.to_yaml(), "mode": "autonomous",
+        "site_spacing": 0.01, "compression": settings_record(CompressionSettings()), "sites": 1})
+    writer.log.write_event(0, CHANNELS.PATH_MODEL, encode_lcm(model, 0))
+    writer.event(0.1, "path", detail={"model_id": 4, "source": "oracle", "path_length": 0.29})
+    position = np.asarray(model.position(0.4)).tolist()
+
+    def both(left: float, right: float):
+        return [(80.0, left, position), (180.0, right, PAIRED_RIGHT_B)]
+    t = 1.0
+    writer.event(t, "site_start", 0, 0.4)
+    writer.event(t + 0.5, "rest", 0, 0.4, REST)
+    for k in range(8):
+        writer.observation(t + 0.55 + 0.05 * k, REST, REST_AREA, position, both(REST_AREA, 15.0))
+    t_c = t + 1.0
+    writer.event(t_c, "compress", 0, 0.4, MAX)
+    for k, force in enumerate(np.linspace(REST, MAX, 24)):
+        left = REST_AREA * max(1.0 - force / 4.0, 0.0)
+        right = 15.0 * max(1.0 - force / 6.0, 0.4)
+        writer.observation(t_c + 0.02 + 0.1 * k, float(force), left, position, both(left, right))
+    t_r = t_c + 2.6
+    writer.event(t_r, "release", 0, 0.4, REST)
+    for k in range(6):
+        writer.observation(t_r + 0.05 + 0.05 * k, REST, REST_AREA, position, both(REST_AREA, 15.0))
+    writer.event(t_r + 0.5, "site_end", 0, 0.4)
+    writer.event(t_r + 0.6, "exam_end", detail={"outcome": "completed", "failure": None,
+                                                "wall_time_s": t_r})
+    writer.log.close()
+    return path
+
+
 def test_report_from_the_log_has_the_known_verdicts(small_log, tmp_path):
     report = build_report(small_log, tmp_path)
     healthy, thrombosed = report["sites"]
@@ -125,8 +188,9 @@ def test_report_from_the_log_has_the_known_verdicts(small_log, tmp_path):
 def test_report_html_is_self_contained_and_names_the_finding(small_log, tmp_path):
     build_report(small_log, tmp_path)
     page = (tmp_path / "report.html").read_text()
-    assert "Suspected DVT: the vein did not compress at site 1." in page
-    assert page.count("data:image/png;base64,") == 2 + 2  # overview, force, one per site
+    assert "Suspected DVT: a vein did not compress fully at site 1 v1 (non-compressible, compression 0.20)" in page
+    assert page.count("data:image/png;base64,") == 2 + 2  # ratios, force, one per site
+    assert "<svg" in page and page.count('data-vein="site-') == 2
     assert "src=\"http" not in page and "src='http" not in page
 
 
@@ -151,3 +215,58 @@ def test_file_that_is_not_a_log_is_named(tmp_path, capsys):
     junk.write_bytes(bytes(range(256)) * 10)
     assert cli.main(["report", str(junk), "--out", str(tmp_path / "r")]) == 2
     assert f"{junk}: not an LCM log" in capsys.readouterr().err
+
+
+def test_report_lists_every_vein_of_every_site(paired_log, tmp_path):
+    report = build_report(paired_log, tmp_path)
+    (site,) = report["sites"]
+    assert [v["vein"] for v in site["veins"]] == ["v1", "v2"]
+    left, right = site["veins"]
+    assert left["verdict"] == "compressible" and right["verdict"] == "partially compressible"
+    assert right["compression_ratio"] == pytest.approx(0.6)
+    assert site["verdict"] == "partially compressible"  # the worst of its veins
+    assert right["position_b"] == pytest.approx(PAIRED_RIGHT_B, abs=1e-9)
+    assert report["summary"]["suspected_dvt"] and report["summary"]["partially_compressible_sites"] == [0]
+    assert "site 0 v2 (partially compressible, compression 0.60)" in report["summary"]["text"]
+    assert report["compression"]["max_force"] == MAX
+
+
+def _chromium(url: str, profile: Path, *extra: str) -> subprocess.CompletedProcess:
+    chromium = shutil.which("chromium")
+    assert chromium is not None, "Debian's chromium is missing (Makefile APT_PACKAGES)"
+    return subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu",
+                           "--disable-background-networking", "--no-first-run",
+                           "--disable-component-update", "--disable-sync",
+                           f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0",
+                           *extra, url], capture_output=True, text=True, timeout=120, check=False)
+
+
+def _console_lines(stderr: str) -> list[str]:
+    return [line for line in stderr.splitlines() if ":CONSOLE" in line]
+
+
+@pytest.mark.process  # starts chromium
+def test_report_html_renders_in_headless_chromium_with_every_vein_on_the_arm_map(paired_log, small_log,
+                                                                                   tmp_path):
+    # The console check can fail: a page that logs an error is caught.
+    bad = tmp_path / "bad.html"
+    bad.write_text("<!DOCTYPE html><html><body><script>console.error('boom')</script></body></html>")
+    assert _console_lines(_chromium(bad.as_uri(), tmp_path / "profile-bad", "--dump-dom").stderr)
+    for name, log in (("paired", paired_log), ("small", small_log)):
+        out = tmp_path / name
+        report = build_report(log, out)
+        url = (out / "report.html").as_uri()
+        dom = _chromium(url, tmp_path / f"profile-{name}", "--dump-dom")
+        assert dom.returncode == 0, dom.stderr[-2000:]
+        assert not _console_lines(dom.stderr), _console_lines(dom.stderr)
+        for site in report["sites"]:
+            for vein in site["veins"]:
+                key = f"site-{site['index']}-{vein['vein']}"
+                assert f'data-vein="{key}"' in dom.stdout, key   # on the arm map
+                assert f"data-row=\"{key}\"" in dom.stdout, key   # in the table
+        shot = tmp_path / f"{name}.png"
+        rendered = _chromium(url, tmp_path / f"profile-{name}-shot", f"--screenshot={shot}",
+                             "--window-size=1100,1600")
+        assert rendered.returncode == 0 and shot.stat().st_size > 10_000, rendered.stderr[-2000:]
+        pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
+        assert pixels.std() > 10  # text, the map and figures, not a blank page

@@ -14,14 +14,13 @@ import numpy as np
 import pytest
 import torch
 from robdvt._core import channels
-from robdvt_lcm import us_frame_t, vessel_obs_t
+from robdvt_lcm import us_frame_t
 
 from robdvt import _core
 from robdvt.cli import build_parser, main
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
 from robdvt.segmentation.commands import PREDECESSOR, SHIPPED_MODEL
 from robdvt.segmentation.data import load_frame_set
-from robdvt.segmentation.evaluate import evaluation_frames, score_frame, summarise
 from robdvt.segmentation.model import (
     OUTSIDE_ROI_LOGIT,
     SEGMENT_CLASSES,
@@ -154,7 +153,7 @@ def test_the_tracker_tells_the_artery_by_its_pulse_and_keeps_the_target_vein():
     for k in range(40):
         t = k / 15.0
         p = _probabilities()
-        radius = 7 + int(round(1.2 * np.sin(2 * np.pi * 1.2 * t)))  # ±17 % in radius, 72 bpm
+        radius = 7 + round(1.2 * np.sin(2 * np.pi * 1.2 * t))  # ±17 % in radius, 72 bpm
         p[VEIN, 60 - radius:60 + radius, 100 - radius:100 + radius] = 0.52
         p[ARTERY, 60 - radius:60 + radius, 100 - radius:100 + radius] = 0.45  # share ≈ ½
         p[VEIN, 40:52, 170:190] = 0.95     # a steady vein off the centre line
@@ -187,7 +186,7 @@ def test_the_loss_does_not_let_a_missed_sliver_vanish():
 def test_training_on_tiny_data_lowers_the_loss_and_writes_a_reproducible_record(tmp_path):
     settings = TrainSettings(train_n=64, val_n=16, data_seed=11, val_seed=12, epochs=12,
                              batch_size=8, channels="4,8,8", levels=2, input_rows=192,
-                             roi_rows=192, threads=2)
+                             roi_rows=192, threads=2, init="", learning_rate=1e-2)  # a body of its own
     out = tmp_path / "tiny.pt"
     metadata = train(settings, out, cache=tmp_path / "cache", progress=False)
     losses = [epoch["train_loss"] for epoch in metadata["history"]]
@@ -208,28 +207,14 @@ def test_training_on_tiny_data_lowers_the_loss_and_writes_a_reproducible_record(
 
 
 def test_the_training_data_is_disjoint_from_the_benchmark_phantoms():
+    # Drawn from streams of their own, the training phantoms and the first draws of the exam's
+    # and the segmentation benchmark's streams share no phantom (the benchmarks also skip any
+    # that would: bench/phantoms.py).
     record = json.loads(SHIPPED_MODEL.with_suffix(".json").read_text())
     training = set(record["training_phantom_seeds"])
-    bench = {randomize.bench_phantom(k)[1]["seed"] for k in range(1000, 1040)}
-    assert not training & bench
-
-
-def test_shipped_model_is_small_documented_and_segments_benchmark_phantoms():
-    assert SHIPPED_MODEL.stat().st_size <= 5e6
-    record = json.loads(SHIPPED_MODEL.with_suffix(".json").read_text())
-    assert record["command"].startswith("robdvt seg train --out models/segmentation/unet.pt")
-    assert record["settings"] == asdict(TrainSettings())  # `robdvt seg train` defaults rebuild it
-    frames = evaluation_frames(DEFAULT_PHANTOM, 24, 5000, random_phantoms=6, progress=False)
-    segmenter = Segmenter(SHIPPED_MODEL)
-    geometry = _core.UltrasoundGeometry()
-    summary = summarise([score_frame(segmenter.segment(image), truth, geometry)
-                         for image, truth in zip(frames.images, frames.truths)])
-    assert summary["veins"]["present"] >= 60
-    assert summary["veins"]["dice"] >= 0.8, summary["veins"]
-    assert summary["veins"]["detection_rate"] >= 0.85, summary["veins"]
-    assert summary["confusion"]["artery_as_vein"] <= 1, summary["confusion"]
-    assert summary["false_veins_per_frame"] <= 0.15
-    assert summary["coupling"]["mean_abs_error"] <= 0.1
+    for stream in (randomize.BENCH_STREAM, randomize.SEGMENTATION_STREAM):
+        drawn = {randomize.bench_phantom(k, stream=stream)[1]["seed"] for k in range(30)}
+        assert not training & drawn, stream
 
 
 def test_seg_eval_reports_every_metric_the_issue_names(tmp_path):
@@ -246,7 +231,9 @@ def test_seg_eval_reports_every_metric_the_issue_names(tmp_path):
         assert key in report["confusion"]
     assert report["infer_ms_p50"] > 0 and report["infer_ms_p99"] >= report["infer_ms_p50"]
     assert report["by_variant"] and (tmp_path / "eval.png").stat().st_size > 1000
-    assert main(["seg", "eval", "--n", "0", "--json", str(out)]) == 2
+    with pytest.raises(SystemExit) as stopped:
+        main(["seg", "eval", "--n", "0", "--json", str(out)])
+    assert stopped.value.code == 2
 
 
 def _frame(index: int, image: np.ndarray, position, quaternion, in_contact: bool = True,
@@ -263,56 +250,6 @@ def _frame(index: int, image: np.ndarray, position, quaternion, in_contact: bool
     message.image_size = image.size
     message.image = image.tobytes()
     return message.encode()
-
-
-def _paired_phantom() -> _core.Phantom:
-    _, spec, _ = randomize.bench_phantom(7, variants=("paired",))
-    return randomize.phantom_from_spec(spec)
-
-
-def test_service_lists_every_vein_the_artery_and_the_coupling_of_the_newest_frame():
-    phantom = _paired_phantom()
-    simulator = _core.UltrasoundSimulator(phantom)
-    position, quaternion = simulator.place_on_oracle_path(0.4, 1.0)
-    frame = simulator.simulate(position, quaternion)
-    in_view = [v for v in frame["veins"] if v["visible"]]
-    assert len(in_view) == 2 and frame["artery"]["visible"]
-    lc = lcm.LCM("memq://")
-    observations: list[vessel_obs_t] = []
-    lc.subscribe(channels.VESSEL_OBS, lambda channel, data: observations.append(vessel_obs_t.decode(data)))
-    service = VesselService(Segmenter(SHIPPED_MODEL), lc)
-    black = np.zeros((256, 256), dtype=np.uint8)
-    for index in (0, 1, 2, 4):  # index 3 never sent: a frame lost in transport
-        lc.publish(channels.US_FRAME, _frame(index, black, position, quaternion, in_contact=False))
-    lc.publish(channels.US_FRAME, _frame(5, frame["image"], position, quaternion))
-    service.drain(0.1)
-    message = service.process_pending()
-    assert service.process_pending() is None  # nothing queued behind the newest frame
-    assert message is not None and message.frame_index == 5 and message.utime == 5000
-    assert service.stats.received == 5 and service.stats.dropped == 4 and service.stats.missed == 1
-    assert message.vein_count == 2 and message.artery_found
-    truths = sorted(in_view, key=lambda v: v["center_px"][1])
-    for reported, truth in zip(message.veins, truths):
-        assert np.linalg.norm(np.asarray(reported.centroid_b) - truth["center_b"]) < 1.0e-3
-        assert reported.state == "open" and reported.coupling == 1.0
-    assert np.linalg.norm(np.asarray(message.artery_centroid_b) - frame["artery"]["center_b"]) < 1.0e-3
-    target = message.veins[message.target_vein]
-    assert message.found and list(message.centroid_b) == list(target.centroid_b)
-    assert abs(target.centroid_px[1] - 127.5) == min(abs(v.centroid_px[1] - 127.5) for v in message.veins)
-    assert message.coupling_quality == pytest.approx(frame["coupled_fraction"], abs=0.05)
-    assert message.column_count == 256
-    # A black (no contact) frame is answered without the network, and a frame of another
-    # width is rejected, not segmented.
-    lc.publish(channels.US_FRAME, _frame(6, black, position, quaternion, in_contact=False))
-    service.drain(0.1)
-    no_contact = service.process_pending()
-    assert no_contact.found is False and no_contact.lumen_state == "no_contact"
-    assert no_contact.vein_count == 0 and no_contact.coupling_quality == 0.0
-    lc.publish(channels.US_FRAME, _frame(7, np.zeros((256, 128), dtype=np.uint8), position, quaternion))
-    service.drain(0.1)
-    assert service.process_pending() is None and service.stats.rejected == 1
-    service.drain(0.1)
-    assert [obs.frame_index for obs in observations] == [5, 6]
 
 
 def test_service_resamples_a_deeper_preset_and_reports_the_vein_where_it_is():

@@ -1,18 +1,25 @@
-"""`robdvt bench exam`: the exam on randomised phantoms against their ground truth.
+"""`robdvt bench exam`: the exam on randomised phantoms against their ground truth, per site and
+vein, broken down by phantom variant.
 
-Phantoms: robdvt.sim.randomize draws (anatomy, arm placement, tissue, thrombi: 0–2 segments,
-residual_open 0.4–1.0) of the exam's stream of bench/phantoms.py (unseen by the UNet; a draw
-whose oracle path the controller would refuse from the ready pose is skipped and listed: a
-clinician places the arm within reach). Each exam is `robdvt exam` along that oracle path (the
+Phantoms: the exam's stream of bench/phantoms.py — its k-th draw is `robdvt phantom random --seed
+k` (anatomy, arm placement, tissue, thrombi, and each variant of robdvt.sim.randomize.VARIANTS
+drawn with its probability); a draw the UNet was trained on, or whose oracle path the controller
+would refuse from the ready pose, is skipped and listed (a clinician places the arm within
+reach). Each exam is `robdvt exam` along that oracle path (the
 benchmark scores the compression test and its verdicts; `robdvt bench plan` scores the planner),
 as its own process in its own network namespace, `jobs` at a time.
 
-Scored per site (conclusive sites; non-compressible is the positive finding): sensitivity and
-specificity against site_is_thrombosed; per phantom: DVT detection (a phantom with a thrombosed
-site is flagged when any site is non-compressible; a phantom without one must not be); the
-inconclusive fraction with its reasons; repeatability: the first `repeats` phantoms examined
-again with other sensor noise (sensors.noise_seed), sites matched by index: probe position
-difference at rest and verdict agreement.
+Scored per site × vein against `robdvt phantom truth` (robdvt.sim.truth; the veins the report
+matched to the phantom's): a thrombosed vein judged non- or partially compressible is a true
+positive, a healthy one judged compressible a true negative (inconclusive veins are counted
+apart, with their reasons); partially compressible thrombi (compliance PARTIAL_COMPLIANCE) judged
+partially or non-compressible; the artery reported as a vein; a poorly coupled vein (its columns
+under MIN_COUPLING coupled at rest) judged compressible; phantom veins in view the exam did not
+report, and reported veins that are none. Per phantom: DVT detection (a phantom with a thrombosed
+vein in view is flagged when any vein is non- or partially compressible; one without must not
+be). Every figure also per variant (over the phantoms that have it, and "none"). Repeatability:
+the first `repeats` phantoms examined again with other sensor noise (sensors.noise_seed), sites
+matched by index: probe position difference at rest and verdict agreement.
 """
 
 from __future__ import annotations
@@ -31,24 +38,82 @@ import numpy as np
 
 from robdvt import _core
 from robdvt.bench.phantoms import STREAMS, bench_phantoms
-from robdvt.bench.stats import confusion, rates
+from robdvt.bench.stats import rates as site_rates
+from robdvt.bench.stats import wilson_interval
 from robdvt.exam.exam import ExamSettings
-from robdvt.exam.verdict import INCONCLUSIVE, NON_COMPRESSIBLE
+from robdvt.exam.verdict import (
+    COMPRESSIBLE,
+    INCONCLUSIVE,
+    MIN_COUPLING,
+    NON_COMPRESSIBLE,
+    PARTIALLY_COMPRESSIBLE,
+)
 from robdvt.path.io import save_model
 from robdvt.runtime.failures import Terminated
 from robdvt.runtime.machine import cpu_model_name
 from robdvt.runtime.netns import private_network_argv, private_network_env
 from robdvt.runtime.processes import ChildProcess
+from robdvt.sim import randomize
 from robdvt.sim.oracle import oracle_path_model
-from robdvt.sim.truth import site_is_thrombosed
+from robdvt.sim.truth import exam_truth
 
 REPEAT_NOISE_SEED = 90_000  # + k: the repeat exam's sensor-noise seed
+PARTIAL_COMPLIANCE = (0.3, 0.7)  # the thrombi the issue's partial figure is about
+POSITIVE = (NON_COMPRESSIBLE, PARTIALLY_COMPRESSIBLE)
 
 
-def site_truth(phantom: _core.Phantom, sites: list[dict]) -> list[bool | None]:
-    """Per site: thrombosed (None for a site without a probe position)."""
-    return [None if site["position_b"] is None else site_is_thrombosed(phantom, site["position_b"])
-            for site in sites]
+def vein_scores(truth: dict, report: dict) -> Counter:
+    """Counts over a phantom's site × vein pairs (module docstring): tp, fn, tn, fp over
+    conclusive matched veins; inconclusive; partial (thrombi of PARTIAL_COMPLIANCE) and
+    partial_caught; poorly_coupled and poorly_coupled_compressible; missed, false_veins,
+    artery_as_vein."""
+    verdicts = {(site["index"], vein["vein"]): vein for site in report["sites"]
+                for vein in site["veins"]}
+    counts = Counter()
+    for site in truth["sites"]:
+        for vein in site["veins"]:
+            reported = verdicts.get((site["index"], vein["vein"]))
+            if reported is None:
+                counts["missed"] += 1
+                continue
+            verdict = reported["verdict"]
+            if vein["coupled"] < MIN_COUPLING:
+                counts["poorly_coupled"] += 1
+                counts["poorly_coupled_compressible"] += verdict == COMPRESSIBLE
+            if vein["thrombosed"] and vein["compliance"] is not None and \
+                    PARTIAL_COMPLIANCE[0] <= vein["compliance"] <= PARTIAL_COMPLIANCE[1]:
+                counts["partial"] += 1
+                counts["partial_caught"] += verdict in POSITIVE
+            if verdict == INCONCLUSIVE:
+                counts["inconclusive"] += 1
+                continue
+            positive = verdict in POSITIVE
+            key = ("tp" if positive else "fn") if vein["thrombosed"] else ("fp" if positive else "tn")
+            counts[key] += 1
+        counts["false_veins"] += len(site["false_veins"])
+    counts["artery_as_vein"] += truth["artery_reported_as_vein"]
+    return counts
+
+
+SCORE_KEYS = ("tp", "fn", "tn", "fp", "inconclusive", "partial", "partial_caught", "poorly_coupled",
+              "poorly_coupled_compressible", "missed", "false_veins", "artery_as_vein")
+
+
+def rates(counts: dict) -> dict:
+    """Sensitivity tp/(tp+fn), specificity tn/(tn+fp) (bench/stats.rates) and the partial thrombi
+    caught; None without cases."""
+    return {**site_rates(counts),
+            "partial_caught_rate": counts["partial_caught"] / counts["partial"]
+            if counts["partial"] else None}
+
+
+def _figures(counts: Counter, reasons: Counter) -> dict:
+    judged = counts["tp"] + counts["fn"] + counts["tn"] + counts["fp"] + counts["inconclusive"]
+    return {**{key: counts[key] for key in SCORE_KEYS}, **rates(counts),
+            "sensitivity_interval": wilson_interval(counts["tp"], counts["tp"] + counts["fn"]),
+            "specificity_interval": wilson_interval(counts["tn"], counts["tn"] + counts["fp"]),
+            "inconclusive_fraction": counts["inconclusive"] / judged if judged else None,
+            "inconclusive_reasons": dict(reasons)}
 
 
 def repeatability(first: list[dict], second: list[dict]) -> dict:
@@ -137,6 +202,7 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
     directory = Path(tempfile.mkdtemp(prefix="robdvt-bench-exam-")) if keep is None else keep
     directory.mkdir(parents=True, exist_ok=True)
     phantoms, totals, reasons = [], Counter(), Counter()
+    by_variant: dict[str, tuple[Counter, Counter]] = {}
     detected = {"thrombosed": 0, "flagged": 0, "healthy": 0, "false_alarms": 0}
     repeat_records = []
     drawn, skipped = bench_phantoms(STREAMS["exam"], n)
@@ -164,49 +230,62 @@ def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = Non
                 running.stop_all()
                 raise
         for index, k in enumerate(draws):
-            yaml_text = by_draw[k].yaml()
             report = reports[f"phantom_{k:02d}"]
-            phantom = _core.Phantom.from_yaml(yaml_text, f"bench phantom {k}")
-            truth = site_truth(phantom, report["sites"])
-            verdicts = [site["verdict"] for site in report["sites"]]
-            counts = confusion(truth, verdicts)
+            phantom_path = directory / f"phantom_{k:02d}.yaml"
+            phantom = _core.Phantom.from_file(str(phantom_path))
+            variants = randomize.variants_of(phantom.spec)
+            truth = exam_truth(phantom_path, report) if report["sites"] else {
+                "sites": [], "artery_reported_as_vein": 0}
+            if keep is not None:
+                (directory / f"phantom_{k:02d}" / "truth.json").write_text(json.dumps(truth, indent=2))
+            counts = vein_scores(truth, report)
+            site_reasons = Counter(vein["reason"].split(" (")[0] for site in report["sites"]
+                                   for vein in site["veins"] or [site]
+                                   if vein["verdict"] == INCONCLUSIVE)
             totals.update(counts)
-            reasons.update(site["reason"].split(" (")[0] for site in report["sites"]
-                           if site["verdict"] == INCONCLUSIVE)
-            thrombosed = any(t for t in truth if t)
-            flagged = NON_COMPRESSIBLE in verdicts
+            reasons.update(site_reasons)
+            for name in (*variants, *(() if variants else ("none",))):
+                variant_counts, variant_reasons = by_variant.setdefault(name, (Counter(), Counter()))
+                variant_counts.update(counts)
+                variant_counts["phantoms"] += 1
+                variant_reasons.update(site_reasons)
+            thrombosed = any(vein["thrombosed"] for site in truth["sites"] for vein in site["veins"])
+            flagged = any(vein["verdict"] in POSITIVE for site in report["sites"]
+                          for vein in site["veins"])
             detected["thrombosed" if thrombosed else "healthy"] += 1
             detected["flagged"] += thrombosed and flagged
             detected["false_alarms"] += (not thrombosed) and flagged
-            record = {"k": k, "name": phantom.name, "sites": len(verdicts),
-                      "thrombosed_sites": sum(bool(t) for t in truth), "flagged": flagged,
-                      **counts, "failure": report["bench_failure"],
-                      "wall_s": report["bench_wall_s"]}
+            record = {"k": k, "name": phantom.name, "variants": list(variants),
+                      "sites": len(report["sites"]),
+                      "veins": sum(len(site["veins"]) for site in report["sites"]),
+                      "thrombosed_veins": sum(vein["thrombosed"] for site in truth["sites"]
+                                              for vein in site["veins"]),
+                      "flagged": flagged, **{key: counts[key] for key in SCORE_KEYS},
+                      "failure": report["bench_failure"], "wall_s": report["bench_wall_s"]}
             if index < repeats:
                 again = reports[f"phantom_{k:02d}_repeat"]
                 record["repeat"] = {**repeatability(report["sites"], again["sites"]),
                                     "failure": again["bench_failure"]}
                 repeat_records.append(record["repeat"])
             phantoms.append(record)
-            print(f"bench exam: phantom {index + 1}/{n} (draw {k}) {phantom.name}: {record['sites']} sites, "
-                  f"{record['thrombosed_sites']} thrombosed, tp {counts['tp']} fn {counts['fn']} "
-                  f"tn {counts['tn']} fp {counts['fp']} inconclusive {counts['inconclusive']}"
+            print(f"bench exam: phantom {index + 1}/{n} (draw {k}) {phantom.name}: {record['sites']} "
+                  f"sites, {record['veins']} veins, {record['thrombosed_veins']} thrombosed, "
+                  f"tp {counts['tp']} fn {counts['fn']} tn {counts['tn']} fp {counts['fp']} "
+                  f"inconclusive {counts['inconclusive']}"
                   + (f", FAILED: {record['failure']}" if record["failure"] else ""), flush=True)
     finally:
         if keep is None:
             shutil.rmtree(directory, ignore_errors=True)
-    all_sites = sum(totals.values())
     result = {
         "phantoms": n,
-        "stream": f"SeedSequence([{STREAMS['exam']}, k])",
+        "stream": f"robdvt phantom random --seed k (default_rng([{STREAMS['exam']}, k]))",
         "draws": draws,
         "unreachable_draws": {str(k): reason[:200] for k, reason in skipped.items()},
         "settings": {"site_spacing": settings.site_spacing, "mode": settings.mode,
                      "max_force": settings.compression.max_force, "jobs": jobs},
-        "sites": {**{key: totals[key] for key in ("tp", "fn", "tn", "fp", "inconclusive")},
-                  **rates(totals),
-                  "inconclusive_fraction": totals["inconclusive"] / all_sites if all_sites else None,
-                  "inconclusive_reasons": dict(reasons)},
+        "site_veins": _figures(totals, reasons),
+        "by_variant": {name: {"phantoms": counts["phantoms"], **_figures(counts, variant_reasons)}
+                       for name, (counts, variant_reasons) in sorted(by_variant.items())},
         "phantom_detection": {
             **detected,
             "sensitivity": detected["flagged"] / detected["thrombosed"] if detected["thrombosed"]

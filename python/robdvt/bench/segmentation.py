@@ -70,9 +70,9 @@ def _number(value, digits: int = 3) -> str:
 
 def readme_tables(result: dict) -> str:
     """The results tables (markdown): per segmenter, per variant, by open fraction."""
-    lines = ["| segmenter | vein Dice | detection | centroid mean / p95 (mm) | false veins / frame | "
-             "artery as vein | vein as artery | closed veins found | coupling error | "
-             "infer p50 / p99 (ms) |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [("| segmenter | vein Dice | detection | centroid mean / p95 (mm) | false veins / frame | "
+              "artery as vein | vein as artery | closed veins found | coupling error | "
+              "infer p50 / p99 (ms) |"), "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for name, s in result["segmenters"].items():
         veins, confusion = s["veins"], s["confusion"]
         lines.append(
@@ -83,8 +83,8 @@ def readme_tables(result: dict) -> str:
             f"{_number(s['closed']['detection_rate'])} | {_number(s['coupling']['mean_abs_error'])} | "
             f"{_number(s['infer_ms_p50'], 2)} / {_number(s['infer_ms_p99'], 2)} |")
     shipped = next(iter(result["segmenters"].values()))
-    lines += ["", "| variant (shipped model) | frames | vein Dice | detection | artery as vein | "
-              "coupling error |", "| --- | --- | --- | --- | --- | --- |"]
+    lines += ["", ("| variant (shipped model) | frames | vein Dice | detection | artery as vein | "
+                   "coupling error |"), "| --- | --- | --- | --- | --- | --- |"]
     for variant, s in shipped["by_variant"].items():
         lines.append(f"| {variant} | {s['frames']} | {_number(s['veins']['dice'])} | "
                      f"{_number(s['veins']['detection_rate'])} | {s['confusion']['artery_as_vein']} | "

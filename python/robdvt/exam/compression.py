@@ -2,8 +2,9 @@
 
 At site s: tare the F/T in free space and land there (the first site, and a landing anew after
 a retract) or slide to it in contact at the scan speed, settle at
-the rest force, record the lumen at rest, raise the force at `rate` until the lumen closes or
-the maximum is held, release to the rest force and record again. Each phase starts with an
+the rest force, record the veins at rest, raise the force at `rate` until every vein closes or
+the maximum is held, release to the rest force and record again. The verdict is per vein
+(exam/verdict.py). Each phase starts with an
 EXAM_EVENT; a phase ends once the segmenter has answered a frame taken after it (so the live
 exam and the log hold the same observations); site_end carries the live verdict.
 
@@ -27,7 +28,7 @@ from robdvt.exam.recording import (
     observation_from_message,
 )
 from robdvt.exam.sites import site_series
-from robdvt.exam.verdict import SiteVerdict, closing_observation, site_verdict
+from robdvt.exam.verdict import SiteVerdict, all_closed, site_verdict
 from robdvt.runtime import phases
 from robdvt.runtime.arguments import refuse_what_the_controller_would
 from robdvt.runtime.lcm_client import ControllerClient, ControllerFault, ControllerTimeout
@@ -160,8 +161,7 @@ def compression_test(live: LiveExam, site: int, s: float, settings: CompressionS
     live.observed_since(rest.t, REST_OBSERVATIONS, f"site {site}: at rest")
 
     compress = live.publish("compress", site, s, settings.max_force)
-    rest_area = _rest_area([o for o in live.since(rest.t) if o.t < compress.t])
-    _ramp(live, site, s, settings, compress.t, rest_area)
+    _ramp(live, site, s, settings, compress.t, [o for o in live.since(rest.t) if o.t < compress.t])
     release_t = client.robot_time
     live.answered_after(release_t)
     live.publish("release", site, s, settings.rest_force, t=release_t)
@@ -177,9 +177,10 @@ def compression_test(live: LiveExam, site: int, s: float, settings: CompressionS
 
 
 def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, start: float,
-          rest_area: float | None) -> None:
-    """Raises f_d from the rest force at settings.rate until the lumen closes (as the verdict
-    would see it) or the maximum force is held with MAX_FORCE_OBSERVATIONS answers there. The
+          rest: list[SiteObservation]) -> None:
+    """Raises f_d from the rest force at settings.rate until every vein seen at rest has closed
+    (as the verdict would see it) or the maximum force is held with MAX_FORCE_OBSERVATIONS
+    answers there. The
     ramp pauses while the segmenter's newest answer is older than STALE_ANSWER (a busy machine):
     the force rises only as fast as the segmenter watches."""
     client = live.client
@@ -198,17 +199,12 @@ def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, st
             client.send("SWEEP", f_d=wanted, v_s=settings.scan_speed, s_start=s, s_end=s)
         target = wanted
         observed = live.since(start)
-        if rest_area is not None and closing_observation(observed, rest_area):
+        if all_closed(rest, observed):
             return
         at_max = [o for o in observed if o.force >= settings.max_force - FORCE_SETTLED]
         if len(at_max) >= MAX_FORCE_OBSERVATIONS:
             return
     # The force did not reach the maximum in time: the verdict says so.
-
-
-def _rest_area(rest: list[SiteObservation]) -> float | None:
-    found = sorted(o.area_mm2 for o in rest if o.found)
-    return found[len(found) // 2] if found else None
 
 
 def verdict_of(observations, events, site: int, max_force: float) -> SiteVerdict:

@@ -32,7 +32,7 @@ from robdvt_lcm import (
 )
 
 from robdvt import _core
-from robdvt.exam.verdict import Observation
+from robdvt.exam.verdict import Observation, VeinSighting
 from robdvt.path.io import decode_lcm
 from robdvt.runtime.processes import ChildProcess, set_fifo
 from robdvt.runtime.sensors import UsFrame
@@ -40,6 +40,7 @@ from robdvt.runtime.sensors import UsFrame
 CHANNELS = _core.channels
 STATUS_RATE = 100.0  # Hz of robot time: the controller status kept for the force traces
 LOGGER_PRIORITY = 20  # SCHED_FIFO of lcm-logger (the controller: tick 80, LCM thread 70)
+COL_SPACING_MM = _core.UltrasoundGeometry().col_spacing * 1e3  # the probe's footprint per column
 
 
 class ExamLogger(ChildProcess):
@@ -85,6 +86,7 @@ class SiteObservation(Observation):
     centroid_b: tuple = (0.0, 0.0, 0.0)    # lumen centroid in B, m (found frames)
     confidence: float = 0.0
     run: int = 0                           # as ExamEvent.run
+    orientation: tuple = (1.0, 0.0, 0.0, 0.0)  # T_B_P at the frame, quaternion w, x, y, z
 
 
 @dataclass
@@ -112,10 +114,14 @@ def event_from_message(message: exam_event_t, run: int = 0) -> ExamEvent:
 
 
 def observation_from_message(message: vessel_obs_t, run: int = 0) -> SiteObservation:
+    veins = tuple(VeinSighting((vein.centroid_px[0], vein.centroid_px[1]), vein.area_mm2, vein.state,
+                               tuple(vein.centroid_b)) for vein in message.veins)
+    artery = (message.artery_centroid_px[0], message.artery_centroid_px[1]) if message.artery_found else None
     return SiteObservation(message.utime * 1e-6, message.force, bool(message.found),
-                           message.lumen_area_mm2, message.lumen_state, message.frame_index,
-                           tuple(message.position), tuple(message.centroid_b), message.confidence,
-                           run)
+                           message.lumen_area_mm2, message.lumen_state, veins, artery,
+                           tuple(bool(c) for c in message.column_coupled), COL_SPACING_MM,
+                           message.frame_index, tuple(message.position), tuple(message.centroid_b),
+                           message.confidence, run, tuple(message.orientation))
 
 
 def _events(path: Path) -> Iterator:

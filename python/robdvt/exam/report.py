@@ -1,15 +1,21 @@
 """The exam report, rebuilt from the exam's LCM log alone: DIR/report.json and a self-contained
-DIR/report.html (every image embedded) that a clinician-researcher reads without the code.
+DIR/report.html (every image embedded, the arm map an inline SVG) that a clinician-researcher
+reads without the code.
 
     build_report(log, out)   reads the log (exam/recording.py), recomputes every site's verdict
-                             from its observations (exam/compression.py: verdict_of), draws the
-                             figures and writes both files; returns the report dict
+                             per vein from its observations (exam/compression.py: verdict_of),
+                             draws the figures and writes both files; returns the report dict
 
-report.json: {"phantom", "mode", "path", "outcome", "sites": [{"index", "s", "position_b",
-"rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n",
-"frames_found", "frames", "verdict", "reason"}], "summary": {"suspected_dvt",
-"non_compressible_sites", "inconclusive_sites", "text"}, "timing": {...}, "controller":
-{"late_ticks", "ticks", "tick_compute_us", "faults"}}. compression_ratio = 1 − min/rest area.
+report.json: {"phantom", "mode", "path", "compression" (rest_force, max_force, …), "outcome",
+"sites": [{"index", "s", "position_b", "probe_quaternion", "verdict" (the worst of its veins'),
+"reason", "rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n"
+(of the vein that set the verdict), "frames_found", "frames", "attempts", "veins": [{"vein",
+"verdict", "reason", "compression_ratio", "rest_area_mm2", "min_area_mm2", "closing_force_n",
+"max_force_n", "frames_found", "frames", "centroid_px", "position_b", "coupling"}]}],
+"summary": {"suspected_dvt", "non_compressible_sites", "partially_compressible_sites",
+"inconclusive_sites", "veins", "text"}, "timing": {...}, "controller": {"late_ticks", "ticks",
+"tick_compute_us", "faults"}}. compression_ratio = 1 − min/rest area; a site's veins are v1, v2,
+… left to right in its image (exam/verdict.py).
 """
 
 from __future__ import annotations
@@ -26,9 +32,19 @@ from robdvt import _core
 from robdvt.exam.compression import verdict_of
 from robdvt.exam.recording import ExamLog, read_exam_log, us_frames
 from robdvt.exam.sites import site_series
-from robdvt.exam.verdict import COMPRESSIBLE, INCONCLUSIVE, NON_COMPRESSIBLE
+from robdvt.exam.verdict import (
+    CENTRE_COLUMN,
+    COMPRESSIBLE,
+    INCONCLUSIVE,
+    NON_COMPRESSIBLE,
+    PARTIALLY_COMPRESSIBLE,
+    VeinTrack,
+    match,
+)
 
-VERDICT_COLOURS = {COMPRESSIBLE: "#2e7d32", NON_COMPRESSIBLE: "#c62828", INCONCLUSIVE: "#9e9e9e"}
+VERDICT_COLOURS = {COMPRESSIBLE: "#2e7d32", PARTIALLY_COMPRESSIBLE: "#ef6c00",
+                   NON_COMPRESSIBLE: "#c62828", INCONCLUSIVE: "#9e9e9e"}
+SUSPECTED = (NON_COMPRESSIBLE, PARTIALLY_COMPRESSIBLE)  # a vein with a suspected thrombus
 SHIPPED_SEGMENTER = Path(__file__).resolve().parents[3] / "models" / "segmentation" / "unet.pt"
 
 
@@ -39,33 +55,47 @@ def _site_records(log: ExamLog, max_force: float) -> list[dict]:
         verdict = verdict_of(log.observations, log.events, index, max_force)
         rest, _, _ = site_series(log.observations, log.events, index)
         position = (np.median([o.position for o in rest], axis=0).tolist() if rest else None)
+        quaternion = None
+        if rest:
+            mean = np.median([o.orientation for o in rest], axis=0)
+            quaternion = (mean / np.linalg.norm(mean)).tolist()
         finished = any(e.event == "site_end" and e.site == index and e.run == start.run
                        for e in log.events)
         attempts = sum(e.event == "site_start" and e.site == index for e in log.events)
-        record = {"index": index, "s": start.s, "position_b": position, **verdict.to_dict(),
-                  "attempts": attempts}
+        record = {"index": index, "s": start.s, "position_b": position,
+                  "probe_quaternion": quaternion, **verdict.to_dict(), "attempts": attempts}
         if not finished:
-            record.update(verdict=INCONCLUSIVE, reason="the exam stopped during this site")
+            stopped = "the exam stopped during this site"
+            record.update(verdict=INCONCLUSIVE, reason=stopped)
+            for vein in record["veins"]:
+                vein.update(verdict=INCONCLUSIVE, reason=stopped)
         sites.append(record)
     return sites
 
 
 def _summary(sites: list[dict], outcome: str) -> dict:
     non_compressible = [s["index"] for s in sites if s["verdict"] == NON_COMPRESSIBLE]
+    partial = [s["index"] for s in sites if s["verdict"] == PARTIALLY_COMPRESSIBLE]
     inconclusive = [s["index"] for s in sites if s["verdict"] == INCONCLUSIVE]
-    compressible = len(sites) - len(non_compressible) - len(inconclusive)
-    if non_compressible:
-        text = (f"Suspected DVT: the vein did not compress at site"
-                f"{'s' if len(non_compressible) > 1 else ''} "
-                f"{', '.join(str(i) for i in non_compressible)}.")
+    compressible = len(sites) - len(non_compressible) - len(partial) - len(inconclusive)
+    veins = [(s["index"], v) for s in sites for v in s["veins"]]
+    suspected = [f"site {index} {v['vein']} ({v['verdict']}"
+                 + (f", compression {v['compression_ratio']:.2f}" if v["compression_ratio"] is not None
+                    else "") + ")"
+                 for index, v in veins if v["verdict"] in SUSPECTED]
+    if suspected:
+        text = "Suspected DVT: a vein did not compress fully at " + "; ".join(suspected) + "."
     else:
-        text = "No suspected DVT: the vein compressed at every conclusive site."
-    text += f" {compressible} compressible, {len(non_compressible)} non-compressible, " \
-            f"{len(inconclusive)} inconclusive of {len(sites)} sites."
+        text = "No suspected DVT: every vein compressed at every conclusive site."
+    text += (f" Sites: {compressible} compressible, {len(partial)} partially compressible, "
+             f"{len(non_compressible)} non-compressible, {len(inconclusive)} inconclusive of "
+             f"{len(sites)}; {len(veins)} veins judged.")
     if outcome != "completed":
         text += " The exam did not finish: the sites after the last one listed were not tested."
-    return {"suspected_dvt": bool(non_compressible), "non_compressible_sites": non_compressible,
-            "inconclusive_sites": inconclusive, "text": text}
+    counts = {verdict: sum(v["verdict"] == verdict for _, v in veins) for verdict in VERDICT_COLOURS}
+    return {"suspected_dvt": bool(non_compressible or partial),
+            "non_compressible_sites": non_compressible, "partially_compressible_sites": partial,
+            "inconclusive_sites": inconclusive, "veins": counts, "text": text}
 
 
 def _controller_record(log: ExamLog) -> dict:
@@ -107,6 +137,7 @@ def build_report(log_path: Path, out: Path) -> dict:
         "phantom": detail.get("phantom"),
         "mode": detail.get("mode"),
         "path": path_event.detail if path_event else None,
+        "compression": detail["compression"],
         "outcome": runs[-1]["outcome"],
         "failure": runs[-1]["failure"],
         "sites": sites,
@@ -135,48 +166,82 @@ def _png(figure) -> str:
     return base64.b64encode(buffer.getvalue()).decode()
 
 
-def _overview(report: dict, log: ExamLog, phantom: _core.Phantom) -> str:
-    import matplotlib.pyplot as plt
-
-    figure, (top, ratio) = plt.subplots(2, 1, figsize=(10, 6.5),
-                                        gridspec_kw={"height_ratios": [2, 1.4]})
-    # Seen from above with the arm lying left to right: horizontal B y, vertical B x (mm).
-    t = np.linspace(0.0, 1.0, 200)
+def arm_map_svg(report: dict, phantom: _core.Phantom, log: ExamLog | None = None) -> str:
+    """The arm seen from above (B y across, B x up, mm) with the path, every site and, beside
+    it, every vein of the site where the exam saw it at rest, coloured by its verdict: an inline
+    SVG, each vein a <circle data-vein="site-I-vN"> with its verdict in a <title>."""
+    t = np.linspace(0.0, 1.0, 120)
     axis = phantom.arm_axis_point(t)
     tangent = np.gradient(axis, axis=0)
     across = np.column_stack([-tangent[:, 1], tangent[:, 0]])
     across /= np.linalg.norm(across, axis=1, keepdims=True)
     radius = phantom.arm_radius(t)[:, None]
-    edges = [axis[:, :2] + side * radius * across for side in (1.0, -1.0)]
-    outline = np.vstack([edges[0], edges[1][::-1]]) * 1e3
-    top.fill(outline[:, 1], outline[:, 0], color="#f3e0cf", edgecolor="#b08060", zorder=0,
-             label="arm")
-    for model_id, model in sorted(log.path_models.items()):
-        points = np.asarray(model.position(np.linspace(0, 1, 300))) * 1e3
-        top.plot(points[:, 1], points[:, 0], lw=1.2, label=f"path {model_id} ({model.source})")
+    outline = np.vstack([axis[:, :2] + radius * across, (axis[:, :2] - radius * across)[::-1]]) * 1e3
+    points = [outline]
+    paths = []
+    if log is not None:
+        for model in log.path_models.values():
+            paths.append(np.asarray(model.position(np.linspace(0, 1, 200)))[:, :2] * 1e3)
+            points.append(paths[-1])
+    everything = np.vstack(points)
+    lo, hi = everything.min(axis=0) - 12.0, everything.max(axis=0) + 12.0  # x, y mm
+    scale = 3.0  # px per mm
+    width, height = (hi[1] - lo[1]) * scale, (hi[0] - lo[0]) * scale
+
+    def xy(p_mm) -> tuple[float, float]:  # (x, y) in B, mm → SVG (B y right, B x up)
+        return (p_mm[1] - lo[1]) * scale, (hi[0] - p_mm[0]) * scale
+
+    parts = [(f'<svg xmlns="http://www.w3.org/2000/svg" class="arm-map" width="{width:.0f}" '
+              f'height="{height:.0f}" viewBox="0 0 {width:.0f} {height:.0f}">'),
+             '<polygon points="' + " ".join("{:.1f},{:.1f}".format(*xy(p)) for p in outline)
+             + '" fill="#f3e0cf" stroke="#b08060"/>']
+    for path in paths:
+        parts.append('<polyline points="' + " ".join("{:.1f},{:.1f}".format(*xy(p)) for p in path)
+                     + '" fill="none" stroke="#1565c0" stroke-width="1.2"/>')
     for site in report["sites"]:
         if site["position_b"] is None:
             continue
-        x, y = (v * 1e3 for v in site["position_b"][:2])
-        top.scatter(y, x, s=50, color=VERDICT_COLOURS[site["verdict"]], edgecolor="black",
-                    zorder=3)
-        top.annotate(str(site["index"]), (y, x), textcoords="offset points", xytext=(-3, 7),
-                     fontsize=7)
+        cx, cy = xy(np.asarray(site["position_b"][:2]) * 1e3)
+        colour = VERDICT_COLOURS[site["verdict"]]
+        parts.append(f'<g data-site="{site["index"]}"><circle cx="{cx:.1f}" cy="{cy:.1f}" r="5" '
+                     f'fill="{colour}" stroke="black" stroke-width="0.6"><title>site '
+                     f'{site["index"]}: {html.escape(site["verdict"])}</title></circle>'
+                     f'<text x="{cx - 3:.1f}" y="{cy - 8:.1f}" font-size="8">{site["index"]}</text>')
+        for vein in site["veins"]:
+            where = vein["position_b"] if vein["position_b"] is not None else site["position_b"]
+            vx, vy = xy(np.asarray(where[:2]) * 1e3)
+            ratio = ("" if vein["compression_ratio"] is None
+                     else f", compression {vein['compression_ratio']:.2f}")
+            parts.append(f'<circle data-vein="site-{site["index"]}-{vein["vein"]}" cx="{vx:.1f}" '
+                         f'cy="{vy:.1f}" r="2.6" fill="{VERDICT_COLOURS[vein["verdict"]]}" '
+                         f'stroke="white" stroke-width="0.5"><title>site {site["index"]} '
+                         f'{vein["vein"]}: {html.escape(vein["verdict"])}{ratio} — '
+                         f'{html.escape(vein["reason"])}</title></circle>')
+        parts.append("</g>")
+    legend_y = 14
     for verdict, colour in VERDICT_COLOURS.items():
-        top.scatter([], [], color=colour, edgecolor="black", label=verdict)
-    top.set_aspect("equal")
-    top.set_xlabel("y (mm, robot base frame)")
-    top.set_ylabel("x (mm)")
-    top.legend(loc="upper left", fontsize=7, ncol=3)
-    top.set_title("Sites on the arm, coloured by verdict (seen from above)")
-    s_values = [site["s"] for site in report["sites"]]
-    ratios = [site["compression_ratio"] or 0.0 for site in report["sites"]]
-    colours = [VERDICT_COLOURS[site["verdict"]] for site in report["sites"]]
-    ratio.bar([str(site["index"]) for site in report["sites"]], ratios, color=colours)
+        parts.append(f'<circle cx="10" cy="{legend_y}" r="4" fill="{colour}"/><text x="18" '
+                     f'y="{legend_y + 3}" font-size="10">{verdict}</text>')
+        legend_y += 14
+    parts.append("</svg>")
+    return "".join(parts)
+
+
+def _ratios(report: dict) -> str:
+    import matplotlib.pyplot as plt
+
+    figure, ratio = plt.subplots(figsize=(10, 2.8))
+    labels, values, colours = [], [], []
+    for site in report["sites"]:
+        for vein in site["veins"]:
+            labels.append(f"{site['index']}·{vein['vein']}")
+            values.append(vein["compression_ratio"] or 0.0)
+            colours.append(VERDICT_COLOURS[vein["verdict"]])
+    ratio.bar(labels, values, color=colours)
     ratio.set_ylim(0, 1.05)
     ratio.set_ylabel("compression\n(1 − min/rest area)")
-    ratio.set_xlabel("site (along the path, s from "
-                     f"{min(s_values, default=0):.2f} to {max(s_values, default=0):.2f})")
+    ratio.set_xlabel("site · vein (along the path; veins left to right in the image)")
+    ratio.tick_params(axis="x", labelsize=6, rotation=90)
     figure.tight_layout()
     return _png(figure)
 
@@ -224,17 +289,27 @@ def _site_figure(site: dict, log: ExamLog, frames: dict, segmenter) -> str:
             axis.set_title(f"{title} ({observation.force:.1f} N; no outline: other geometry)",
                            fontsize=9)
             continue
-        mask = segmenter.segment(frame.image).mask
-        if mask.any():
-            axis.contour(mask, levels=[0.5], colors=["#ffd600"], linewidths=1.2)
+        result = segmenter.segment(frame.image, frame.geometry)
+        for vein in result.veins:
+            axis.contour(vein.mask, levels=[0.5], colors=["#ffd600"], linewidths=1.0)
+        if result.artery is not None:
+            axis.contour(result.artery.mask, levels=[0.5], colors=["#e53935"], linewidths=1.0)
         axis.set_title(f"{title} ({observation.force:.1f} N)", fontsize=9)
-    for series, label, marker in ((rest, "rest", "o"), (compress, "compression", "^"),
-                                  (release, "release", "s")):
-        axes[2].scatter([o.force for o in series], [o.area_mm2 for o in series], s=14,
-                        marker=marker, label=label)
+    markers = {"rest": "o", "compression": "^", "release": "s"}
+    for vein in site["veins"]:
+        track = VeinTrack(vein["vein"], (vein["centroid_px"] or (0.0, CENTRE_COLUMN))[1],
+                          vein["rest_area_mm2"] or 0.0, (0.0, 0.0), (0.0, 0.0, 0.0))
+        colour = VERDICT_COLOURS[vein["verdict"]]
+        for series, label in ((rest, "rest"), (compress, "compression"), (release, "release")):
+            seen = [(o.force, sighting.area_mm2) for o in series
+                    if (sighting := match(o, [track])[0]) is not None]
+            if seen:
+                forces, areas = zip(*seen)
+                axes[2].scatter(forces, areas, s=12, marker=markers[label], color=colour,
+                                label=f"{vein['vein']} {label}")
     axes[2].set_xlabel("contact force (N)")
     axes[2].set_ylabel("lumen area (mm²)")
-    axes[2].legend(fontsize=7)
+    axes[2].legend(fontsize=6, ncol=2)
     axes[2].set_title(f"{site['verdict']}: {site['reason']}", fontsize=8,
                       color=VERDICT_COLOURS[site["verdict"]])
     figure.tight_layout()
@@ -270,12 +345,14 @@ def _html(report: dict, log: ExamLog, detail: dict) -> str:
     segmenter = Segmenter(SHIPPED_SEGMENTER)
     summary = report["summary"]
     rows = "".join(
-        f"<tr><td>{s['index']}</td><td>{s['s']:.3f}</td>"
-        f"<td style='color:{VERDICT_COLOURS[s['verdict']]}'><b>{s['verdict']}</b></td>"
-        f"<td>{_number(s['rest_area_mm2'])}</td><td>{_number(s['min_area_mm2'])}</td>"
-        f"<td>{_number(s['compression_ratio'], 2)}</td><td>{_number(s['closing_force_n'])}</td>"
-        f"<td>{_number(s['max_force_n'])}</td><td>{s['frames_found']}/{s['frames']}</td>"
-        f"<td>{html.escape(s['reason'])}</td></tr>" for s in report["sites"])
+        f"<tr data-row='site-{s['index']}-{v['vein']}'><td>{s['index']}</td><td>{s['s']:.3f}</td>"
+        f"<td>{v['vein']}</td>"
+        f"<td style='color:{VERDICT_COLOURS[v['verdict']]}'><b>{v['verdict']}</b></td>"
+        f"<td>{_number(v['rest_area_mm2'])}</td><td>{_number(v['min_area_mm2'])}</td>"
+        f"<td>{_number(v['compression_ratio'], 2)}</td><td>{_number(v['closing_force_n'])}</td>"
+        f"<td>{_number(v['max_force_n'])}</td><td>{v['frames_found']}/{v['frames']}</td>"
+        f"<td>{_number(v['coupling'], 2)}</td><td>{html.escape(v['reason'])}</td></tr>"
+        for s in report["sites"] for v in s["veins"] or [_no_vein(s)])
     site_figures = "".join(
         f"<h3>Site {s['index']} (s = {s['s']:.3f})</h3>"
         f"<img src='data:image/png;base64,{_site_figure(s, log, frames, segmenter)}'>"
@@ -298,23 +375,34 @@ Robot time {report['timing']['robot_time_s']:.0f} s ({_number(report['timing']['
 per site). Controller: {controller['late_ticks']} late ticks of {controller['ticks']}, tick
 compute p99 {_number(compute.get('p99'))} µs, faults: {', '.join(controller['faults']) or 'none'}.</p>
 <p>A healthy vein closes under the probe; a vein that keeps its lumen up to the maximum force is
-non-compressible, the sign of a thrombus. Compression = 1 − (smallest lumen area under
-compression) / (lumen area at rest).</p>
-<img src="data:image/png;base64,{_overview(report, log, phantom)}">
-<h2>Sites</h2>
-<table><tr><th>site</th><th>s</th><th>verdict</th><th>rest area (mm²)</th>
+non-compressible, one that shrinks part-way partially compressible: the signs of a thrombus.
+Compression = 1 − (smallest lumen area under compression) / (lumen area at rest). The veins of a
+site are v1, v2, … left to right in its image; the artery beside them is not judged.</p>
+<h2>Every vein on the arm (seen from above), coloured by its verdict</h2>
+{arm_map_svg(report, phantom, log)}
+<img src="data:image/png;base64,{_ratios(report)}">
+<h2>Sites and veins</h2>
+<table><tr><th>site</th><th>s</th><th>vein</th><th>verdict</th><th>rest area (mm²)</th>
 <th>min area (mm²)</th><th>compression</th><th>closing force (N)</th><th>max force (N)</th>
-<th>frames with vein</th><th>why</th></tr>{rows}</table>
+<th>frames with vein</th><th>coupling</th><th>why</th></tr>{rows}</table>
 <h2>Force</h2>
 <img src="data:image/png;base64,{_force_trace(report, log)}">
-<h2>Each site: B-mode at rest and most compressed (segmented outline in yellow), lumen area
-against force</h2>
+<h2>Each site: B-mode at rest and most compressed (veins outlined in yellow, the artery in
+red), each vein's lumen area against force</h2>
 {site_figures}
 <p style="font-size:11px;color:#777">Rebuilt from {html.escape(report['log']['file'])}
 ({report['log']['observations']} segmenter observations, {report['log']['us_frames']} US
 frames{', log cut short' if report['log']['truncated'] else ''}) by <code>robdvt report</code>.</p>
 </body></html>
 """
+
+
+def _no_vein(site: dict) -> dict:
+    """A table row for a site without a vein (its verdict says why)."""
+    return {"vein": "–", "verdict": site["verdict"], "rest_area_mm2": None, "min_area_mm2": None,
+            "compression_ratio": None, "closing_force_n": None, "max_force_n": site["max_force_n"],
+            "frames_found": site["frames_found"], "frames": site["frames"], "coupling": None,
+            "reason": site["reason"]}
 
 
 def _number(value, digits: int = 1) -> str:

@@ -29,6 +29,7 @@ most (a closed report: the truth vein nearest its centre within CLOSED_MATCH_PX)
 
 from __future__ import annotations
 
+import itertools
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -185,7 +186,7 @@ def _summarise(scores: list[FrameScore]) -> dict:
     errors = [e for s in scores for e in s.centroid_err_mm]
     closed = [d for s in scores for d in s.closed_detected]
     by_fraction = []
-    for lo, hi in zip(OPEN_FRACTION_BINS[:-1], OPEN_FRACTION_BINS[1:]):
+    for lo, hi in itertools.pairwise(OPEN_FRACTION_BINS):
         inside = [i for i, f in enumerate(fractions) if lo <= f < hi]
         by_fraction.append({"open_fraction": [lo, hi], "veins": len(inside),
                             "dice": _mean(dice[i] for i in inside),

@@ -38,7 +38,6 @@ import torch
 from scipy import ndimage
 
 from robdvt import _core
-from robdvt.sim.images import row_scale, to_model_rows
 from robdvt.segmentation.model import (
     SEGMENT_CLASSES,
     Checkpoint,
@@ -48,6 +47,7 @@ from robdvt.segmentation.model import (
     inference_copy,
     load_checkpoint,
 )
+from robdvt.sim.images import row_scale, to_model_rows
 
 BACKENDS = ("onnxruntime", "torch")
 ARTERY_SHARE = 0.5       # artery share above which a component is the artery
@@ -228,11 +228,15 @@ def segmentation_of(probability: np.ndarray, detection: Detection,
     coupled = ~shadow_columns
     segments: list[VesselSegment] = []
     if count:
-        index = np.arange(1, count + 1)
-        area = ndimage.sum_labels(np.ones_like(vessel), labels, index)
-        confidence = ndimage.mean(np.minimum(vessel, 1.0), labels, index)
-        share = ndimage.mean(artery / np.maximum(vessel, 1e-6), labels, index)
-        walls_share = ndimage.mean(collapsed / np.maximum(vessel, 1e-6), labels, index)
+        inside = labels[binary]  # the component of every vessel pixel
+        area = np.bincount(inside, minlength=count + 1)[1:].astype(np.float64)
+
+        def component_mean(values: np.ndarray) -> np.ndarray:  # per component 1 … count
+            return np.bincount(inside, weights=values[binary], minlength=count + 1)[1:] / area
+
+        confidence = component_mean(np.minimum(vessel, 1.0))
+        share = component_mean(artery / np.maximum(vessel, 1e-6))
+        walls_share = component_mean(collapsed / np.maximum(vessel, 1e-6))
         for k in range(count):
             if area[k] < detection.min_area_px or confidence[k] < detection.min_confidence:
                 continue
@@ -257,7 +261,7 @@ def segmentation_of(probability: np.ndarray, detection: Detection,
             centroid = np.argwhere(shown).mean(axis=0)
             centroid[0] /= scale
             segments.append(VesselSegment(
-                frame_mask, centroid, int(round(lumen_px / scale)) if state != "closed" else 0,
+                frame_mask, centroid, round(lumen_px / scale) if state != "closed" else 0,
                 float(confidence[k]), state, float(share[k]),
                 float(coupled[first:last + 1].mean()), (first, last)))
     segments.sort(key=lambda v: v.centroid_px[1])

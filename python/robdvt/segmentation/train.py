@@ -143,7 +143,8 @@ def initialise_from(model: UNet, path: Path) -> list[str]:
         if name in target and target[name].shape == tensor.shape:
             target[name] = tensor.clone()
             copied.append(name)
-        elif name.startswith("head.") and name in target and tensor.shape[0] < target[name].shape[0]:
+        elif (name.startswith("head.") and name in target and tensor.shape[0] < target[name].shape[0]
+              and tensor.shape[1:] == target[name].shape[1:]):
             target[name][:tensor.shape[0]] = tensor  # the vein class: SEGMENT_CLASSES[0]
             copied.append(name)
     if not copied:

@@ -57,7 +57,7 @@ def to_model_rows(image: np.ndarray, frame: _core.UltrasoundGeometry,
     scale = row_scale(frame, model)
     if abs(scale - 1.0) < 1e-9 and image.shape[0] == model.height:
         return image
-    rows = max(1, int(round(image.shape[0] * scale)))
+    rows = max(1, round(image.shape[0] * scale))
     if interpolation is None:
         interpolation = cv2.INTER_AREA if rows < image.shape[0] else cv2.INTER_LINEAR
     resized = cv2.resize(image, (image.shape[1], rows), interpolation=interpolation)

@@ -136,8 +136,9 @@ def write_truth(phantom_path: Path, report_path: Path, out: Path) -> dict:
     except json.JSONDecodeError as error:
         raise ValueError(f"--report {report_path}: not JSON ({error})") from error
     if not isinstance(report, dict) or not isinstance(report.get("sites"), list):
-        raise ValueError(f"--report {report_path}: field 'sites': expected a list of sites "
-                         "(a report.json of robdvt exam or robdvt report)")
+        raise ValueError(  # noqa: TRY004 (bad input in a file: exit 2, as every ValueError)
+            f"--report {report_path}: field 'sites': expected a list of sites "
+            "(a report.json of robdvt exam or robdvt report)")
     for i, site in enumerate(report["sites"]):
         if not isinstance(site, dict) or "index" not in site or not isinstance(site.get("veins"), list):
             raise ValueError(f"--report {report_path}: field 'sites[{i}]': expected a site with "
