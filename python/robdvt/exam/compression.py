@@ -188,6 +188,7 @@ def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, st
     target = settings.rest_force
     last_t = client.robot_time
     deadline = start + 3 * (settings.max_force - settings.rest_force) / settings.rate + 10.0
+    judged = 0  # observations all_closed has seen: it is evaluated once per new answer
     while client.robot_time < deadline:
         client.handle(0.01)
         _in_sweep(client, what)
@@ -199,8 +200,10 @@ def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, st
             client.send("SWEEP", f_d=wanted, v_s=settings.scan_speed, s_start=s, s_end=s)
         target = wanted
         observed = live.since(start)
-        if all_closed(rest, observed):
-            return
+        if len(observed) > judged:
+            judged = len(observed)
+            if all_closed(rest, observed):
+                return
         at_max = [o for o in observed if o.force >= settings.max_force - FORCE_SETTLED]
         if len(at_max) >= MAX_FORCE_OBSERVATIONS:
             return
