@@ -39,6 +39,7 @@ from scipy import ndimage
 
 from robdvt import _core
 from robdvt.segmentation.model import (
+    LUMEN_STATES,
     SEGMENT_CLASSES,
     Checkpoint,
     Detection,
@@ -81,6 +82,7 @@ class Segmentation:
     infer_ms: float = 0.0                 # wall time of segment(), ms
     frame_shape: tuple[int, int] = (0, 0)
     vessels: list[VesselSegment] = field(default_factory=list)  # every component, veins and arteries
+    state_head_closed: bool = False       # no vein, and the model's state head says "closed"
 
     @property
     def found(self) -> bool:
@@ -110,7 +112,9 @@ class Segmentation:
 
     @property
     def state(self) -> str:
-        return self.veins[self.target].state if self.target >= 0 else "absent"
+        if self.target >= 0:
+            return self.veins[self.target].state
+        return "closed" if self.state_head_closed else "absent"
 
     def choose_target(self, near_col: float) -> None:
         """Makes the vein nearest to column `near_col` the target (−1 without veins)."""
@@ -173,11 +177,16 @@ class Segmenter:
     def probabilities(self, image: np.ndarray) -> np.ndarray:
         """One model-geometry H×W uint8 frame → len(SEGMENT_CLASSES)×roi_rows×W probabilities
         (classes the model lacks are 0)."""
+        return self.outputs(image)[0]
+
+    def outputs(self, image: np.ndarray) -> tuple[np.ndarray, str | None]:
+        """probabilities, and the state head's LUMEN_STATES entry (None without a state head:
+        the one-class v2 model has one, telling a closed vein it no longer segments)."""
         roi = np.multiply(image[:self.roi_rows], np.float32(1.0 / 255.0), dtype=np.float32)
-        logits, _ = self.engine(roi[None, None])
+        logits, state = self.engine(roi[None, None])
         out = np.zeros((len(SEGMENT_CLASSES), *logits.shape[2:]), dtype=np.float32)
         out[:logits.shape[1]] = 1.0 / (1.0 + np.exp(-logits[0]))
-        return out
+        return out, (None if state is None else LUMEN_STATES[int(np.argmax(state[0]))])
 
     def segment(self, image: np.ndarray, geometry: _core.UltrasoundGeometry | None = None
                 ) -> Segmentation:
@@ -188,9 +197,11 @@ class Segmenter:
             raise ValueError(f"segment: expected an H×W image, got shape {image.shape}")
         geometry = geometry or self.geometry
         model_image = to_model_rows(image, geometry, self.geometry)
-        result = segmentation_of(self.probabilities(model_image), self.detection,
-                                 image.shape, row_scale(geometry, self.geometry))
+        probability, head_state = self.outputs(model_image)
+        result = segmentation_of(probability, self.detection, image.shape,
+                                 row_scale(geometry, self.geometry))
         result.choose_target((image.shape[1] - 1) / 2.0)
+        result.state_head_closed = result.target < 0 and head_state == "closed"
         result.infer_ms = (time.perf_counter() - start) * 1e3
         return result
 
