@@ -9,21 +9,27 @@ reads without the code.
 report.json: {"phantom", "mode", "path", "compression" (rest_force, max_force, …), "outcome",
 "sites": [{"index", "s", "position_b", "probe_quaternion", "verdict" (the worst of its veins'),
 "reason", "rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n"
-(of the vein that set the verdict), "frames_found", "frames", "attempts", "veins": [{"vein",
-"verdict", "reason", "compression_ratio", "rest_area_mm2", "min_area_mm2", "closing_force_n",
-"max_force_n", "frames_found", "frames", "centroid_px", "position_b", "coupling"}]}],
-"summary": {"suspected_dvt", "non_compressible_sites", "partially_compressible_sites",
-"inconclusive_sites", "veins", "text"}, "timing": {...}, "controller": {"late_ticks", "ticks",
-"tick_compute_us", "faults"}}. compression_ratio = 1 − min/rest area; a site's veins are v1, v2,
-… left to right in its image (exam/verdict.py).
+(of the vein that set the verdict), "frames_found", "frames", "attempts", "vouched",
+"not_vouched_because", "veins": [{"vein", "verdict", "reason", "compression_ratio",
+"rest_area_mm2", "min_area_mm2", "closing_force_n", "max_force_n", "frames_found", "frames",
+"centroid_px", "position_b", "coupling"}]}], "summary": {"suspected_dvt",
+"non_compressible_sites", "partially_compressible_sites", "inconclusive_sites",
+"unvouched_sites", "veins", "text"}, "timing": {...}, "controller": {"late_ticks", "ticks",
+"tick_compute_us", "faults"}, "log": {..., "rejected_records": {channel: count},
+"rejections": [...]}}. compression_ratio = 1 − min/rest area; a site's veins are v1, v2, … left
+to right in its image (exam/verdict.py). A site is vouched for when no record the logger received
+during it (between its first and last event, or next to one of them) was dropped as undecodable
+or out of range.
 """
 
 from __future__ import annotations
 
 import base64
+import bisect
 import html
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +47,7 @@ from robdvt.exam.verdict import (
     VeinTrack,
     match,
 )
+from robdvt.runtime.files import write_atomically
 
 VERDICT_COLOURS = {COMPRESSIBLE: "#2e7d32", PARTIALLY_COMPRESSIBLE: "#ef6c00",
                    NON_COMPRESSIBLE: "#c62828", INCONCLUSIVE: "#9e9e9e"}
@@ -51,6 +58,9 @@ SHIPPED_SEGMENTER = Path(__file__).resolve().parents[3] / "models" / "segmentati
 def _site_records(log: ExamLog, max_force: float) -> list[dict]:
     sites = []
     starts = {e.site: e for e in log.events if e.event == "site_start"}  # the last attempt's
+    for event in log.events:  # a site whose site_start was dropped from a damaged log
+        if event.site >= 0 and event.site not in starts:
+            starts[event.site] = event
     for index, start in sorted(starts.items()):
         verdict = verdict_of(log.observations, log.events, index, max_force)
         rest, _, _ = site_series(log.observations, log.events, index)
@@ -73,6 +83,28 @@ def _site_records(log: ExamLog, max_force: float) -> list[dict]:
     return sites
 
 
+def _rejections_by_site(log: ExamLog) -> dict[int, list[str]]:
+    """The reasons of the dropped records, by the sites they may belong to: those of the exam
+    events the logger received last before and first after each (both, between two sites)."""
+    events = sorted(log.events, key=lambda e: e.logged)
+    times = [e.logged for e in events]
+    by_site: dict[int, list[str]] = {}
+    for rejected in log.rejected:
+        after = bisect.bisect_right(times, rejected.logged)
+        neighbours = events[max(after - 1, 0):after + 1]
+        for site in sorted({e.site for e in neighbours if e.site >= 0}):
+            by_site.setdefault(site, []).append(f"{rejected.channel}: {rejected.reason}")
+    return by_site
+
+
+def _vouch(sites: list[dict], log: ExamLog) -> None:
+    by_site = _rejections_by_site(log)
+    for site in sites:
+        reasons = by_site.get(site["index"], [])
+        site["vouched"] = not reasons
+        site["not_vouched_because"] = reasons[:5]
+
+
 def _summary(sites: list[dict], outcome: str) -> dict:
     non_compressible = [s["index"] for s in sites if s["verdict"] == NON_COMPRESSIBLE]
     partial = [s["index"] for s in sites if s["verdict"] == PARTIALLY_COMPRESSIBLE]
@@ -92,10 +124,16 @@ def _summary(sites: list[dict], outcome: str) -> dict:
              f"{len(sites)}; {len(veins)} veins judged.")
     if outcome != "completed":
         text += " The exam did not finish: the sites after the last one listed were not tested."
+    unvouched = [s["index"] for s in sites if not s["vouched"]]
+    if unvouched:
+        text += (" The log is damaged: records of site"
+                 f"{'s' if len(unvouched) > 1 else ''} {', '.join(str(i) for i in unvouched)} "
+                 "were dropped, so their verdicts cannot be vouched for.")
     counts = {verdict: sum(v["verdict"] == verdict for _, v in veins) for verdict in VERDICT_COLOURS}
     return {"suspected_dvt": bool(non_compressible or partial),
             "non_compressible_sites": non_compressible, "partially_compressible_sites": partial,
-            "inconclusive_sites": inconclusive, "veins": counts, "text": text}
+            "inconclusive_sites": inconclusive, "unvouched_sites": unvouched, "veins": counts,
+            "text": text}
 
 
 def _controller_record(log: ExamLog) -> dict:
@@ -116,21 +154,51 @@ def _runs(log: ExamLog) -> list[dict]:
     for run in sorted({e.run for e in log.events}):
         events = [e for e in log.events if e.run == run]
         end = next((e for e in events if e.event == "exam_end"), None)
+        wall = end.detail.get("wall_time_s") if end else None
         runs.append({"robot_time_s": events[-1].t - events[0].t,
-                     "wall_time_s": end.detail.get("wall_time_s") if end else None,
+                     "wall_time_s": wall if isinstance(wall, (int, float)) and math.isfinite(wall)
+                     else None,
                      "outcome": end.detail.get("outcome", "stopped") if end else "stopped",
                      "failure": end.detail.get("failure") if end
                      else "the log ends before this run did"})
     return runs
 
 
+def _max_force(log: ExamLog) -> float:
+    """The exam's maximum compression force from its exam_start; ValueError if it has none."""
+    try:
+        max_force = float(log.first("exam_start").detail["compression"]["max_force"])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ValueError(f"{log.path}: exam_start has no number 'compression.max_force' "
+                         f"({type(error).__name__}: {error})") from error
+    if not 0.0 < max_force < float("inf"):
+        raise ValueError(f"{log.path}: exam_start 'compression.max_force' is {max_force:g}, "
+                         "expected a positive force")
+    return max_force
+
+
 def build_report(log_path: Path, out: Path) -> dict:
+    """Reads the log, writes out/report.json and out/report.html; returns the report."""
     log = read_exam_log(log_path)
+    report = report_of(log)
+    html_page = _html(report, log, log.first("exam_start").detail)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomically(out / "report.json", json.dumps(report, indent=2) + "\n")
+    write_atomically(out / "report.html", html_page)
+    return report
+
+
+def report_of(log: ExamLog) -> dict:
+    """The report's content (report.json) from a log read by read_exam_log."""
     detail = log.first("exam_start").detail
     path_event = log.first("path")
-    max_force = float(detail["compression"]["max_force"])
+    max_force = _max_force(log)
     runs = _runs(log)
     sites = _site_records(log, max_force)
+    _vouch(sites, log)
+    rejected_counts: dict[str, int] = {}
+    for rejected in log.rejected:
+        rejected_counts[rejected.channel] = rejected_counts.get(rejected.channel, 0) + 1
     robot_seconds = sum(run["robot_time_s"] for run in runs)
     walls = [run["wall_time_s"] for run in runs]
     report = {
@@ -147,12 +215,12 @@ def build_report(log_path: Path, out: Path) -> dict:
                    "per_site_s": robot_seconds / len(sites) if sites else None,
                    "sites_planned": detail.get("sites"), "runs": runs},
         "controller": _controller_record(log),
-        "log": {"file": str(log_path), "truncated": log.truncated,
-                "observations": len(log.observations), "us_frames": log.us_frame_count},
+        "log": {"file": str(log.path), "truncated": log.truncated,
+                "observations": len(log.observations), "us_frames": log.us_frame_count,
+                "rejected_records": rejected_counts,
+                "rejections": [{"channel": r.channel, "logged_s": r.logged, "reason": r.reason}
+                               for r in log.rejected[:20]]},
     }
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
-    (out / "report.html").write_text(_html(report, log, detail))
     return report
 
 
@@ -351,7 +419,9 @@ def _html(report: dict, log: ExamLog, detail: dict) -> str:
         f"<td>{_number(v['rest_area_mm2'])}</td><td>{_number(v['min_area_mm2'])}</td>"
         f"<td>{_number(v['compression_ratio'], 2)}</td><td>{_number(v['closing_force_n'])}</td>"
         f"<td>{_number(v['max_force_n'])}</td><td>{v['frames_found']}/{v['frames']}</td>"
-        f"<td>{_number(v['coupling'], 2)}</td><td>{html.escape(v['reason'])}</td></tr>"
+        f"<td>{_number(v['coupling'], 2)}</td><td>{html.escape(v['reason'])}"
+        f"{'' if s['vouched'] else ' <b>(not vouched for: records of it were dropped)</b>'}"
+        "</td></tr>"
         for s in report["sites"] for v in s["veins"] or [_no_vein(s)])
     site_figures = "".join(
         f"<h3>Site {s['index']} (s = {s['s']:.3f})</h3>"

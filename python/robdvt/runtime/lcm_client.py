@@ -11,6 +11,12 @@ real-time priority, while this one is starved of CPU. Every way a command can fa
 WorkflowFailure naming why: the controller faulted, rejected the command, refused the path, or
 another commander took over.
 
+Every wait, however it is written, handles messages through handle(), which ends it with a named
+failure as soon as what it waits for cannot come: a watched process ended (ProcessEnded), the
+robot clock stopped advancing for ROBOT_CLOCK_STALL s of this client's own polling
+(RobotClockStalled: the controller stopped, hung or unreachable), or another commander took the
+controller (ControllerTakenOver); each wait also has a wall-clock bound.
+
 A controller in lockstep (CONTROLLER_STATUS.lockstep; robdvt_controller --lockstep) lets its
 robot time run only a little ahead of what its owner has handled: this client, once it owns it,
 acknowledges on LOCKSTEP_ACK the newest state it has handled whenever it has caught up with the
@@ -35,6 +41,7 @@ from robdvt_lcm import controller_status_t, exam_command_t, lockstep_ack_t, robo
 from robdvt import _core
 from robdvt.runtime.failures import ProcessEnded, WorkflowFailure
 from robdvt.runtime.processes import describe_exit, die_with_parent
+from robdvt.runtime.session_key import publish_signed
 
 ROBOT_STATE = _core.channels.ROBOT_STATE
 CONTROLLER_STATUS = _core.channels.CONTROLLER_STATUS
@@ -43,6 +50,15 @@ PATH_MODEL = _core.channels.PATH_MODEL
 LOCKSTEP_ACK = _core.channels.LOCKSTEP_ACK
 HEARTBEAT_PERIOD = 0.05        # s of wall clock
 HEARTBEAT_ROBOT_PERIOD = 0.05  # s of robot time (--fast runs tens of times faster than the wall)
+# s of this client's own polling without a newer ROBOT_STATE: the robot clock has stopped. A
+# --fast controller pauses for a silent commander for at most 2 s; a starved client's unscheduled
+# time is not counted (at most LIVENESS_POLL_GAP of any gap between two polls).
+ROBOT_CLOCK_STALL = 5.0
+LIVENESS_POLL_GAP = 0.05
+LIVENESS_CHECK_PERIOD = 0.05  # s of wall clock between checks of the watched processes
+# s of polling for the controller to acknowledge a command (take it, refuse it or fault): it
+# takes one within a tick of its LCM thread, so none means the command never reached it.
+ACKNOWLEDGE_TIMEOUT = 3.0
 # What a client writes to its heartbeat keeper's stdin: the id of the command to keep alive, or
 # KEEPER_NO_COMMAND; one whenever it changes and at least every KEEPER_ALIVE_PERIOD of wall clock
 # while the client's loop runs (each is its proof of life).
@@ -53,8 +69,33 @@ KEEPER_ALIVE_PERIOD = 0.1  # s of wall clock
 # caps it at net.core.rmem_max): 1 kHz ROBOT_STATE + CONTROLLER_STATUS and 30 Hz US frames fill
 # the 208 KiB default in ~0.1 s, so a subscriber starved that long on a busy machine lost messages.
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+ROBOT_STATE_UTIME = struct.Struct(">q")  # robot_state_t's first field, big-endian
 RECORDED_COLUMNS = ("t", "tick", "mode", "phase", "x", "y", "z", "qw", "qx", "qy", "qz", "s",
                     "f_d", "f", "e_f", "probe_flipped", "fault_flags")
+
+
+class PollingClock:
+    """The time a process spent polling: wall clock, except that a gap between two ticks counts
+    as at most LIVENESS_POLL_GAP (the time a starved process was not scheduled is not counted)."""
+
+    def __init__(self) -> None:
+        self.total = 0.0
+        self._last: float | None = None
+
+    def tick(self) -> float:
+        now = time.monotonic()
+        if self._last is not None:
+            self.total += min(now - self._last, LIVENESS_POLL_GAP)
+        self._last = now
+        return self.total
+
+    def reset(self) -> None:
+        self.total = 0.0
+
+
+def status_is_before(status: controller_status_t | None, command_id: int) -> bool:
+    """The controller has neither taken command `command_id` (of this owner) nor anything later."""
+    return status is None or status.last_command_id < command_id
 
 
 class ControllerFault(WorkflowFailure):
@@ -70,11 +111,17 @@ class ControllerFault(WorkflowFailure):
 
 
 REJECTION_KIND_NAMES = {kind.value: kind.name for kind in _core.REJECTION_KINDS}
+NOT_ACKNOWLEDGED = "not_acknowledged"  # this client's kind: no answer within ACKNOWLEDGE_TIMEOUT
+# The kinds of a message dropped before it was judged: not this session's MAC, or a copy. Named
+# under the owner and command id the message claims, which its sender may have forged.
+AUTHENTICATION_REJECTIONS = {kind.value for kind in _core.REJECTION_KINDS
+                             if kind.name in ("unauthenticated", "replayed")}
 
 
 class CommandRejected(WorkflowFailure):
     """The controller dropped a command; `rejection_kind` names why (robdvt._core.REJECTION_KINDS:
-    invalid_field, owned_by_another, not_owner, unknown_heartbeat, ...)."""
+    invalid_field, owned_by_another, not_owner, unknown_heartbeat, ...; or NOT_ACKNOWLEDGED: the
+    controller never answered it)."""
 
     def __init__(self, message: str, rejection_kind: str) -> None:
         self.rejection_kind = rejection_kind
@@ -89,8 +136,18 @@ class ControllerTakenOver(WorkflowFailure):
     """Another commander took the controller (a HOLD or RETRACT with takeover)."""
 
 
+class CommandsForged(CommandRejected):
+    """The controller dropped EXAM_COMMANDs under this client's owner id that were not signed with
+    the session's key, or were copies (`rejection_kind` unauthenticated or replayed): another
+    process speaks in its name, or this client's key is not the controller's."""
+
+
 class ControllerTimeout(WorkflowFailure):
     """What was waited for did not happen in time (the controller alive but not answering)."""
+
+
+class RobotClockStalled(WorkflowFailure):
+    """The robot clock stopped advancing: the controller stopped, hung or cannot be heard."""
 
 
 def open_lcm(url: str | None = None) -> lcm.LCM:
@@ -222,13 +279,21 @@ class ControllerClient:
         self._status: controller_status_t | None = None
         self.state_count = 0
         self.status_count = 0
+        self.undecodable_messages = 0  # ROBOT_STATE / CONTROLLER_STATUS that did not decode
         self._next_command_id = 0
         self._last_command_id: int | None = None
         self._last_heartbeat_wall = 0.0
         self._last_heartbeat_robot = 0.0
         self._owned = False  # the controller has reported this client as its owner
+        self._forgery_known = False  # CommandsForged was raised (once per client)
+        self._acknowledged = False  # ... and taken one of its commands
         self._acked_utime: int | None = None  # lockstep: the robot time this client last acked
         self._watched: list = []  # processes whose end fails every wait (exit_problem())
+        self._watched_checked = 0.0  # wall clock of the last look at them
+        # The robot clock's liveness: the newest ROBOT_STATE time seen, and this client's
+        # polling time since it last advanced (see ROBOT_CLOCK_STALL).
+        self._newest_utime = -1
+        self._stall = PollingClock()
         self._recording: list[tuple] | None = None  # rows of RECORDED_COLUMNS (start_recording)
         self._subscriptions = [self.lcm.subscribe(ROBOT_STATE, self._on_state),
                                self.lcm.subscribe(CONTROLLER_STATUS, self._on_status)]
@@ -251,6 +316,11 @@ class ControllerClient:
     def _on_state(self, channel: str, data: bytes) -> None:
         self._state_data = data
         self.state_count += 1
+        if len(data) >= ROBOT_STATE_UTIME.size + 8:
+            (utime,) = ROBOT_STATE_UTIME.unpack_from(data, 8)  # after the 8-byte fingerprint
+            if utime > self._newest_utime:
+                self._newest_utime = utime
+                self._stall.reset()
 
     def _on_status(self, channel: str, data: bytes) -> None:
         self._status_data = data
@@ -278,26 +348,37 @@ class ControllerClient:
 
     @property
     def state(self) -> robot_state_t | None:
-        """The newest ROBOT_STATE (None before the first)."""
+        """The newest ROBOT_STATE (None before the first; a message that does not decode is
+        dropped and counted in undecodable_messages)."""
         if self._state_data is not None:
-            self._state, self._state_data = robot_state_t.decode(self._state_data), None
+            self._state = self._decoded(robot_state_t, self._state_data, self._state)
+            self._state_data = None
         return self._state
 
     @property
     def status(self) -> controller_status_t | None:
-        """The newest CONTROLLER_STATUS (None before the first)."""
+        """The newest CONTROLLER_STATUS (None before the first; as `state`)."""
         if self._status_data is not None:
-            self._status, self._status_data = controller_status_t.decode(self._status_data), None
+            self._status = self._decoded(controller_status_t, self._status_data, self._status)
+            self._status_data = None
         return self._status
+
+    def _decoded(self, message_type, data: bytes, previous):
+        try:
+            return message_type.decode(data)
+        except Exception:  # noqa: BLE001 (generated decoders raise ValueError, struct.error, ...)
+            self.undecodable_messages += 1
+            return previous
 
     @property
     def robot_time(self) -> float:
         """s of robot time of the newest ROBOT_STATE (0 before the first)."""
         return self.state.utime * 1e-6 if self.state is not None else 0.0
 
-    def handle(self, timeout: float) -> None:
+    def handle(self, timeout: float, what: str = "the controller") -> None:
         """Dispatches every message that arrives within `timeout` seconds, sending heartbeats
-        meanwhile (a client that waits on the controller is alive)."""
+        meanwhile (a client that waits on the controller is alive). Raises as soon as what a
+        wait needs cannot come (check_liveness), naming `what` was waited for."""
         deadline = time.monotonic() + timeout
         while (remaining := deadline - time.monotonic()) > 0:
             self.heartbeat_if_due()
@@ -307,6 +388,29 @@ class ControllerClient:
                 ready, _, _ = select.select([self.lcm.fileno()], [], [], min(remaining, 0.005))
             if ready:
                 self.lcm.handle()
+            self.check_liveness(what)
+
+    def check_liveness(self, what: str) -> None:
+        """Raises ProcessEnded if a watched process has ended, ControllerTakenOver if another
+        commander took the controller this client owned, RobotClockStalled if the robot clock
+        has not advanced for ROBOT_CLOCK_STALL s of this client's polling. Each is raised once
+        (the ended process is no longer watched, the takeover is known, the stall is counted
+        anew), so that what the workflow does about it (retract, record, report) can wait."""
+        stalled_for = self._stall.tick() if self._newest_utime >= 0 else 0.0
+        now = time.monotonic()
+        if now - self._watched_checked >= LIVENESS_CHECK_PERIOD:
+            self._watched_checked = now
+            for process in self._watched:
+                if (problem := process.exit_problem()) is not None:
+                    self._watched.remove(process)
+                    raise ProcessEnded(f"while waiting for {what}: {problem}")
+        self._check_ownership(what)
+        if stalled_for > ROBOT_CLOCK_STALL:
+            self._stall.reset()
+            raise RobotClockStalled(
+                f"while waiting for {what}: the robot clock stopped at "
+                f"t = {self._newest_utime * 1e-6:.3f} s (no newer ROBOT_STATE for "
+                f"{ROBOT_CLOCK_STALL:g} s: the controller stopped, hung or cannot be heard)")
 
     def acknowledge_if_lockstep(self) -> None:
         """Lockstep: tells the controller this client (its owner) has handled every state up to
@@ -338,7 +442,8 @@ class ControllerClient:
         status = self.status
         if self._last_command_id is not None and status is not None and (
                 (status.rejected_owner_id == self.owner_id
-                 and status.rejected_command_id == self._last_command_id)
+                 and status.rejected_command_id == self._last_command_id
+                 and status.command_rejection_kind not in AUTHENTICATION_REJECTIONS)
                 or (self._owned and status.owner_id not in (0, self.owner_id))):
             self._last_command_id = None
         if self._keeper is not None:
@@ -350,7 +455,7 @@ class ControllerClient:
         if (now - self._last_heartbeat_wall < HEARTBEAT_PERIOD
                 and self.robot_time - self._last_heartbeat_robot < HEARTBEAT_ROBOT_PERIOD):
             return
-        self.lcm.publish(EXAM_COMMAND, heartbeat_message(self.owner_id, self._last_command_id))
+        publish_signed(self.lcm, EXAM_COMMAND, heartbeat_message(self.owner_id, self._last_command_id))
         self._last_heartbeat_wall = now
         self._last_heartbeat_robot = self.robot_time
 
@@ -362,32 +467,46 @@ class ControllerClient:
     def wait_for(
         self, condition: Callable[[ControllerClient], bool], timeout: float, what: str
     ) -> None:
-        """Handles messages until `condition` holds. Raises ControllerTakenOver as soon as
-        another commander owns the controller this client owned, ProcessEnded as soon as a
-        watched process ends, ControllerTimeout after `timeout` s."""
+        """Handles messages until `condition` holds. Raises what handle() raises (a watched
+        process ended, the robot clock stalled, another commander took over) as soon as it
+        happens, ControllerTimeout after `timeout` s of wall clock."""
         deadline = time.monotonic() + timeout
-        last_check = 0.0
         while True:
-            self._check_ownership(what)
+            self.check_liveness(what)
             if condition(self):
                 return
-            now = time.monotonic()
-            if now - last_check > 0.05:
-                last_check = now
-                for process in self._watched:
-                    if (problem := process.exit_problem()) is not None:
-                        raise ProcessEnded(f"while waiting for {what}: {problem}")
-            if now > deadline:
+            if time.monotonic() > deadline:
                 raise ControllerTimeout(f"controller: {what} not seen within {timeout:g} s")
-            self.handle(0.002)
+            self.handle(0.002, what)
 
     def _check_ownership(self, what: str) -> None:
         status = self.status
         if status is None:
             return
+        if (status.rejected_owner_id == self.owner_id and not self._forgery_known
+                and status.command_rejection_kind in AUTHENTICATION_REJECTIONS):
+            self._forgery_known = True
+            kind = REJECTION_KIND_NAMES[status.command_rejection_kind]
+            raise CommandsForged(
+                f"the controller dropped an EXAM_COMMAND under this client's owner id "
+                f"{self.owner_id} (command {status.rejected_command_id}) as {kind}: "
+                f"{status.command_rejection}; another process is sending commands in its name, "
+                f"or this client's session key is not the controller's (while waiting for {what})",
+                kind)
         if status.owner_id == self.owner_id:
             self._owned = True
+            # The loop's last command lags the owner the bridge names: only once it has shown
+            # one of this client's is a higher one somebody else's.
+            if 0 < status.last_command_id <= self._next_command_id:
+                self._acknowledged = True
+            elif self._acknowledged and status.last_command_id > self._next_command_id:
+                self._acknowledged = False
+                raise ControllerTakenOver(
+                    f"the controller took command {status.last_command_id} under this client's "
+                    f"owner id {self.owner_id}, which it never sent (its newest is "
+                    f"{self._next_command_id}), while waiting for {what}")
         elif self._owned and status.owner_id != 0:
+            self._owned = False
             raise ControllerTakenOver(f"commander {status.owner_id} took over the controller "
                                       f"while waiting for {what} (now in {status.mode})")
 
@@ -399,7 +518,7 @@ class ControllerClient:
         """Publishes an EXAM_COMMAND (fields of command_message); returns its command id."""
         self._next_command_id += 1
         message = command_message(self.owner_id, self._next_command_id, mode, **fields)
-        self.lcm.publish(EXAM_COMMAND, message.encode())
+        publish_signed(self.lcm, EXAM_COMMAND, message.encode())
         self._last_command_id = message.command_id
         self._last_heartbeat_wall = time.monotonic()
         self._last_heartbeat_robot = self.robot_time
@@ -410,27 +529,27 @@ class ControllerClient:
     def publish_path(self, encoded_model: bytes, model_id: int, timeout: float = 10.0) -> None:
         """Publishes an encoded path_model_t until the controller reports it in use (UDP may
         drop a datagram when a receiver's buffer is full, as in --fast at 30× real time).
-        Raises PathRefused with the controller's reason if it rejects the model."""
+        Raises PathRefused with the controller's reason if it rejects the model, and what
+        handle() raises."""
+        what = f"path model {model_id} in use"
         deadline = time.monotonic() + timeout
         while not (self.status is not None and self.status.path_model_id == model_id):
             if self.status is not None and self.status.rejected_path_id == model_id:
                 raise PathRefused(f"controller refused path model {model_id}: "
                                   f"{self.status.path_rejection}")
             if time.monotonic() > deadline:
-                raise ControllerTimeout(f"controller: path model {model_id} not in use within "
-                                        f"{timeout:g} s")
-            for process in self._watched:
-                if (problem := process.exit_problem()) is not None:
-                    raise ProcessEnded(f"while publishing path model {model_id}: {problem}")
-            self.lcm.publish(PATH_MODEL, encoded_model)
-            self.handle(0.2)
+                raise ControllerTimeout(f"controller: {what} not seen within {timeout:g} s")
+            self.check_liveness(what)
+            publish_signed(self.lcm, PATH_MODEL, encoded_model)
+            self.handle(0.2, what)
 
     def _check(self, mode: str, command_id: int) -> controller_status_t | None:
         """The status if it is about this command; raises on its rejection or a takeover."""
         status = self.status
         if status is None:
             return None
-        if status.rejected_owner_id == self.owner_id and status.rejected_command_id == command_id:
+        if (status.rejected_owner_id == self.owner_id and status.rejected_command_id == command_id
+                and status.command_rejection_kind not in AUTHENTICATION_REJECTIONS):
             raise CommandRejected(f"controller rejected {mode} (command {command_id}): "
                                   f"{status.command_rejection}",
                                   REJECTION_KIND_NAMES.get(status.command_rejection_kind, "unknown"))
@@ -452,10 +571,15 @@ class ControllerClient:
         retracted the probe) or flagged the command, CommandRejected / ControllerTakenOver as
         they happen."""
         command_id = self.send(mode, **fields)
+        polled = PollingClock()
 
         def finished(client: ControllerClient) -> bool:
             status = client._check(mode, command_id)
             if status is None:
+                if status_is_before(client.status, command_id) and polled.tick() > ACKNOWLEDGE_TIMEOUT:
+                    raise CommandRejected(
+                        f"controller did not acknowledge {mode} (command {command_id}) within "
+                        f"{ACKNOWLEDGE_TIMEOUT:g} s", NOT_ACKNOWLEDGED)
                 return False
             # A RETRACT keeps retracting through a force or joint-limit finding: it fails only
             # when it cannot go on (the controller then holds in FAULT).

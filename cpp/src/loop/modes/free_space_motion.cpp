@@ -1,6 +1,9 @@
 #include "robdvt/loop/modes/free_space_motion.h"
 
 #include <algorithm>
+#include <cmath>
+
+#include "robdvt/robot/panda_limits.h"
 
 namespace robdvt {
 
@@ -8,16 +11,25 @@ void FreeSpaceMotion::startTransit(const ModeInputs& in, const Pose& goal, doubl
                                    const Vector7d& q_goal) {
   MotionLimits limits = config_.move_limits;
   if (max_speed > 0.0) limits.max_linear_speed = std::min(max_speed, limits.max_linear_speed);
+  // The posture goes from q to q_goal with the transit's time law: slow enough for every joint.
+  for (int j = 0; j < kDof; ++j) {
+    limits.min_duration = std::max(
+        limits.min_duration, minJerkDuration(std::abs(q_goal[j] - in.state.q[j]),
+                                             limits.max_posture_joint_speed * kPandaDqMax[j]));
+  }
   transit_.start(in.context.t, in.kinematics.pose, goal, limits);
   kind_ = Kind::kTransit;
   q_from_ = in.state.q;
   q_goal_ = q_goal;
 }
 
-void FreeSpaceMotion::startLift(const ModeInputs& in, double distance, double speed) {
+void FreeSpaceMotion::startLift(const ModeInputs& in, double distance, double speed,
+                                Unloading unloading) {
   const Eigen::Vector3d n_z = in.kinematics.pose.orientation * Eigen::Vector3d::UnitZ();
   Pose start = in.kinematics.pose;
-  start.position += n_z * (std::max(in.contact.f, 0.0) / config_.move.stiffness[2]);
+  if (unloading == Unloading::kGradual) {
+    start.position += n_z * (std::max(in.contact.f, 0.0) / config_.move.stiffness[2]);
+  }
   const Eigen::Vector3d goal = in.kinematics.pose.position - distance * n_z;
   lift_.start(in.context.t, start, goal, kReferenceSpeedMargin * speed,
               config_.approach.lift_acceleration);
