@@ -117,7 +117,7 @@ def test_segmenter_killed_mid_exam_stops_it_and_its_resume_command_finishes_it(t
 
 
 def test_bench_examines_side_by_side_in_separate_networks_and_scores_the_repeat(tmp_path):
-    # Two exams at once (bench phantom 0 and its repeat with other sensor noise): on one LCM
+    # Two exams at once (the first bench phantom and its repeat with other sensor noise): on one LCM
     # network their commanders would take each other's controller and both would fail.
     from robdvt.bench.exam import run_bench
     from robdvt.exam.exam import ExamSettings
@@ -130,8 +130,9 @@ def test_bench_examines_side_by_side_in_separate_networks_and_scores_the_repeat(
     assert record["repeat"]["position_difference_mm"]["max"] < 1.0, record["repeat"]
     assert record["repeat"]["verdict_agreement"] == 1.0, record["repeat"]
     assert json.loads((tmp_path / "bench.json").read_text())["settings"]["jobs"] == 2
-    assert (tmp_path / "exams" / "phantom_00" / "exam.lcmlog").is_file()
-    assert (tmp_path / "exams" / "phantom_00_repeat" / "exam.lcmlog").is_file()
+    (k,) = result["draws"]  # the first reachable draw of the exam stream
+    assert (tmp_path / "exams" / f"phantom_{k:02d}" / "exam.lcmlog").is_file()
+    assert (tmp_path / "exams" / f"phantom_{k:02d}_repeat" / "exam.lcmlog").is_file()
 
 
 def _processes_mentioning(text: str) -> list[str]:
