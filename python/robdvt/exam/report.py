@@ -6,20 +6,27 @@ reads without the code.
                              per vein from its observations (exam/compression.py: verdict_of),
                              draws the figures and writes both files; returns the report dict
 
-report.json: {"phantom", "mode", "path", "compression" (rest_force, max_force, …), "outcome",
-"sites": [{"index", "s", "position_b", "probe_quaternion", "verdict" (the worst of its veins'),
-"reason", "rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n", "max_force_n"
-(of the vein that set the verdict), "frames_found", "frames", "attempts", "vouched",
-"not_vouched_because", "veins": [{"vein", "verdict", "reason", "compression_ratio",
-"rest_area_mm2", "min_area_mm2", "closing_force_n", "max_force_n", "frames_found", "frames",
-"centroid_px", "position_b", "coupling"}]}], "summary": {"suspected_dvt",
-"non_compressible_sites", "partially_compressible_sites", "inconclusive_sites",
-"unvouched_sites", "veins", "text"}, "timing": {...}, "controller": {"late_ticks", "ticks",
-"tick_compute_us", "faults"}, "log": {..., "rejected_records": {channel: count},
-"rejections": [...]}}. compression_ratio = 1 − min/rest area; a site's veins are v1, v2, … left
-to right in its image (exam/verdict.py). A site is vouched for when no record the logger received
-during it (between its first and last event, or next to one of them) was dropped as undecodable
-or out of range.
+report.json: {"phantom", "mode", "style", "path", "compression" (rest_force, max_force, …),
+"outcome", "sites": [{"index", "s", "position_b", "probe_quaternion", "placement_error_mm",
+"verdict" (the worst of its veins'), "reason", "rest_area_mm2", "min_area_mm2",
+"compression_ratio", "closing_force_n" (of the vein that set the verdict), "max_force_n",
+"frames_found", "frames", "attempts", "vouched", "not_vouched_because", "veins": [{"vein",
+"verdict", "reason", "compression_ratio", "rest_area_mm2", "min_area_mm2", "closing_force_n",
+"max_force_n", "frames_found", "frames", "centroid_px", "position_b", "coupling"}]}],
+"summary": {"suspected_dvt", "non_compressible_sites", "partially_compressible_sites",
+"inconclusive_sites", "unvouched_sites", "vouched", "veins", "text"}, "timing": {...},
+"controller": {"late_ticks", "ticks", "tick_compute_us", "faults"}, "log": {...,
+"rejected_records": {channel: count}, "rejections": [...], "digest": {"file", "status",
+"problems", "missing_sites"}}}. compression_ratio = 1 − min/rest area; a site's veins are v1, v2,
+… left to right in its image (exam/verdict.py).
+
+A site is vouched for when no record the logger received during it (between its first and last
+event, or next to one of them) was dropped as undecodable or out of range, and, when the exam
+wrote a digest beside its log (exam/recording.py), the site's recomputed digest equals the
+exam's, as does its run 0 exam_start (the settings every verdict uses). summary.vouched: every
+site is, no site of the digest is missing from the log and every run's events match it. A log
+without a digest (an exam recorded before digests) says "no digest" and is vouched for by its
+decoding alone.
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ import numpy as np
 
 from robdvt import _core
 from robdvt.exam.compression import verdict_of
-from robdvt.exam.recording import ExamLog, read_exam_log, us_frames
+from robdvt.exam.recording import DigestCheck, ExamLog, check_digest, read_exam_log, us_frames
 from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import (
     CENTRE_COLUMN,
@@ -83,6 +90,15 @@ def _site_records(log: ExamLog, max_force: float) -> list[dict]:
     return sites
 
 
+def _placement_error_mm(model: _core.PathModel | None, site: dict) -> float | None:
+    """mm of arc length between the planned site and where the probe rested (its closest path
+    point): what the clinician placed by hand in the assisted mode, ~0 for the robot."""
+    if model is None or site["position_b"] is None:
+        return None
+    s_rest = float(np.asarray(model.closest_s(np.asarray(site["position_b"]), site["s"], 0.2)))
+    return abs(s_rest - site["s"]) * model.path_length * 1e3
+
+
 def _rejections_by_site(log: ExamLog) -> dict[int, list[str]]:
     """The reasons of the dropped records, by the sites they may belong to: those of the exam
     events the logger received last before and first after each (both, between two sites)."""
@@ -97,15 +113,44 @@ def _rejections_by_site(log: ExamLog) -> dict[int, list[str]]:
     return by_site
 
 
-def _vouch(sites: list[dict], log: ExamLog) -> None:
+def _vouch(sites: list[dict], log: ExamLog, digest: DigestCheck) -> list[int]:
+    """Marks each site vouched for or not, and why; returns the sites whose records were
+    dropped."""
     by_site = _rejections_by_site(log)
     for site in sites:
-        reasons = by_site.get(site["index"], [])
+        reasons = [*by_site.get(site["index"], []), *digest.every_site,
+                   *digest.sites.get(site["index"], [])]
         site["vouched"] = not reasons
         site["not_vouched_because"] = reasons[:5]
+    return [site["index"] for site in sites if site["index"] in by_site]
 
 
-def _summary(sites: list[dict], outcome: str) -> dict:
+def _plural(indices: list[int]) -> str:
+    return f"{'s' if len(indices) > 1 else ''} {', '.join(str(i) for i in indices)}"
+
+
+def _vouching_text(sites: list[dict], digest: DigestCheck, dropped: list[int]) -> str:
+    differing = [s["index"] for s in sites if not s["vouched"] and s["index"] not in dropped]
+    text = ""
+    if dropped:
+        text += (f" The log is damaged: records of site{_plural(dropped)} were dropped, so "
+                 "their verdicts cannot be vouched for.")
+    if differing:
+        text += (f" The log does not hold what the exam judged on at site{_plural(differing)} "
+                 f"({'; '.join(digest.every_site) or 'the records differ from its digest'}): "
+                 f"{'their verdicts' if len(differing) > 1 else 'its verdict'} cannot be "
+                 "vouched for.")
+    if digest.missing_sites:
+        text += (f" Site{_plural(digest.missing_sites)} of the exam's digest "
+                 f"{'are' if len(digest.missing_sites) > 1 else 'is'} missing from the log.")
+    if digest.problems:
+        text += f" The log differs from the exam's digest: {'; '.join(digest.problems)}."
+    if digest.status == "none":
+        text += " No digest: the log's records could not be checked against the exam's."
+    return text
+
+
+def _summary(sites: list[dict], outcome: str, digest: DigestCheck, dropped: list[int]) -> dict:
     non_compressible = [s["index"] for s in sites if s["verdict"] == NON_COMPRESSIBLE]
     partial = [s["index"] for s in sites if s["verdict"] == PARTIALLY_COMPRESSIBLE]
     inconclusive = [s["index"] for s in sites if s["verdict"] == INCONCLUSIVE]
@@ -124,16 +169,13 @@ def _summary(sites: list[dict], outcome: str) -> dict:
              f"{len(sites)}; {len(veins)} veins judged.")
     if outcome != "completed":
         text += " The exam did not finish: the sites after the last one listed were not tested."
-    unvouched = [s["index"] for s in sites if not s["vouched"]]
-    if unvouched:
-        text += (" The log is damaged: records of site"
-                 f"{'s' if len(unvouched) > 1 else ''} {', '.join(str(i) for i in unvouched)} "
-                 "were dropped, so their verdicts cannot be vouched for.")
+    unvouched = sorted({s["index"] for s in sites if not s["vouched"]} | set(digest.missing_sites))
+    text += _vouching_text(sites, digest, dropped)
     counts = {verdict: sum(v["verdict"] == verdict for _, v in veins) for verdict in VERDICT_COLOURS}
     return {"suspected_dvt": bool(non_compressible or partial),
             "non_compressible_sites": non_compressible, "partially_compressible_sites": partial,
-            "inconclusive_sites": inconclusive, "unvouched_sites": unvouched, "veins": counts,
-            "text": text}
+            "inconclusive_sites": inconclusive, "unvouched_sites": unvouched,
+            "vouched": not unvouched and not digest.problems, "veins": counts, "text": text}
 
 
 def _controller_record(log: ExamLog) -> dict:
@@ -195,7 +237,11 @@ def report_of(log: ExamLog) -> dict:
     max_force = _max_force(log)
     runs = _runs(log)
     sites = _site_records(log, max_force)
-    _vouch(sites, log)
+    model = log.path_models.get(path_event.detail["model_id"]) if path_event else None
+    for site in sites:
+        site["placement_error_mm"] = _placement_error_mm(model, site)
+    digest = check_digest(log)
+    dropped = _vouch(sites, log, digest)
     rejected_counts: dict[str, int] = {}
     for rejected in log.rejected:
         rejected_counts[rejected.channel] = rejected_counts.get(rejected.channel, 0) + 1
@@ -204,12 +250,13 @@ def report_of(log: ExamLog) -> dict:
     report = {
         "phantom": detail.get("phantom"),
         "mode": detail.get("mode"),
+        "style": detail.get("style", "expert") if detail.get("mode") == "assisted" else None,
         "path": path_event.detail if path_event else None,
         "compression": detail["compression"],
         "outcome": runs[-1]["outcome"],
         "failure": runs[-1]["failure"],
         "sites": sites,
-        "summary": _summary(sites, runs[-1]["outcome"]),
+        "summary": _summary(sites, runs[-1]["outcome"], digest, dropped),
         "timing": {"robot_time_s": robot_seconds,
                    "wall_time_s": None if None in walls else sum(walls),
                    "per_site_s": robot_seconds / len(sites) if sites else None,
@@ -219,7 +266,8 @@ def report_of(log: ExamLog) -> dict:
                 "observations": len(log.observations), "us_frames": log.us_frame_count,
                 "rejected_records": rejected_counts,
                 "rejections": [{"channel": r.channel, "logged_s": r.logged, "reason": r.reason}
-                               for r in log.rejected[:20]]},
+                               for r in log.rejected[:20]],
+                "digest": digest.to_dict()},
     }
     return report
 
@@ -420,7 +468,7 @@ def _html(report: dict, log: ExamLog, detail: dict) -> str:
         f"<td>{_number(v['compression_ratio'], 2)}</td><td>{_number(v['closing_force_n'])}</td>"
         f"<td>{_number(v['max_force_n'])}</td><td>{v['frames_found']}/{v['frames']}</td>"
         f"<td>{_number(v['coupling'], 2)}</td><td>{html.escape(v['reason'])}"
-        f"{'' if s['vouched'] else ' <b>(not vouched for: records of it were dropped)</b>'}"
+        f"{'' if s['vouched'] else ' <b>(not vouched for: ' + _reasons(s) + ')</b>'}"
         "</td></tr>"
         for s in report["sites"] for v in s["veins"] or [_no_vein(s)])
     site_figures = "".join(
@@ -438,7 +486,8 @@ table{{border-collapse:collapse;font-size:13px}}td,th{{border:1px solid #ccc;pad
 img{{max-width:100%}}</style></head><body>
 <h1>DVT compression exam</h1>
 <p class="headline">{html.escape(summary['text'])}</p>
-<p>Phantom <code>{html.escape(str(report['phantom']))}</code>, mode {report['mode']}, path
+<p>Phantom <code>{html.escape(str(report['phantom']))}</code>, mode {report['mode']}{
+' (' + str(report['style']) + ' clinician)' if report['style'] else ''}, path
 {html.escape(str((report['path'] or {}).get('source')))}; outcome <b>{report['outcome']}</b>
 {'(' + html.escape(str(report['failure'])) + ')' if report['failure'] else ''}.
 Robot time {report['timing']['robot_time_s']:.0f} s ({_number(report['timing']['per_site_s'])} s
@@ -473,6 +522,10 @@ def _no_vein(site: dict) -> dict:
             "compression_ratio": None, "closing_force_n": None, "max_force_n": site["max_force_n"],
             "frames_found": site["frames_found"], "frames": site["frames"], "coupling": None,
             "reason": site["reason"]}
+
+
+def _reasons(site: dict) -> str:
+    return html.escape("; ".join(site["not_vouched_because"]))
 
 
 def _number(value, digits: int = 1) -> str:
