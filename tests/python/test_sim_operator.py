@@ -406,3 +406,4 @@ def test_load_scenario_refuses_a_missing_file_and_bad_yaml(tmp_path: Path):
     bad.write_text("steps: [move: 0.3\n")
     with pytest.raises(ScenarioError, match="bad.yaml: not valid YAML"):
         load_scenario(bad)
+

@@ -29,7 +29,12 @@ from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim import randomize
 from robdvt.sim.oracle import oracle_path_model
 
-STREAMS = {"controllers": 20_240_611, "exam": 2026, "plan": 2012, "vf": 13013}
+STREAMS = {"controllers": 20_240_611, "exam": randomize.BENCH_STREAM, "plan": 2012, "vf": 13013,
+           "segmentation": randomize.SEGMENTATION_STREAM}
+# Streams whose draws carry the anatomy variants (sim.randomize.VARIANTS, each drawn with its
+# probability): the exam's (`robdvt phantom random --seed k` is its k-th draw) and the
+# segmentation benchmark's. The others keep their plain draws.
+VARIANT_STREAMS = {STREAMS["exam"], STREAMS["segmentation"]}
 UNET_RECORD = REPO_ROOT / "models" / "segmentation" / "unet.json"
 PANDA_URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 MAX_DRAWS_PER_PHANTOM = 10  # draws tried per phantom wanted before a stream is called exhausted
@@ -52,7 +57,9 @@ def training_phantom_seeds() -> set[int]:
 
 
 def phantom_spec(stream: int, k: int) -> dict:
-    """The k-th draw of `stream`."""
+    """The k-th draw of `stream` (with its variants for VARIANT_STREAMS)."""
+    if stream in VARIANT_STREAMS:
+        return randomize.bench_phantom(k, stream=stream)[1]
     base = _core.load_phantom_spec(str(DEFAULT_PHANTOM))
     _, spec, _ = randomize.random_phantom(base, np.random.default_rng([stream, k]))
     return spec
@@ -82,10 +89,12 @@ def unreachable_reason(spec: dict) -> str | None:
     return None
 
 
-def bench_phantoms(stream: int, count: int) -> tuple[list[BenchPhantom], dict[int, str]]:
-    """The first `count` draws of `stream` that are unseen by the UNet and reachable, and why
-    each draw before the last was skipped ({k: reason}). RuntimeError if fewer than `count` are
-    found in MAX_DRAWS_PER_PHANTOM · count draws."""
+def bench_phantoms(stream: int, count: int, reachable_only: bool = True,
+                   ) -> tuple[list[BenchPhantom], dict[int, str]]:
+    """The first `count` draws of `stream` that are unseen by the UNet and (unless
+    reachable_only is false: images only) reachable, and why each draw before the last was
+    skipped ({k: reason}). RuntimeError if fewer than `count` are found in
+    MAX_DRAWS_PER_PHANTOM · count draws."""
     excluded = training_phantom_seeds()
     found: list[BenchPhantom] = []
     skipped: dict[int, str] = {}
@@ -95,7 +104,7 @@ def bench_phantoms(stream: int, count: int) -> tuple[list[BenchPhantom], dict[in
         spec = phantom_spec(stream, k)
         if spec["seed"] in excluded:
             skipped[k] = f"seed {spec['seed']} is a UNet training phantom's"
-        elif (reason := unreachable_reason(spec)) is not None:
+        elif reachable_only and (reason := unreachable_reason(spec)) is not None:
             skipped[k] = f"oracle path refused: {reason}"
         else:
             found.append(BenchPhantom(k, spec["name"], spec))
