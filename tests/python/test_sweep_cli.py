@@ -12,7 +12,6 @@ from pathlib import Path
 
 import pytest
 
-from robdvt.bench.phantoms import STREAMS, phantom_yaml
 from robdvt.path.io import load_model
 from robdvt.runtime.controller_process import REPO_ROOT
 from robdvt.runtime.trace import load_trace
@@ -52,8 +51,9 @@ def test_a_sweep_stopped_by_a_reflex_exits_with_the_named_fault(tmp_path):
     assert "tracking_error" in result.stderr
 
 
-# `robdvt plan --phantom P --out DIR` on P = phantom_yaml(STREAMS["exam"], 1) (a randomised arm
-# turned to yaw 98.5°), DIR/fine.json as the planner wrote it.
+# `robdvt plan --phantom TURNED_ARM --out DIR` (a randomised arm turned to yaw 98.5°): DIR/fine.json
+# as the planner wrote it.
+TURNED_ARM = REPO_ROOT / "tests/data/phantoms/turned_arm_yaw98.yaml"
 TURNED_ARM_FINE_PATH = REPO_ROOT / "tests/data/fine_path_turned_arm.json"
 
 
@@ -61,9 +61,7 @@ def test_the_planners_fine_path_of_a_turned_arm_is_swept_to_its_end(tmp_path):
     """Issue 20 finding 10: `robdvt sweep --path FINE` faulted `not_arrived` in its first MOVE (a
     hover pose) on a turned arm while `robdvt exam` on the same plan succeeded; the sweep now
     reaches the path as every workflow does (phases.press: TARE, then LAND)."""
-    phantom = tmp_path / "turned_arm.yaml"
-    phantom.write_text(phantom_yaml(STREAMS["exam"], 1))
-    result, metrics = sweep(tmp_path, "--phantom", str(phantom), "--path",
+    result, metrics = sweep(tmp_path, "--phantom", str(TURNED_ARM), "--path",
                             str(TURNED_ARM_FINE_PATH))
     assert result.returncode == 0, result.stderr
     assert metrics["outcome"] == "completed" and metrics["fault"] is None
