@@ -5,6 +5,8 @@ moves."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,7 @@ from robdvt.exam.verdict import (
     NON_COMPRESSIBLE,
     PARTIALLY_COMPRESSIBLE,
     Observation,
+    SiteVerdict,
     VeinSighting,
     all_closed,
     site_verdict,
@@ -245,3 +248,24 @@ def test_a_patient_who_moves_under_the_probe_makes_the_site_inconclusive():
     result = site_verdict(paired_rest(), shifted, paired_rest(), MAX_FORCE)
     assert result.verdict == INCONCLUSIVE and "patient moved" in result.reason
     assert all(v.verdict == INCONCLUSIVE for v in result.veins)
+
+
+def test_the_site_figures_are_those_of_the_vein_that_set_the_verdict_held_once():
+    """SiteVerdict holds no copy of a vein's lumen figures: they are read from the vein that set
+    its verdict (before, site_verdict copied them into fields of its own: VeinVerdict's
+    duplicates)."""
+    forces = ramp()
+    compress = frames(forces, {LEFT: healthy(forces, 4.0), RIGHT: np.full(forces.size, 11.0)})
+    result = site_verdict(paired_rest(), compress, paired_rest(), MAX_FORCE)
+    assert result.veins[result.deciding].vein == "v2"
+    record = result.to_dict()
+    for name in SiteVerdict.FIGURES:
+        assert record[name] == record["veins"][1][name] == getattr(result, name)
+        assert name not in {f.name for f in dataclasses.fields(SiteVerdict)}
+    assert list(record) == ["verdict", "reason", "rest_area_mm2", "min_area_mm2",
+                            "compression_ratio", "closing_force_n", "max_force_n", "frames_found",
+                            "frames", "veins"]
+    # A verdict of the site as a whole (too few frames under compression) has no such figures.
+    whole = site_verdict(paired_rest(), compress[:2], paired_rest(), MAX_FORCE)
+    assert whole.verdict == INCONCLUSIVE and whole.deciding is None
+    assert whole.to_dict()["compression_ratio"] is None and len(whole.veins) == 2

@@ -140,23 +140,46 @@ class VeinVerdict:
 
 @dataclass(frozen=True)
 class SiteVerdict:
-    """The site's verdict (the worst of its veins') and the figures of the vein that set it."""
+    """The site's verdict: the worst of its veins' (compressibility.worst). Its lumen figures are
+    those of the vein that set it, veins[deciding], and are not stored twice; a verdict of the
+    site as a whole (no vein at rest, contact lost, the patient moved, …) has none."""
 
     verdict: str
     reason: str
-    rest_area_mm2: float | None
-    min_area_mm2: float | None
-    compression_ratio: float | None
-    closing_force_n: float | None
-    max_force_n: float | None
-    frames_found: int
+    max_force_n: float | None       # the largest force of the compression ramp
+    frames_found: int               # frames that showed a vein
     frames: int
     veins: tuple[VeinVerdict, ...] = field(default_factory=tuple)
+    deciding: int | None = None     # index in veins of the vein that set the verdict
+
+    FIGURES = ("rest_area_mm2", "min_area_mm2", "compression_ratio", "closing_force_n")
+
+    def _figure(self, name: str) -> float | None:
+        return None if self.deciding is None else getattr(self.veins[self.deciding], name)
+
+    @property
+    def rest_area_mm2(self) -> float | None:
+        return self._figure("rest_area_mm2")
+
+    @property
+    def min_area_mm2(self) -> float | None:
+        return self._figure("min_area_mm2")
+
+    @property
+    def compression_ratio(self) -> float | None:
+        return self._figure("compression_ratio")
+
+    @property
+    def closing_force_n(self) -> float | None:
+        return self._figure("closing_force_n")
 
     def to_dict(self) -> dict:
-        record = asdict(self)
-        record["veins"] = [vein.to_dict() for vein in self.veins]
-        return record
+        """report.json's site fields: verdict, reason, the deciding vein's figures, max_force_n,
+        frames_found, frames and every vein's record."""
+        return {"verdict": self.verdict, "reason": self.reason,
+                **{name: self._figure(name) for name in self.FIGURES},
+                "max_force_n": self.max_force_n, "frames_found": self.frames_found,
+                "frames": self.frames, "veins": [vein.to_dict() for vein in self.veins]}
 
 
 # ------------------------------------------------------------------------------------- tracks
@@ -340,8 +363,7 @@ def site_verdict(rest: Sequence[Observation], compress: Sequence[Observation],
     frames_found = sum(bool(o.sightings) for o in everything)
 
     def site(verdict: str, reason: str, veins: tuple[VeinVerdict, ...] = ()) -> SiteVerdict:
-        return SiteVerdict(verdict, reason, None, None, None, None, max_seen, frames_found,
-                           len(everything), veins)
+        return SiteVerdict(verdict, reason, max_seen, frames_found, len(everything), veins)
 
     if len(rest) < MIN_REST_OBSERVATIONS:
         return site(INCONCLUSIVE, f"too few frames at rest ({len(rest)}, need {MIN_REST_OBSERVATIONS})")
@@ -368,10 +390,11 @@ def site_verdict(rest: Sequence[Observation], compress: Sequence[Observation],
         return site(INCONCLUSIVE, common, veins)
     veins = tuple(vein_verdict(t, rest, compress, release, max_force, artery_column) for t in tracks)
     overall = worst(v.verdict for v in veins)
-    deciding = next(v for v in veins if v.verdict == overall)
-    return SiteVerdict(overall, f"{deciding.vein}: {deciding.reason}" if len(veins) > 1 else deciding.reason,
-                       deciding.rest_area_mm2, deciding.min_area_mm2, deciding.compression_ratio,
-                       deciding.closing_force_n, max_seen, frames_found, len(everything), veins)
+    deciding = next(i for i, v in enumerate(veins) if v.verdict == overall)
+    reason = veins[deciding].reason
+    if len(veins) > 1:
+        reason = f"{veins[deciding].vein}: {reason}"
+    return SiteVerdict(overall, reason, max_seen, frames_found, len(everything), veins, deciding)
 
 
 def all_closed(rest: Sequence[Observation], compress: Sequence[Observation]) -> bool:
