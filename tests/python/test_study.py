@@ -125,3 +125,26 @@ def test_two_task_controller_study_on_local_ray_runs_once_and_reports(tmp_path: 
     other.write_text(spec.read_text().replace("sensor_seeds: 2", "sensor_seeds: 1"))
     refused = _study("run", str(other), "--out", str(out))
     assert refused.returncode == 2 and "holds a study of another spec" in refused.stderr
+
+
+def test_an_exam_study_scores_every_vein_against_the_truth_by_variant(tmp_path: Path):
+    """The exam study on one random phantom, one site, lockstep: its task scores site × vein as
+    `robdvt bench exam` does (before: the task died on bench.exam.site_truth, gone with the
+    per-vein verdicts)."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(yaml.safe_dump({
+        "benchmark": "exam", "name": "one-exam", "phantoms": {"default": False, "random": 1},
+        "scenarios": {"mode": ["autonomous"]}, "settings": {"max_sites": 1},
+        "pacing": "lockstep"}))
+    out = tmp_path / "study"
+    run = _study("run", str(spec), "--out", str(out), "--workers", "1", timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    (record,) = [json.loads(line) for line in (out / RESULTS_FILE).read_text().splitlines()]
+    assert record["error"] is None, record
+    result = record["result"]
+    assert result["failure"] is None and len(result["sites"]) == 1, result
+    judged = sum(result["counts"].get(k, 0) for k in ("tp", "fn", "tn", "fp", "inconclusive"))
+    assert judged == len(result["sites"][0]["veins"]) >= 1, result
+    summary = json.loads((out / "report.json").read_text())["summary"]
+    assert summary["sites"]["sites"] == judged
+    assert set(summary["by_variant"]) == set(result["variants"] or ["none"])

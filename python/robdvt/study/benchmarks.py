@@ -9,9 +9,11 @@ controllers  the paper's controller grid (robdvt.bench.controllers): one task = 
 exam         the DVT exam against the ground truth (the exam stream of bench/phantoms.py): one task
              = one `robdvt exam` (lockstep by default, 1 CPU; real time declares 2, a quiet
              machine's worth here) on one phantom, scenario (mode) and sensor seed, along the
-             oracle path or (settings.planned) the system's own plan. Summary: site sensitivity
-             and specificity with Wilson 95 % intervals, phantom detection, inconclusive sites,
-             repeatability, tables by variant and scenario.
+             oracle path or (settings.planned) the system's own plan, scored per site × vein
+             against robdvt.sim.truth as `robdvt bench exam` scores it (bench/exam.py:
+             vein_scores; a non- or partially compressible vein is the positive finding).
+             Summary: site × vein sensitivity and specificity with Wilson 95 % intervals, phantom
+             detection, inconclusive veins, repeatability, tables by variant and scenario.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from robdvt.bench.stats import confusion, wilson_interval
+from robdvt.bench.stats import wilson_interval
 from robdvt.study.spec import SpecError, StudySpec, parse_spec, read_spec_file
 from robdvt.study.tasks import Task
 
@@ -229,7 +231,9 @@ def _exam_run(params: dict, directory: Path) -> dict:
     from robdvt.path.io import save_model
     from robdvt.runtime.controller_process import DEFAULT_PHANTOM, set_run_pacing
     from robdvt.runtime.failures import WorkflowFailure
+    from robdvt.sim import randomize
     from robdvt.sim.oracle import oracle_path_model
+    from robdvt.sim.truth import exam_truth
 
     if params["k"] is None:
         yaml_text = canonical_yaml(_core.load_phantom_spec(str(DEFAULT_PHANTOM)),
@@ -258,16 +262,23 @@ def _exam_run(params: dict, directory: Path) -> dict:
     if not params["keep_logs"]:
         (out / "exam.lcmlog").unlink(missing_ok=True)
     phantom = _core.Phantom.from_yaml(yaml_text, params["name"])
-    truth = bench.site_truth(phantom, report["sites"])
+    truth = exam_truth(phantom_path, report) if report["sites"] else {
+        "sites": [], "artery_reported_as_vein": 0}
+    thrombosed = {(site["index"], vein["vein"]): vein["thrombosed"] for site in truth["sites"]
+                  for vein in site["veins"] if vein["vein"] is not None}
     sites = [{"index": site["index"], "verdict": site["verdict"], "reason": site["reason"],
-              "thrombosed": thrombosed, "position_b": site["position_b"]}
-             for site, thrombosed in zip(report["sites"], truth, strict=True)]
-    variant = _core.load_phantom_spec(str(phantom_path)).get("variant", "default" if params["k"]
-                                                               is None else "random")
-    return {"name": params["name"], "phantom": phantom.name, "variant": variant,
+              "position_b": site["position_b"],
+              "veins": [{"vein": vein["vein"], "verdict": vein["verdict"], "reason": vein["reason"],
+                         "thrombosed": thrombosed.get((site["index"], vein["vein"]))}
+                        for vein in site["veins"]]}
+             for site in report["sites"]]
+    variants = list(randomize.variants_of(phantom.spec)) if params["k"] is not None else []
+    return {"name": params["name"], "phantom": phantom.name, "variants": variants,
             "mode": params["mode"], "noise_seed": params["noise_seed"], "pacing": params["pacing"],
             "planned": params["planned"], "sites": sites,
-            "counts": confusion(truth, [s["verdict"] for s in sites]),
+            "thrombosed": any(vein["thrombosed"] for site in truth["sites"]
+                              for vein in site["veins"]),
+            "counts": dict(bench.vein_scores(truth, report)),
             "failure": failure, "exam_wall_s": time.monotonic() - started}
 
 
@@ -275,13 +286,18 @@ def _exam_results(records: list[dict]) -> list[dict]:
     return [r["result"] for r in records if r.get("result") and "sites" in r["result"]]
 
 
-def _detection(results: list[dict]) -> dict:
-    from robdvt.exam.verdict import NON_COMPRESSIBLE
+def _flagged(result: dict) -> bool:
+    """The exam found a suspected DVT: a vein non- or partially compressible."""
+    from robdvt.bench.exam import POSITIVE
 
-    thrombosed = [r for r in results if any(s["thrombosed"] for s in r["sites"])]
-    healthy = [r for r in results if not any(s["thrombosed"] for s in r["sites"])]
-    flagged = sum(any(s["verdict"] == NON_COMPRESSIBLE for s in r["sites"]) for r in thrombosed)
-    alarms = sum(any(s["verdict"] == NON_COMPRESSIBLE for s in r["sites"]) for r in healthy)
+    return any(vein["verdict"] in POSITIVE for site in result["sites"] for vein in site["veins"])
+
+
+def _detection(results: list[dict]) -> dict:
+    thrombosed = [r for r in results if r["thrombosed"]]
+    healthy = [r for r in results if not r["thrombosed"]]
+    flagged = sum(_flagged(r) for r in thrombosed)
+    alarms = sum(_flagged(r) for r in healthy)
     return {"thrombosed": len(thrombosed), "flagged": flagged, "healthy": len(healthy),
             "false_alarms": alarms,
             "sensitivity": wilson_interval(flagged, len(thrombosed)),
@@ -289,21 +305,32 @@ def _detection(results: list[dict]) -> dict:
 
 
 def _site_figures(results: list[dict]) -> dict:
+    """Site × vein figures (bench/exam.py: vein_scores): tp, fn, tn, fp, inconclusive and the
+    rest of its counts, "sites" the veins judged, with Wilson intervals."""
+    from robdvt.bench.exam import SCORE_KEYS
     from robdvt.exam.verdict import INCONCLUSIVE
 
     totals = Counter()
     for result in results:
         totals.update(result["counts"])
-    reasons = Counter(s["reason"].split(" (")[0] for r in results for s in r["sites"]
-                      if s["verdict"] == INCONCLUSIVE)
+    reasons = Counter(vein["reason"].split(" (")[0] for r in results for s in r["sites"]
+                      for vein in s["veins"] or [s] if vein["verdict"] == INCONCLUSIVE)
     sites = sum(totals[k] for k in ("tp", "fn", "tn", "fp", "inconclusive"))
-    return {**{k: totals[k] for k in ("tp", "fn", "tn", "fp", "inconclusive")},
+    return {**{k: totals[k] for k in SCORE_KEYS},
             "sites": sites, "exams": len(results),
             "failed_exams": sum(1 for r in results if r["failure"]),
             "sensitivity": wilson_interval(totals["tp"], totals["tp"] + totals["fn"]),
             "specificity": wilson_interval(totals["tn"], totals["tn"] + totals["fp"]),
             "inconclusive_fraction": totals["inconclusive"] / sites if sites else None,
             "inconclusive_reasons": dict(reasons)}
+
+
+def _variant_names(result: dict) -> list[str]:
+    """The variants a result counts under: its own, "none" for a random phantom without any,
+    "default" for the default phantom."""
+    if result["name"] == "default":
+        return ["default"]
+    return result["variants"] or ["none"]
 
 
 def _exam_summarise(spec: StudySpec, records: list[dict]) -> dict:
@@ -320,15 +347,15 @@ def _exam_summarise(spec: StudySpec, records: list[dict]) -> dict:
     return {
         "sites": _site_figures(first),
         "phantom_detection": _detection(first),
-        "by_variant": {v: _site_figures([r for r in first if r["variant"] == v])
-                       for v in sorted({r["variant"] for r in first})},
+        "by_variant": {v: _site_figures([r for r in first if v in _variant_names(r)])
+                       for v in sorted({v for r in first for v in _variant_names(r)})},
         "by_scenario": {m: _site_figures([r for r in first if r["mode"] == m])
                         for m in sorted({r["mode"] for r in first})},
         "repeatability": {"pairs": len(repeats), "per_pair": repeats},
         "failed": [f"{r['mode']}/{r['name']} seed {r['noise_seed']}: {r['failure']}"
                    for r in results if r["failure"]],
         "failed_tasks": [f"{r['key']}: {r['error']}" for r in records if r.get("error")],
-        "per_exam": [{k: r[k] for k in ("name", "phantom", "variant", "mode", "noise_seed",
+        "per_exam": [{k: r[k] for k in ("name", "phantom", "variants", "mode", "noise_seed",
                                          "counts", "failure", "exam_wall_s")} for r in results],
     }
 
@@ -341,7 +368,7 @@ def _interval(figure: dict) -> str:
 
 
 def _exam_table(rows: dict[str, dict], heading: str) -> str:
-    lines = [(f"| {heading} | exams | sites | sensitivity [95 % Wilson] | specificity [95 % Wilson] "
+    lines = [(f"| {heading} | exams | site × veins | sensitivity [95 % Wilson] | specificity [95 % Wilson] "
              "| inconclusive | failed exams |"), "|---|---|---|---|---|---|---|"]
     for name, figures in rows.items():
         lines.append(f"| {name} | {figures['exams']} | {figures['sites']} | "
@@ -353,8 +380,8 @@ def _exam_table(rows: dict[str, dict], heading: str) -> str:
 def _exam_tables(summary: dict) -> list[tuple[str, str]]:
     detection = summary["phantom_detection"]
     return [
-        ("Sites (non-compressible is the positive finding)",
-         _exam_table({"all": summary["sites"]}, "sites of")),
+        ("Site × vein (non- or partially compressible is the positive finding)",
+         _exam_table({"all": summary["sites"]}, "veins of")),
         ("By phantom variant", _exam_table(summary["by_variant"], "variant")),
         ("By scenario (mode)", _exam_table(summary["by_scenario"], "mode")),
         ("Phantoms flagged", ("| | phantoms | flagged | rate [95 % Wilson] |\n|---|---|---|---|\n"
