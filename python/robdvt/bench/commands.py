@@ -52,7 +52,7 @@ def _exam(args: argparse.Namespace) -> int:
                                              site_spacing=args.site_spacing,
                                              max_sites=args.max_sites),
                        jobs=args.jobs)
-    print(json.dumps({key: result[key] for key in ("sites", "phantom_detection", "repeatability",
+    print(json.dumps({key: result[key] for key in ("site_veins", "phantom_detection", "repeatability",
                                                     "failed_exams", "exam")}, indent=2))
     print(f"bench exam: wrote {args.json}")
     return 0
