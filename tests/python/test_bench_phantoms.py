@@ -16,8 +16,9 @@ def test_a_draw_depends_on_its_stream_and_index_alone():
 
 def test_an_unreachable_arm_is_skipped_naming_the_joint_and_the_rest_are_unseen():
     drawn, skipped = phantoms.bench_phantoms(phantoms.STREAMS["exam"], 3)
-    assert [p.k for p in drawn] == [0, 1, 3]   # draw 2 puts the path beyond joint 7's range
-    assert list(skipped) == [2] and "unreachable" in skipped[2] and "joint 7" in skipped[2]
+    # Draw 0 of the randomiser with variants puts the path beyond joint 6's range.
+    assert [p.k for p in drawn] == [1, 2, 3]
+    assert list(skipped) == [0] and "unreachable" in skipped[0] and "joint 6" in skipped[0]
     assert phantoms.unreachable_reason(drawn[2].spec) is None
     seeds = phantoms.training_phantom_seeds()
     assert seeds and not {p.spec["seed"] for p in drawn} & seeds

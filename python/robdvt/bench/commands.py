@@ -17,7 +17,7 @@ from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim.operator import STYLES
 
 SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
-PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v1.pt"
+PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v2.pt"
 LOOP_SECONDS = 10.0  # s of robot time
 RANDOM_PHANTOMS = 5  # robdvt.bench.controllers (kept here: --help must not import the benchmark)
 SENSOR_SEEDS = 3
@@ -83,8 +83,7 @@ def _segmentation(args: argparse.Namespace) -> int:
     from robdvt.bench.segmentation import readme_tables, run_bench
     from robdvt.segmentation.evaluate import write_report
 
-    result = run_bench(args.model, args.predecessor, args.phantoms, args.n, args.seed,
-                       args.ramps, args.out_of_view)
+    result = run_bench(args.model, args.predecessor, args.phantoms, args.n, args.seed)
     write_report(result, args.json)
     tables = readme_tables(result)
     print(tables)
@@ -177,15 +176,15 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.set_defaults(run=_path)
 
     parser = bench.add_parser(
-        "segmentation", help="shipped UNet vs its predecessor on unseen random phantoms")
+        "segmentation", help="shipped UNet vs its predecessor on benchmark phantoms, by variant")
     parser.add_argument("--json", type=output_file, required=True, help="JSON to write")
-    parser.add_argument("--model", type=Path, default=SHIPPED_MODEL)
-    parser.add_argument("--predecessor", type=Path, default=PREDECESSOR)
-    parser.add_argument("--phantoms", type=int, default=20, help="unseen random phantoms")
-    parser.add_argument("--n", type=int, default=60, help="oracle frames per phantom")
-    parser.add_argument("--ramps", type=int, default=2, help="compression ramps per phantom")
-    parser.add_argument("--out-of-view", type=int, default=4,
-                              help="frames per phantom with the vein out of view")
-    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--model", type=input_file, default=SHIPPED_MODEL)
+    parser.add_argument("--predecessor", type=input_file, default=PREDECESSOR)
+    parser.add_argument("--phantoms", type=integer_in(1, 10**4), default=20,
+                        help="benchmark phantoms, unseen by the UNet (default 20)")
+    parser.add_argument("--n", type=integer_in(1, 10**5), default=64,
+                        help="frames per phantom (default 64)")
+    parser.add_argument("--seed", type=integer_in(0, 2**62), default=1000,
+                        help="seed of the frames' placements (default 1000)")
     parser.add_argument("--tables", type=Path, help="also write the docs/results.md tables here")
     parser.set_defaults(run=_segmentation)

@@ -9,8 +9,8 @@ the site at the rest force), `compress` when the press begins, `release` when th
 
 The fixture holds a detent at each planned site (INTERACT with `detent`), and the clinician
 presses the way a clinician does: until it sees the lumen closed on the image — the verdict's own
-rule, exam.verdict.closing_observation over the frames since the press began against the median
-rest area since the pedal went down — or until f_d is within EXAM_HAND.force_tolerance of the
+rule, exam.verdict.all_closed (every vein seen at rest since the pedal went down has closed in the
+frames since the press began), as the autonomous ramp stops — or until f_d is within EXAM_HAND.force_tolerance of the
 exam's maximum force (inside the verdict's FORCE_REACHED_TOLERANCE: a vein that stayed open there
 is non-compressible, not "maximum force not reached"). The clinician's style (robdvt.sim.operator
 STYLES) is the exam's `style`.
@@ -21,7 +21,7 @@ from __future__ import annotations
 from robdvt import _core
 from robdvt.exam.compression import REST_OBSERVATIONS, CompressionSettings, LiveExam, verdict_of
 from robdvt.exam.recording import ExamEvent
-from robdvt.exam.verdict import SiteVerdict, closing_observation
+from robdvt.exam.verdict import SiteVerdict, all_closed
 from robdvt.sim.operator import HandModel
 
 # The clinician's event → the exam's phase event.
@@ -34,33 +34,34 @@ EXAM_HAND = HandModel(force_tolerance=0.15)
 class _LumenWatch:
     """What the clinician sees of the lumen (Observation.lumen_closed): None at rest until the
     segmenter has answered REST_OBSERVATIONS frames since the pedal went down (the clinician
-    looks before it presses, as the robot does), then whether the verdict's rule finds the lumen
-    closed in the frames since the press began (rest area: the median of those found at rest)."""
+    looks before it presses, as the robot does), then whether the verdict's rule finds every vein
+    of the site closed in the frames since the press began (its veins: those seen at rest)."""
 
     def __init__(self, live: LiveExam) -> None:
         self.live = live
         self.rest_t: float | None = None
         self.compress_t: float | None = None
-        self.rest_area: float | None = None
+        self.rest: list = []
         self._closed = False
+        self._judged = -1  # observations since the press at the last judgement
 
     def mark(self, phase: str, t: float) -> None:
         if phase == "rest":
             self.rest_t = t
         elif phase == "compress":
             self.compress_t = t
-            found = sorted(o.area_mm2 for o in self.live.since(self.rest_t or t)
-                           if o.found and o.t < t)
-            self.rest_area = found[len(found) // 2] if found else None
+            self.rest = [o for o in self.live.since(self.rest_t or t) if o.t < t]
 
     def __call__(self) -> bool | None:
         if self.compress_t is None:
             if self.rest_t is None or len(self.live.since(self.rest_t)) < REST_OBSERVATIONS:
                 return None
             return False
-        if not self._closed and self.rest_area is not None:
-            self._closed = closing_observation(self.live.since(self.compress_t),
-                                               self.rest_area) is not None
+        if not self._closed:
+            compress = self.live.since(self.compress_t)
+            if len(compress) != self._judged:  # judged once per new answer
+                self._judged = len(compress)
+                self._closed = all_closed(self.rest, compress)
         return self._closed
 
 

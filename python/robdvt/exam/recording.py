@@ -55,7 +55,7 @@ from robdvt_lcm import (
 
 from robdvt import _core
 from robdvt.exam.sites import site_series
-from robdvt.exam.verdict import Observation
+from robdvt.exam.verdict import Observation, VeinSighting
 from robdvt.path.io import decode_lcm
 from robdvt.runtime.failures import WorkflowFailure
 from robdvt.runtime.files import write_atomically
@@ -65,6 +65,7 @@ from robdvt.runtime.sensors import UsFrame
 CHANNELS = _core.channels
 STATUS_RATE = 100.0  # Hz of robot time: the controller status kept for the force traces
 LOGGER_PRIORITY = 20  # SCHED_FIFO of lcm-logger (the controller: tick 80, LCM thread 70)
+COL_SPACING_MM = _core.UltrasoundGeometry().col_spacing * 1e3  # the probe's footprint per column
 
 
 class ExamLogger(ChildProcess):
@@ -121,6 +122,7 @@ class SiteObservation(Observation):
     centroid_b: tuple = (0.0, 0.0, 0.0)    # lumen centroid in B, m (found frames)
     confidence: float = 0.0
     run: int = 0                           # as ExamEvent.run
+    orientation: tuple = (1.0, 0.0, 0.0, 0.0)  # T_B_P at the frame, quaternion w, x, y, z
     record_sha256: bytes = field(default=b"", repr=False, compare=False)  # as ExamEvent's
 
 
@@ -162,13 +164,24 @@ def event_from_message(message: exam_event_t, run: int = 0, logged: float = 0.0,
 
 def observation_from_message(message: vessel_obs_t, run: int = 0,
                              sha256: bytes = b"") -> SiteObservation:
-    _require_finite(message, "force", "lumen_area_mm2", "confidence", "position", "centroid_b")
+    _require_finite(message, "force", "lumen_area_mm2", "confidence", "position", "centroid_b",
+                    "orientation")
     if message.lumen_area_mm2 < 0.0:
         raise ValueError(f"field 'lumen_area_mm2': expected ≥ 0, got {message.lumen_area_mm2:g}")
+    for vein in message.veins:
+        _require_finite(vein, "centroid_px", "area_mm2", "centroid_b")
+        if vein.area_mm2 < 0.0:
+            raise ValueError(f"field 'veins[].area_mm2': expected ≥ 0, got {vein.area_mm2:g}")
+    if message.artery_found:
+        _require_finite(message, "artery_centroid_px")
+    veins = tuple(VeinSighting((vein.centroid_px[0], vein.centroid_px[1]), vein.area_mm2, vein.state,
+                               tuple(vein.centroid_b)) for vein in message.veins)
+    artery = (message.artery_centroid_px[0], message.artery_centroid_px[1]) if message.artery_found else None
     return SiteObservation(message.utime * 1e-6, message.force, bool(message.found),
-                           message.lumen_area_mm2, message.lumen_state, message.frame_index,
-                           tuple(message.position), tuple(message.centroid_b), message.confidence,
-                           run, sha256)
+                           message.lumen_area_mm2, message.lumen_state, veins, artery,
+                           tuple(bool(c) for c in message.column_coupled), COL_SPACING_MM,
+                           message.frame_index, tuple(message.position), tuple(message.centroid_b),
+                           message.confidence, run, tuple(message.orientation), sha256)
 
 
 def _require_finite(message, *names: str) -> None:

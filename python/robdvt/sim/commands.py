@@ -2,6 +2,11 @@
 
     robdvt phantom path --phantom P --out MODEL.json
         the oracle path above the true vein (benchmarks and tests only; robdvt.sim.oracle)
+    robdvt phantom random --seed N --out FILE [--variants LIST]
+        the exam benchmark's N-th phantom (robdvt.sim.randomize.bench_phantom), its variants drawn
+        as the benchmark draws them or exactly LIST (comma-separated, or none)
+    robdvt phantom truth --phantom P --report report.json --json OUT
+        for every site and vein of an exam's report, the ground truth on P (robdvt.sim.truth)
 
     robdvt sim probe --phantom P --s S --force F --out DIR [--lateral M]
         probe over the oracle path at s with contact force F (quasi-static): us.png, mask.png,
@@ -187,6 +192,7 @@ def _oracle_path(args: argparse.Namespace) -> int:
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
     phantom = commands.add_parser("phantom", help="ground truth of a phantom (benchmarks, tests)")
     actions = phantom.add_subparsers(dest="phantom_command", required=True, metavar="ACTION")
+    add_phantom_actions(actions)
     parser = actions.add_parser("path", help="fit the oracle path above the true vein")
     parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     parser.add_argument("--out", type=output_file, required=True, help="model JSON to write")
@@ -237,3 +243,70 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     operator.add_argument("--timeout", type=float, default=600.0, help="wall-clock seconds")
     operator.add_argument("--log", type=output_file, help="write the clinician's phases (JSON) here")
     operator.set_defaults(run=_operator)
+
+
+# ---------------------------------------------------------------- robdvt phantom random | truth
+def parse_variants(text: str) -> tuple[str, ...]:
+    """--variants: comma-separated names of robdvt.sim.randomize.VARIANTS, or none."""
+    from robdvt.sim import randomize
+
+    if text.strip() == "none":
+        return ()
+    names = tuple(name.strip() for name in text.split(",") if name.strip())
+    if not names:
+        raise argparse.ArgumentTypeError("expected variant names separated by commas, or none")
+    try:
+        return randomize.check_variants(names)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _phantom_random(args: argparse.Namespace) -> int:
+    from robdvt.sim import randomize
+
+    phantom, spec, _ = randomize.bench_phantom(args.seed, args.variants)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    variants = randomize.variants_of(spec)
+    header = (f"# robdvt phantom random --seed {args.seed}"
+              + (f" --variants {','.join(args.variants) or 'none'}" if args.variants is not None else "")
+              + f"\n# variants: {', '.join(variants) or 'none'}\n")
+    args.out.write_text(header + phantom.to_yaml())
+    print(f"robdvt phantom random: wrote {args.out}: {phantom.name} "
+          f"({phantom.vein_count} veins, {len(spec['thrombi'])} thrombi; variants: "
+          f"{', '.join(variants) or 'none'})")
+    return 0
+
+
+def _phantom_truth(args: argparse.Namespace) -> int:
+    from robdvt.sim.truth import write_truth
+
+    truth = write_truth(args.phantom, args.report, args.json)
+    veins = sum(len(site["veins"]) for site in truth["sites"])
+    thrombosed = sum(v["thrombosed"] for site in truth["sites"] for v in site["veins"])
+    print(f"robdvt phantom truth: wrote {args.json}: {len(truth['sites'])} sites, {veins} veins in "
+          f"view ({thrombosed} thrombosed, {truth['missed_veins']} not reported), the artery "
+          f"reported as a vein {truth['artery_reported_as_vein']} times, "
+          f"{truth['false_veins']} false veins")
+    return 0
+
+
+def add_phantom_actions(actions: argparse._SubParsersAction) -> None:
+    """`robdvt phantom random` and `robdvt phantom truth` (beside `robdvt phantom path`)."""
+    from robdvt.runtime.arguments import input_file, integer_in, output_file
+
+    parser = actions.add_parser(
+        "random", help="draw a phantom from the benchmarks' generator (robdvt.sim.randomize)")
+    parser.add_argument("--seed", type=integer_in(0, 2**62), required=True,
+                        help="the phantom's number in the benchmarks' stream")
+    parser.add_argument("--out", type=output_file, required=True, help="phantom YAML to write")
+    parser.add_argument("--variants", type=parse_variants, default=None, metavar="LIST",
+                        help="comma-separated variants (paired, merge, tortuous, deep, partial, "
+                             "coupling, presets) or none; default: drawn as the benchmarks draw "
+                             "them, each with probability 1/2")
+    parser.set_defaults(run=_phantom_random)
+    parser = actions.add_parser(
+        "truth", help="ground truth of every site and vein of an exam's report on its phantom")
+    parser.add_argument("--phantom", type=input_file, required=True, help="the phantom examined")
+    parser.add_argument("--report", type=input_file, required=True, help="the exam's report.json")
+    parser.add_argument("--json", type=output_file, required=True, help="truth JSON to write")
+    parser.set_defaults(run=_phantom_truth)
