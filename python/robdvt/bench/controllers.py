@@ -194,16 +194,21 @@ def run_one(run: Run, results: Path) -> dict:
     return record
 
 
-def landing_config(law: str, directory: Path) -> Path | None:
-    """config/controller.yaml with contact.landing_law = law, written to DIRECTORY (None: the
-    shipped file, whose law is DEFAULT_LANDING_LAW)."""
-    if law == DEFAULT_LANDING_LAW:
+def contact_law_config(field: str, law: str, shipped: str, directory: Path) -> Path | None:
+    """config/controller.yaml with contact.FIELD = law (FIELD: landing_law, tracking_law), written
+    to DIRECTORY (None when law is `shipped`, the shipped file's)."""
+    if law == shipped:
         return None
     config = yaml.safe_load(CONFIG.read_text())
-    config["contact"]["landing_law"] = law
-    path = directory / f"controller_{law}_landing.yaml"
+    config["contact"][field] = law
+    path = directory / f"controller_{law}_{field.removesuffix('_law')}.yaml"
     path.write_text(yaml.safe_dump(config, sort_keys=False))
     return path
+
+
+def landing_config(law: str, directory: Path) -> Path | None:
+    """contact_law_config of contact.landing_law."""
+    return contact_law_config("landing_law", law, DEFAULT_LANDING_LAW, directory)
 
 
 def attempt_run(run: Run) -> dict:

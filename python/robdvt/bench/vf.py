@@ -45,6 +45,7 @@ from tqdm import tqdm
 
 from robdvt import _core
 from robdvt.bench import phantoms as draws
+from robdvt.bench.controllers import contact_law_config
 from robdvt.path.deviation import path_deviation
 from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
@@ -67,7 +68,6 @@ from robdvt.sim.oracle import oracle_path_model
 CONTROLLERS = ("proposed", "constrained", "fundamental")
 TRACKING_LAWS = ("paper", "feed_forward")
 DEFAULT_TRACKING_LAW = "feed_forward"  # config/controller.yaml's contact.tracking_law
-CONFIG = REPO_ROOT / "config" / "controller.yaml"
 DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "paper-phri.yaml"
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 RANDOM_PHANTOMS = 3
@@ -99,20 +99,6 @@ def random_bench_phantoms(count: int, out: Path) -> list[BenchPhantom]:
         path.write_text(phantom.yaml())
         found.append(BenchPhantom(phantom.name, path))
     return found
-
-
-def tracking_config(law: str, directory: Path) -> Path | None:
-    """config/controller.yaml with contact.tracking_law = law, written to DIRECTORY (None: the
-    shipped file, whose law is DEFAULT_TRACKING_LAW)."""
-    if law == DEFAULT_TRACKING_LAW:
-        return None
-    import yaml
-
-    config = yaml.safe_load(CONFIG.read_text())
-    config["contact"]["tracking_law"] = law
-    path = directory / f"controller_{law}_tracking.yaml"
-    path.write_text(yaml.safe_dump(config, sort_keys=False))
-    return path
 
 
 def run_key(record: dict) -> str:
@@ -203,7 +189,8 @@ def run_vf(phantom: BenchPhantom, model: _core.PathModel, scenario: Scenario, co
     outcome, failure = "completed", None
     started = time.monotonic()
     with ControllerProcess(phantom.path, fast=True, trace=trace_path, sensors=False,
-                           config=tracking_config(tracking_law, out)) as process:
+                           config=contact_law_config("tracking_law", tracking_law,
+                                                     DEFAULT_TRACKING_LAW, out)) as process:
         client = ControllerClient()
         client.wait_for_controller(timeout=30.0)
         node = OperatorNode(client.lcm, Clinician(scenario, model, seed))
