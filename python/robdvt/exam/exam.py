@@ -39,7 +39,7 @@ from robdvt.runtime.controller_process import ControllerProcess
 from robdvt.runtime.failures import Terminated, WorkflowFailure
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
-from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness
+from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness, stopped
 from robdvt.runtime.recovery import lapse_name, repeat_after_lapse, retract
 from robdvt.runtime.seg_serve import SegServe
 
@@ -224,10 +224,14 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
                 "wall_time_s": time.monotonic() - started})
         except RecordingFailed as error:
             failure = failure or error
-        client.handle(0.5)  # the logger flushes every 100 ms
-        segmenter.stop()
-        controller.stop()
+        try:
+            client.handle(0.5)  # the logger flushes every 100 ms
+        except WorkflowFailure as error:  # a child that died meanwhile
+            failure = failure or error
         client.close()
+        segmenter.stop()
+        _, controller_ended = stopped(controller.stop)  # a dead one: its end, the log kept
+        failure = failure or controller_ended
     try:
         report = build_report(log_path, out)
     except OSError as error:
@@ -248,12 +252,12 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
         say(f"exam: {unvouched}")
     if failure is not None:
         done = plan.resumed_from + len(live_verdicts)
-        stopped = (f"exam stopped after {done} of {len(sites)} sites: {failure} (report of the "
+        message = (f"exam stopped after {done} of {len(sites)} sites: {failure} (report of the "
                    f"sites done: {out / 'report.html'}; `{resume_command(out)}` continues)")
         if interrupted is not None:
-            say(stopped)
+            say(message)
             raise interrupted
-        raise ExamFailed(stopped)
+        raise ExamFailed(message)
     return report
 
 

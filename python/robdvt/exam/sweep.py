@@ -33,7 +33,7 @@ from robdvt.path.io import load_model
 from robdvt.runtime import phases
 from robdvt.runtime.arguments import refuse_what_the_controller_would
 from robdvt.runtime.controller_process import ControllerProcess
-from robdvt.runtime.failures import ProcessEnded, failure_record
+from robdvt.runtime.failures import failure_record
 from robdvt.runtime.lcm_client import (
     ControllerClient,
     PathRefused,
@@ -41,6 +41,7 @@ from robdvt.runtime.lcm_client import (
 )
 from robdvt.runtime.netns import enter_network
 from robdvt.runtime.phases import SweepSettings
+from robdvt.runtime.processes import stopped
 from robdvt.runtime.trace import load_trace, stack, write_trace
 from robdvt.sim.oracle import oracle_path_model
 
@@ -83,9 +84,8 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
                 outcome, failure = _tare_land_sweep_retract(client, model, settings, say)
             finally:
                 client.close()
-            try:
-                summary = controller.stop()
-            except ProcessEnded as ended:  # it died (its trace so far is still scored)
+            summary, ended = stopped(controller.stop)
+            if ended is not None:  # it died (its trace so far is still scored)
                 failure, outcome = failure or ended, "faulted"
         trace = load_trace(trace_path)
     metrics = sweep_metrics(trace, model)

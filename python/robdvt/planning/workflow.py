@@ -46,7 +46,7 @@ from robdvt.runtime.failures import (
 )
 from robdvt.runtime.lcm_client import ControllerClient, PathRefused
 from robdvt.runtime.phases import SweepSettings
-from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness
+from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness, stopped
 from robdvt.runtime.recovery import retract
 from robdvt.runtime.seg_serve import SegServe
 
@@ -167,9 +167,11 @@ def run_planning(request: PlanRequest, say=print) -> dict:
             failure = failure or retract_failure
             metrics["outcome"] = "faulted"
             say(f"plan: {retract_failure}")
-        seg_summary = seg.summary()
-        summary = controller.stop()
         client.close()
+        seg_summary, seg_ended = stopped(seg.summary)
+        summary, controller_ended = stopped(controller.stop)
+        if (ended := seg_ended or controller_ended) is not None and failure is None:
+            failure, metrics["outcome"] = ended, "faulted"
     timing["total_s"] = time.monotonic() - started
     metrics["fault"] = failure_record(failure)
     if coarse is not None:
@@ -182,8 +184,8 @@ def run_planning(request: PlanRequest, say=print) -> dict:
         plots.plot_deviation(per_frame, deviation, out / "deviation.png")
         write_deviation_csv(per_frame, out / "deviation.csv")
     metrics["timing"] = timing
-    metrics["controller"] = {key: summary[key] for key in ("tick_compute_us", "late_ticks",
-                                                          "ticks", "realtime_factor")}
+    metrics["controller"] = None if summary is None else {
+        key: summary[key] for key in ("tick_compute_us", "late_ticks", "ticks", "realtime_factor")}
     metrics["seg_serve"] = seg_summary
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics

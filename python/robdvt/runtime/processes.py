@@ -18,8 +18,10 @@ import signal
 import subprocess
 import sys
 import threading
-from collections.abc import Sequence
-from typing import Self
+from collections.abc import Callable, Sequence
+from typing import Self, TypeVar
+
+from robdvt.runtime.failures import ProcessEnded
 
 PR_SET_PDEATHSIG = 1
 STDERR_LINES = 20
@@ -55,6 +57,19 @@ def set_fifo(pid: int, priority: int) -> bool:
     except PermissionError:
         return False
     return True
+
+
+Result = TypeVar("Result")
+
+
+def stopped(stop: Callable[[], Result]) -> tuple[Result | None, ProcessEnded | None]:
+    """Calls a child's stop (or summary) at the end of a workflow: (what it returned, None), or
+    (None, the ProcessEnded it raised) when the child had died — a failure the workflow reports
+    beside what it recorded, not one that loses it."""
+    try:
+        return stop(), None
+    except ProcessEnded as ended:
+        return None, ended
 
 
 def describe_exit(returncode: int) -> str:
