@@ -2,62 +2,57 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from robdvt.bench.path import SmoothingSplinePath
 from robdvt.geometry import quaternion_to_matrix
+from robdvt import _core
 from robdvt.path import FitSettings, fit_path, fit_path_samples
+from robdvt.path.fit import GroupFit, _fit_group, _penalty, density_weights, design
 from robdvt.path.reference import REFERENCE_PATHS, ReferencePath, distance_to_polyline, path_errors
 
 WAYPOINTS = 300
 NOISE_SIGMA = 0.5e-3  # m per axis
 NOISE_SEEDS = (0, 1, 2)
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 @pytest.mark.parametrize("name", REFERENCE_PATHS)
 def test_clean_reference_paths_meet_the_targets(name):
+    """Issue 25.4's clean target, 0.02 mm / 0.05° (measured: ≤ 0.004 mm / 0.011°, the ends within
+    0.004 mm of the first and last waypoint)."""
     reference = REFERENCE_PATHS[name]
     points, axes = reference.waypoints(WAYPOINTS)
-    model = fit_path(points, axes)
-    errors = path_errors(model, reference, points[0], points[-1])
-    np.testing.assert_array_equal(model.position(0.0), points[0])
-    np.testing.assert_array_equal(model.position(1.0), points[-1])
-    assert errors.max_pos_err_mm <= 0.3
-    assert errors.max_ori_err_deg <= 0.5
+    errors = path_errors(fit_path(points, axes), reference, points[0], points[-1])
+    assert errors.max_pos_err_mm <= 0.02
+    assert errors.max_ori_err_deg <= 0.05
+    assert errors.endpoint_err_mm <= 0.01
     assert abs(errors.path_length_err_mm) <= 0.01
 
 
 @pytest.mark.parametrize("name", REFERENCE_PATHS)
 @pytest.mark.parametrize("seed", NOISE_SEEDS)
 def test_noisy_reference_paths_are_smoothed(name, seed):
-    """σ = 0.5 mm per axis on every interior waypoint, 1 mm apart (start and end exact).
-
-    Not the issue's 0.3 mm / 0.5°, which hold for clean waypoints only (above): a position kernel
-    spans ~7.5 mm here (41 over 0.3 m), so a weight averages ~10 waypoints and the fit keeps
-    ~0.25σ of noise across the path; its maximum over ~40 independent kernel spans is ≈0.3-0.45 mm.
-    The frame's x axis is the tangent, which differentiates that noise over one and two kernel
-    spacings: 0.6-1.7° here, most at the ends where the stencil is one-sided. Measured on these
-    seeds: 0.28-0.42 mm and 0.64-1.99°; the bounds leave room for other seeds (10 seeds in
-    `robdvt bench path`: up to 0.49 mm and 2.6°), and the RMS error must still be at least 3×
-    below the waypoints' (measured 3.5-4.9×).
-    """
+    """σ = 0.5 mm per axis on every interior waypoint, 1 mm apart (start and end exact; the fit
+    smooths them like any other waypoint). Measured on these seeds: 0.12-0.46 mm and 0.01-0.86°,
+    the RMS error 4.4-10.8× below the waypoints', s_N within 0.47 mm; the bounds leave room for
+    other seeds, and the RMS error must be at least 3× below the waypoints'."""
     reference = REFERENCE_PATHS[name]
     points, axes = reference.noisy_waypoints(WAYPOINTS, NOISE_SIGMA, np.random.default_rng(seed))
     model = fit_path(points, axes)
     errors = path_errors(model, reference, points[0], points[-1])
-    np.testing.assert_array_equal(model.position(0.0), points[0])
-    np.testing.assert_array_equal(model.position(1.0), points[-1])
     waypoint_error = distance_to_polyline(reference.position(np.linspace(0, 1, 20001)), points)[0]
     fit_error = distance_to_polyline(
         reference.position(np.linspace(0, 1, 20001)), model.position(np.linspace(0, 1, 2001))
     )[0]
-    # The fit is at least 3× closer to the true curve than the waypoints are (RMS).
     assert np.sqrt(np.mean(fit_error**2)) <= np.sqrt(np.mean(waypoint_error**2)) / 3.0
     assert errors.max_pos_err_mm <= 0.7
-    assert errors.max_ori_err_deg <= 3.5
-    # Arc-length re-parameterisation: s_N is the true length, not the noisy polyline's (+50 %).
-    assert abs(errors.path_length_err_mm) <= 0.5
+    assert errors.max_ori_err_deg <= 2.0
+    # Foot-point re-parameterisation: s_N is the true length, not the noisy polyline's (+50 %).
+    assert abs(errors.path_length_err_mm) <= 0.7
     assert np.linalg.norm(np.diff(points, axis=0), axis=1).sum() > 1.3 * model.path_length
 
 
@@ -93,38 +88,55 @@ def test_smoothing_spline_baseline_reproduces_a_clean_curve(name):
     assert abs(errors.path_length_err_mm) <= 0.01
 
 
-def test_noise_adaptive_passes_fit_noisy_waypoints_better_than_fixed_passes():
+def test_gcv_smooths_noisy_waypoints_more_than_clean_ones():
+    """The smoothing follows the data: on the same S-curve the degrees of freedom GCV leaves drop
+    from ~160 (clean: nearly interpolated) to ~10 (σ = 0.5 mm), and each choice beats the other's
+    smoothing on its own data by at least 2× in the worst position error."""
     reference = REFERENCE_PATHS["s_curve"]
-    adaptive, fixed = [], []
-    for seed in range(4):
-        points, axes = reference.noisy_waypoints(
-            WAYPOINTS, NOISE_SIGMA, np.random.default_rng(seed)
+    clean_points, clean_axes = reference.waypoints(WAYPOINTS)
+    noisy_points, noisy_axes = reference.noisy_waypoints(
+        WAYPOINTS, NOISE_SIGMA, np.random.default_rng(0)
+    )
+    clean = fit_path_samples(clean_points, clean_axes)
+    noisy = fit_path_samples(noisy_points, noisy_axes)
+    assert clean.position_smoothing.degrees_of_freedom > 10 * noisy.position_smoothing.degrees_of_freedom
+
+    truth = reference.position(np.linspace(0.0, 1.0, 20001))
+
+    def error(points, fit, at):
+        """Worst distance (mm) to the truth of a position fit to `points` at fit's s, with the
+        kernel count, penalty order and ρ that GCV chose for `at`."""
+        chosen = at.position_smoothing
+        settings = FitSettings(
+            kernel_counts=(chosen.kernels,), penalty_orders=(chosen.penalty_order,),
+            smoothing=chosen.smoothing,
         )
-        for settings, out in (
-            (FitSettings(), adaptive),
-            (FitSettings(discrepancy_factor=0.0), fixed),
-        ):
-            out.append(
-                path_errors(
-                    fit_path(points, axes, settings=settings), reference, points[0], points[-1]
-                )
-            )
-    assert np.mean([e.max_pos_err_mm for e in adaptive]) < 0.9 * np.mean(
-        [e.max_pos_err_mm for e in fixed]
-    )
+        curve = GroupFit.choose(fit.s, points, settings).value(np.linspace(0.0, 1.0, 2001))
+        return 1e3 * distance_to_polyline(truth, curve)[0].max()
+
+    assert error(clean_points, clean, noisy) > 2 * error(clean_points, clean, clean)
+    assert error(noisy_points, noisy, clean) > 2 * error(noisy_points, noisy, noisy)
 
 
-def test_single_paper_pass_is_less_accurate_on_clean_curves():
-    """Why lwr_passes > 1: the paper's single LWR pass smooths the arc by ~0.07 mm and tilts the
-    frames by ~0.6°; three passes reproduce it to ~0.01 mm / 0.1°."""
-    reference = REFERENCE_PATHS["arc"]
-    points, axes = reference.waypoints(WAYPOINTS)
-    single = path_errors(
-        fit_path(points, axes, settings=FitSettings(lwr_passes=1)), reference, points[0], points[-1]
-    )
-    default = path_errors(fit_path(points, axes), reference, points[0], points[-1])
-    assert single.max_ori_err_deg > 0.5 > 2 * default.max_ori_err_deg
-    assert single.max_pos_err_mm > 3 * default.max_pos_err_mm
+def test_gcv_shortcut_matches_the_hat_matrix_built_explicitly():
+    """The eigendecomposition's trace H, residual and coefficients (module docstring) against
+    H = X (G + λP)⁻¹ Xᵀ formed densely, on a small noisy problem."""
+    s = np.sort(np.random.default_rng(3).uniform(0.0, 1.0, 40))
+    s[[0, -1]] = 0.0, 1.0
+    values = np.column_stack([np.sin(3 * s), s**2, np.cos(s)])
+    values += np.random.default_rng(4).normal(0.0, 0.01, values.shape)
+    cfg = FitSettings(kernel_counts=(11,), penalty_orders=(2,), smoothing=1e-3)
+    layout = _core.PathKernelLayout(11, cfg.h, cfg.theta)
+    fit = _fit_group(s, values, layout, 2, cfg)
+    x = design(s, layout, cfg.modulation_a) @ np.eye(13)
+    penalty = _penalty(11, cfg.h, cfg.theta, cfg.modulation_a, 2)
+    gram = x.T @ x
+    scale = np.trace(gram) / np.trace(penalty)
+    rho = cfg.smoothing
+    system = gram + rho * scale * penalty  # λ = ρ·trace G/trace P
+    hat = x @ np.linalg.solve(system, x.T)
+    np.testing.assert_allclose(fit.smoothing.degrees_of_freedom, np.trace(hat), rtol=1e-9)
+    np.testing.assert_allclose(x @ fit.coefficients, hat @ values, atol=1e-10)
 
 
 def _tangent_x_angle(model, s: np.ndarray) -> np.ndarray:
@@ -155,11 +167,7 @@ def test_x_axis_follows_the_local_tangent_not_the_direction_to_the_end():
 def test_frames_are_orthonormal_right_handed_with_z_on_the_probe_axis(name):
     points, axes = REFERENCE_PATHS[name].waypoints(WAYPOINTS)
     fit = fit_path_samples(points, axes)
-    for quaternions in (
-        fit.waypoint_quaternions,
-        fit.quaternions,
-        fit.model.orientation(np.linspace(0, 1, 1001)),
-    ):
+    for quaternions in (fit.quaternions, fit.model.orientation(np.linspace(0, 1, 1001))):
         np.testing.assert_allclose(np.linalg.norm(quaternions, axis=1), 1.0, atol=1e-12)
         r = quaternion_to_matrix(quaternions)
         np.testing.assert_allclose(
@@ -167,9 +175,9 @@ def test_frames_are_orthonormal_right_handed_with_z_on_the_probe_axis(name):
         )
         np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-12)
     np.testing.assert_allclose(
-        quaternion_to_matrix(fit.waypoint_quaternions)[:, :, 2], axes, atol=1e-12
+        quaternion_to_matrix(fit.quaternions)[:, :, 2], axes, atol=1e-12
     )
-    # Sign continuity: consecutive sample orientations lie in the same hemisphere.
+    # Sign continuity: consecutive waypoint frames lie in the same hemisphere.
     assert np.all(np.sum(fit.quaternions[1:] * fit.quaternions[:-1], axis=1) > 0.0)
 
 
@@ -198,22 +206,25 @@ def test_frames_turning_past_180_degrees_stay_continuous():
     assert np.all(np.sum(q[1:] * q[:-1], axis=1) > 0.999)
 
 
-def test_short_paths_get_enough_samples_per_kernel():
-    reference = _circle(90.0, 0.01)  # 15.7 mm: 1 mm resampling would leave kernels without samples
+def test_a_short_path_of_few_waypoints_is_interpolated():
+    """5 waypoints on a 15.7 mm arc: too few for GCV to tell noise from shape, so the fit passes
+    through them (measured 0.02 mm off the arc between them)."""
+    reference = _circle(90.0, 0.01)
     points, axes = reference.waypoints(5)
     fit = fit_path_samples(points, axes)
-    assert len(fit.s) >= 3 * 80
+    np.testing.assert_allclose(fit.model.position(fit.s), points, atol=1e-6)
     assert path_errors(fit.model, reference, points[0], points[-1]).max_pos_err_mm < 0.3
 
 
-def test_sparse_waypoints_are_resampled_linearly():
-    points, axes = REFERENCE_PATHS["straight"].waypoints(4)  # 0.1 m gaps
-    fit = fit_path_samples(points, axes)
-    gaps = np.linalg.norm(np.diff(fit.points, axis=0), axis=1)
-    assert gaps.max() <= 1e-3 + 1e-12
-    np.testing.assert_allclose(
-        fit.points[np.searchsorted(fit.s, fit.waypoint_s)], points, atol=1e-15
-    )
+def test_sparse_waypoints_are_bridged_by_the_least_curved_curve():
+    """Waypoints 100 mm apart on a line give the line; 30 mm apart on the arc, a curve within
+    0.1 mm of it (measured 0.064 mm; straight chords sag by 0.62 mm)."""
+    points, axes = REFERENCE_PATHS["straight"].waypoints(4)
+    line = path_errors(fit_path(points, axes), REFERENCE_PATHS["straight"], points[0], points[-1])
+    assert line.max_pos_err_mm <= 1e-6
+    points, axes = REFERENCE_PATHS["arc"].waypoints(11)
+    arc = path_errors(fit_path(points, axes), REFERENCE_PATHS["arc"], points[0], points[-1])
+    assert arc.max_pos_err_mm <= 0.1
 
 
 def test_duplicate_waypoints_are_dropped():
@@ -298,3 +309,28 @@ def test_noisy_waypoints_tilt_the_probe_axis_by_the_given_angle():
         assert np.mean(offset[interior] ** 2) == pytest.approx(3 * sigma**2, rel=0.1)
         ends_exact = tilt[[0, -1]].max() == 0.0 and offset[[0, -1]].max() == 0.0
         assert ends_exact == exact_ends
+
+
+def test_waypoints_share_their_weight_within_a_millimetre_of_path():
+    # Along x (mm): 0, 0.2, 0.4, 0.8 and 5.8; each counts the waypoints within ±0.5 mm of it.
+    points = np.array([[0.0, 0, 0], [0.0002, 0, 0], [0.0004, 0, 0], [0.0008, 0, 0], [0.0058, 0, 0]])
+    np.testing.assert_allclose(density_weights(points, 1e-3), [1 / 3, 1 / 3, 1 / 4, 1 / 2, 1.0])
+    np.testing.assert_allclose(density_weights(points, 0.0), 1.0)
+
+
+def test_a_planned_fine_path_of_dense_vein_centres_is_not_overfitted():
+    """861 vein centres of a planning sweep of the default phantom (with their skin-normal probe
+    axes), 0.3 mm apart and clustered where the sweep slowed: unbinned, GCV overfits their
+    correlated errors (orientation weights beyond the controller's ±100 rad); weighted by their
+    density (a millimetre of path counts as one waypoint), the weights stay within 10 rad (measured 8.4) and the frame turns by at most
+    3° per mm of path (measured 1.6°)."""
+    table = np.loadtxt(DATA / "fine_vein_centres.csv", delimiter=",", skiprows=1)
+    points, axes = table[:, :3], table[:, 3:]
+    with pytest.raises(ValueError, match="weights_orientation"):
+        fit_path(points, axes, settings=FitSettings(correlation_length=0.0))
+    model = fit_path(points, axes)
+    assert np.abs(np.asarray(model.data().weights_orientation)).max() <= 10.0
+    s = np.linspace(0.0, 1.0, 3001)
+    q = model.orientation(s)
+    turn = np.degrees(2.0 * np.arccos(np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=1)), 0.0, 1.0)))
+    assert (turn / (np.diff(s) * model.path_length * 1e3)).max() <= 3.0

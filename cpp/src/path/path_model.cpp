@@ -49,6 +49,7 @@ void PathModel::KernelGroup::set(const PathKernelLayout& layout, const std::vect
   spacing = 1.0 / (count - 1);
   width = h / (spacing * spacing);
   radius = theta / std::sqrt(width);
+  ratio_step = std::exp(-h);  // exp(−w·Δc²)
   weights.fill(0.0);
   for (int axis = 0; axis < 3; ++axis) {
     for (int i = 0; i < count; ++i) weights[3 * i + axis] = axis_major_weights[axis * count + i];
@@ -61,19 +62,39 @@ void PathModel::KernelGroup::evaluate(double s, Eigen::Vector3d& a, Eigen::Vecto
   da.setZero();
   b = 0.0;
   db = 0.0;
-  // Candidate kernels, one spare on each side; the |d| ≤ radius test decides (as the fitter does).
-  const int lo = std::max(0, static_cast<int>(std::ceil((s - radius) / spacing)) - 1);
-  const int hi = std::min(count - 1, static_cast<int>(std::floor((s + radius) / spacing)) + 1);
-  for (int i = lo; i <= hi; ++i) {
+  const auto add = [&](int i, double psi) {
     const double d = s - i * spacing;
-    if (std::abs(d) > radius) continue;
-    const double psi = std::exp(-0.5 * width * d * d);
+    if (std::abs(d) > radius) return;  // the truncation, decided as the fitter does
     const double dpsi = -width * d * psi;
     const Eigen::Map<const Eigen::Vector3d> w(&weights[3 * i]);
     a += psi * w;
     da += dpsi * w;
     b += psi;
     db += dpsi;
+  };
+  // Candidate kernels, one spare on each side of the support.
+  const int lo = std::max(0, static_cast<int>(std::ceil((s - radius) / spacing)) - 1);
+  const int hi = std::min(count - 1, static_cast<int>(std::floor((s + radius) / spacing)) + 1);
+  // ψ_i by recurrence outwards from the centre c nearest to s (three exp() per group, not one per
+  // kernel): with d_i = s − i·Δc, ψ_{i±1} = ψ_i·exp(±w·Δc·(d_i ∓ Δc/2)), and each factor is the
+  // previous one times exp(−w·Δc²) = exp(−h). |d_c| ≤
+  // Δc/2 makes every factor ≤ 1, so nothing overflows for any valid layout; far kernels underflow to 0.
+  const int centre = std::min(hi, std::max(lo, static_cast<int>(std::lround(s / spacing))));
+  const double d_centre = s - centre * spacing;
+  const double psi_centre = std::exp(-0.5 * width * d_centre * d_centre);
+  double psi = psi_centre;
+  double factor = std::exp(width * spacing * (d_centre - 0.5 * spacing));
+  for (int i = centre; i <= hi; ++i) {
+    add(i, psi);
+    psi *= factor;
+    factor *= ratio_step;
+  }
+  factor = std::exp(-width * spacing * (d_centre + 0.5 * spacing));
+  psi = psi_centre * factor;
+  for (int i = centre - 1; i >= lo; --i) {
+    add(i, psi);
+    factor *= ratio_step;
+    psi *= factor;
   }
 }
 

@@ -81,7 +81,7 @@ def run_fit(args: argparse.Namespace) -> int:
     save_model(fit.model, args.out)
     position_residual, angle_residual = fit_residuals(fit)
     print(
-        f"{args.out}: {len(points)} waypoints, {len(fit.s)} samples, s_N = {fit.model.path_length:.4f} m, "
+        f"{args.out}: {len(fit.s)} waypoints, s_N = {fit.model.path_length:.4f} m, "
         f"max residual {1e3 * position_residual.max():.3f} mm / {np.degrees(angle_residual.max()):.3f}°"
     )
     if args.plot:

@@ -7,7 +7,8 @@
 // Kernels (one group for position, one for orientation): n truncated Gaussians on s in [0, 1] with
 // centres c_i = i·Δc, Δc = 1/(n − 1), width w = h/Δc², truncated at θ standard deviations:
 //     ψ_i(s) = exp(−½·w·(s − c_i)²)  if |s − c_i| ≤ θ/√w,  else 0.
-// With the paper's h = 3, θ = 3.5 every s sees at most 5 kernels of a group. Per axis j,
+// With the paper's h = 3, θ = 3.5 every s sees at most 5 kernels of a group, with the fitter's
+// h = 1, θ = 5 at most 11 (python/robdvt/path/fit.py says why). Per axis j,
 //     u_j(s) = M(s)·Σ_i ψ_i(s)·w_ij / Σ_i ψ_i(s),   M(s) = s·(1 − exp(−a·(1 − s))).
 // Position (Eq. 6):     F_p(s) = (1 − s)·x0 + s·xg + u_p(s)                              [m, B]
 // Orientation (Eq. 8):  e(s)   = (1 − s)·e_Q0 + s·e_Qg + u_Q(s),   e = 2·log(Q_g ⊗ conj(Q)),
@@ -131,6 +132,7 @@ class PathModel {
     double spacing = 0.0;  // Δc
     double width = 0.0;    // w = h/Δc²
     double radius = 0.0;   // θ/√w
+    double ratio_step = 0.0;  // exp(−w·Δc²) = exp(−h), the ψ recurrence's step (evaluate)
     std::array<double, 3 * kPathMaxKernels> weights{};  // interleaved: [3·i + axis]
 
     void set(const PathKernelLayout& layout, const std::vector<double>& axis_major_weights);
