@@ -250,6 +250,39 @@ def test_a_patient_who_moves_under_the_probe_makes_the_site_inconclusive():
     assert all(v.verdict == INCONCLUSIVE for v in result.veins)
 
 
+def test_veins_that_stay_shifted_without_an_artery_in_view_make_the_site_inconclusive():
+    forces = ramp()
+    at_rest = frames([REST_FORCE] * 8, {LEFT: np.full(8, REST_AREA), RIGHT: np.full(8, 12.0)},
+                     artery=None)
+    shifted = frames(forces, {LEFT: np.full(forces.size, REST_AREA), RIGHT: np.full(forces.size, 12.0)},
+                     artery=None, shift=20.0)
+    result = site_verdict(at_rest, shifted, at_rest, MAX_FORCE)
+    assert result.verdict == INCONCLUSIVE
+    assert result.reason.startswith("patient moved (every vein moved across the image")
+
+
+def test_one_stray_sliver_as_the_lumen_closes_is_not_a_patient_who_moved():
+    """The short exam's healthy site (a log of 2026-12-24): as the vein closed at 3.9 N the
+    segmenter saw, for one frame, only a 1.8 mm² sliver 18.5 columns (2.7 mm) to the side and
+    16 rows deeper; the site was judged 'patient moved' instead of compressible."""
+    forces = ramp()
+    centre = 127.5
+    at_rest = frames([REST_FORCE] * 8, {centre: np.full(8, REST_AREA)}, artery=None)
+    compress = frames(forces, {centre: healthy(forces, 4.0)}, artery=None)
+    first_closed = next(k for k, o in enumerate(compress) if o.state == "closed")
+    stray = VeinSighting((76.0, centre + 18.5), 1.8, "sliver")
+    compress[first_closed + 1] = dataclasses.replace(
+        compress[first_closed + 1], found=True, area_mm2=1.8, state="sliver", veins=(stray,))
+    result = site_verdict(at_rest, compress, at_rest, MAX_FORCE)
+    assert result.verdict == COMPRESSIBLE, result.reason
+    # The same stray seen as an open vein in three frames in a row is a motion.
+    moved = list(compress)
+    for k in range(first_closed + 1, first_closed + 4):
+        moved[k] = dataclasses.replace(moved[k], found=True, area_mm2=12.0, state="open",
+                                       veins=(VeinSighting((60.0, centre + 18.5), 12.0, "open"),))
+    assert site_verdict(at_rest, moved, at_rest, MAX_FORCE).reason.startswith("patient moved")
+
+
 def test_the_site_figures_are_those_of_the_vein_that_set_the_verdict_held_once():
     """SiteVerdict holds no copy of a vein's lumen figures: they are read from the vein that set
     its verdict (before, site_verdict copied them into fields of its own: VeinVerdict's

@@ -29,8 +29,9 @@ Each vein's verdict (sim/compressibility.py names the categories and the thresho
     inconclusive            `reason` says why: poor coupling (its columns in shadow at rest, or
                             while it would otherwise be judged), vein not seen (no vein at rest),
                             only the artery seen (the artery but no vein at rest), patient moved
-                            (the vessels moved across the image by more than PATIENT_MOVED_MM
-                            while the probe held still), contact lost, the vein lost under
+                            (the artery, or every vein seen open, moved across the image by more
+                            than PATIENT_MOVED_MM in MOVED_CONFIRMATIONS frames in a row while
+                            the probe held still), contact lost, the vein lost under
                             compression without closing, the maximum force not reached, too few
                             observations
 
@@ -79,6 +80,7 @@ FORCE_REACHED_TOLERANCE = 0.5   # N below the maximum still counts as reached
 TRACK_COLUMNS = 14.0            # px (~2 mm): one vein's column from frame to frame
 MIN_COUPLING = 0.75             # share of a vein's columns that must be coupled to judge it
 PATIENT_MOVED_MM = 2.0          # mm across the image: the patient moved under a still probe
+MOVED_CONFIRMATIONS = 3         # observations in a row (0.1 s at 30 Hz) that must see the shift
 CENTRE_COLUMN = 127.5           # the image's centre column (256 columns)
 
 
@@ -250,20 +252,33 @@ def _artery_column(observations: Sequence[Observation]) -> float | None:
 
 def _moved(rest: Sequence[Observation], later: Sequence[Observation], tracks: Sequence[VeinTrack],
            ) -> str | None:
-    """Why the patient moved (the vessels shifted across the image by more than
-    PATIENT_MOVED_MM), or None."""
+    """Why the patient moved, or None: the artery, or every vein seen open, shifted across the
+    image by more than PATIENT_MOVED_MM in MOVED_CONFIRMATIONS observations in a row. A closing
+    vein's sliver is no reference (its centroid wanders as the walls meet), and one frame's stray
+    blob is not a motion: a patient's shift lasts."""
     spacing = rest[0].col_spacing_mm if rest else 0.146
     artery = _artery_column(rest)
-    if artery is not None:
-        for o in later:
-            if o.artery_px is not None and abs(o.artery_px[1] - artery) * spacing > PATIENT_MOVED_MM:
-                return (f"patient moved (the artery moved {abs(o.artery_px[1] - artery) * spacing:.1f}"
-                        f" mm across the image at t = {o.t:.2f} s)")
-    for o in later:
+
+    def artery_shift(o: Observation) -> float | None:
+        if artery is None or o.artery_px is None:
+            return None
+        shift = abs(o.artery_px[1] - artery) * spacing
+        return shift if shift > PATIENT_MOVED_MM else None
+
+    def veins_shifted(o: Observation) -> bool:
         shifts = [v.centroid_px[1] - track.column for track in tracks for v in o.sightings
-                  if abs(v.centroid_px[1] - track.column) <= 3 * TRACK_COLUMNS]
-        if tracks and len(shifts) >= len(tracks) and all(abs(s) * spacing > PATIENT_MOVED_MM
-                                                          for s in shifts):
+                  if v.state == "open" and abs(v.centroid_px[1] - track.column) <= 3 * TRACK_COLUMNS]
+        return bool(tracks) and len(shifts) >= len(tracks) and all(
+            abs(s) * spacing > PATIENT_MOVED_MM for s in shifts)
+
+    artery_run = vein_run = 0
+    for o in later:
+        shift = artery_shift(o)
+        artery_run = artery_run + 1 if shift is not None else 0
+        vein_run = vein_run + 1 if veins_shifted(o) else 0
+        if artery_run == MOVED_CONFIRMATIONS:
+            return f"patient moved (the artery moved {shift:.1f} mm across the image at t = {o.t:.2f} s)"
+        if vein_run == MOVED_CONFIRMATIONS:
             return f"patient moved (every vein moved across the image at t = {o.t:.2f} s)"
     return None
 
