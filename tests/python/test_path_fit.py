@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from robdvt import _core
 from robdvt.bench.path import SmoothingSplinePath
 from robdvt.geometry import quaternion_to_matrix
-from robdvt import _core
 from robdvt.path import FitSettings, fit_path, fit_path_samples
 from robdvt.path.fit import GroupFit, _fit_group, _penalty, density_weights, design
 from robdvt.path.reference import REFERENCE_PATHS, ReferencePath, distance_to_polyline, path_errors

@@ -39,10 +39,9 @@ Steps:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -589,7 +588,7 @@ def _minimise_log(function, grid: np.ndarray) -> float:
     best = int(np.argmin(values))
     lo = np.log(grid[max(best - 1, 0)])
     hi = np.log(grid[min(best + 1, len(grid) - 1)])
-    at = lambda x: float(function(np.array([np.exp(x)]))[0])  # noqa: E731
+    at = lambda x: float(function(np.array([np.exp(x)]))[0])
     ratio = (np.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
     fa, fb = at(a), at(b)
