@@ -44,6 +44,7 @@ ANSWER_TIMEOUT = 10.0      # s of wall clock for a busy segmenter to answer a fr
 STALE_ANSWER = 0.25        # s of robot time: an older newest answer pauses the ramp
 REST_OBSERVATIONS = 5      # answers at rest before the compression starts
 MAX_FORCE_OBSERVATIONS = 3  # answers at the maximum force before releasing
+RAMP_STEP = 0.1            # N: the ramp's f_d is sent in steps of at least this
 
 
 @dataclass
@@ -205,7 +206,8 @@ def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, st
     the force rises only as fast as the segmenter watches."""
     client = live.client
     what = f"site {site}: compression"
-    target = settings.rest_force
+    target = settings.rest_force   # N: where the ramp is; `sent` trails it by < RAMP_STEP
+    sent = settings.rest_force
     last_t = client.robot_time
     deadline = start + 3 * (settings.max_force - settings.rest_force) / settings.rate + 10.0
     judged = 0  # observations all_closed has seen: it is evaluated once per new answer
@@ -214,11 +216,11 @@ def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, st
         _in_sweep(client, what)
         now = client.robot_time
         fresh = bool(live.observations) and live.observations[-1].t >= now - STALE_ANSWER
-        wanted = min(settings.max_force, target + (settings.rate * (now - last_t) if fresh else 0))
+        target = min(settings.max_force, target + (settings.rate * (now - last_t) if fresh else 0))
         last_t = now
-        if wanted - target >= 0.1 or (wanted == settings.max_force and target != wanted):
-            client.send("SWEEP", f_d=wanted, v_s=settings.scan_speed, s_start=s, s_end=s)
-        target = wanted
+        if target - sent >= RAMP_STEP or (target == settings.max_force and sent != target):
+            client.send("SWEEP", f_d=target, v_s=settings.scan_speed, s_start=s, s_end=s)
+            sent = target
         observed = live.since(start)
         if len(observed) > judged:
             judged = len(observed)
