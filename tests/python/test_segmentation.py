@@ -19,6 +19,7 @@ from robdvt_lcm import us_frame_t
 from robdvt import _core
 from robdvt.cli import build_parser, main
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.segmentation import model as model_module
 from robdvt.segmentation.commands import PREDECESSOR, SHIPPED_MODEL
 from robdvt.segmentation.data import load_frame_set
 from robdvt.segmentation.model import (
@@ -31,6 +32,7 @@ from robdvt.segmentation.model import (
     UNetConfig,
     depth_to_space,
     load_checkpoint,
+    onnx_cache_path,
     save_checkpoint,
     space_to_depth,
 )
@@ -303,3 +305,44 @@ def test_onnx_runtime_and_torch_give_the_same_probabilities():
     checkpoint = load_checkpoint(SHIPPED_MODEL)
     onnx, eager = Segmenter(checkpoint), Segmenter(checkpoint, backend="torch")
     np.testing.assert_allclose(onnx.probabilities(image), eager.probabilities(image), atol=2e-3)
+
+
+def test_the_exported_onnx_graph_is_kept_beside_its_checkpoint_and_rebuilt_when_stale_or_damaged(
+        tmp_path, monkeypatch):
+    """seg serve starts on a graph exported once per checkpoint (the export is most of its
+    start-up): a retrained checkpoint at the same path or a damaged cache is exported again."""
+    path = tmp_path / "small.pt"
+    torch.manual_seed(0)
+    model = UNet(SMALL).eval()
+    save_checkpoint(path, Checkpoint(model, GEOMETRY, Detection()))
+    image = (np.random.default_rng(2).random((256, 256)) * 255).astype(np.uint8)
+    first = Segmenter(path).probabilities(image)
+    cache = onnx_cache_path(path)
+    assert cache.is_file()
+    exports = []
+    export = model_module.onnx_graph
+    monkeypatch.setattr(model_module, "onnx_graph",
+                        lambda *args: exports.append(args) or export(*args))
+
+    np.testing.assert_array_equal(Segmenter(path).probabilities(image), first)
+    assert exports == []  # read from the cache
+
+    def agrees_with_torch() -> np.ndarray:
+        probabilities = Segmenter(path).probabilities(image)
+        eager = Segmenter(path, backend="torch").probabilities(image)
+        np.testing.assert_allclose(probabilities, eager, atol=2e-3)
+        return probabilities
+
+    with torch.no_grad():
+        model.head.bias.fill_(0.0)  # retrained: p ≈ 0.5 where it was ≈ 0.02
+    save_checkpoint(path, Checkpoint(model, GEOMETRY, Detection()))
+    assert np.abs(agrees_with_torch() - first).min() > 0.1
+    assert len(exports) == 1
+
+    damaged = bytearray(cache.read_bytes())
+    damaged[-200] ^= 0xFF  # a weight of the graph
+    cache.write_bytes(bytes(damaged))
+    agrees_with_torch()
+    assert len(exports) == 2
+    agrees_with_torch()
+    assert len(exports) == 2  # the cache was replaced by a whole one

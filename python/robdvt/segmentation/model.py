@@ -32,6 +32,7 @@ robdvt-unet-2 ones (the vein only, with a state head) still load.
 from __future__ import annotations
 
 import copy
+import hashlib
 import io
 import warnings
 from dataclasses import asdict, dataclass, field
@@ -41,6 +42,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from robdvt.runtime.files import write_atomically
 
 FORMAT = "robdvt-unet-3"
 READABLE_FORMATS = ("robdvt-unet-1", "robdvt-unet-2", FORMAT)
@@ -285,16 +288,63 @@ def onnx_graph(model: UNet, roi_shape: tuple[int, int]) -> bytes:
         warnings.simplefilter("ignore", DeprecationWarning)
         warnings.simplefilter("ignore", torch.jit.TracerWarning)
         torch.onnx.export(graph, torch.zeros(1, 1, *roi_shape), buffer, dynamo=False,
-                          opset_version=17, input_names=["roi"],
+                          opset_version=ONNX_OPSET, input_names=["roi"],
                           output_names=["logits", "state"][:2 if model.state is not None else 1])
     return buffer.getvalue()
+
+
+ONNX_OPSET = 17
+ONNX_CACHE_FORMAT = "robdvt onnx cache 1"
+
+
+def onnx_cache_path(checkpoint: Path) -> Path:
+    """Where the ONNX graph exported from the checkpoint file `checkpoint` is kept: beside it."""
+    return checkpoint.with_name(f"{checkpoint.name}.onnx-cache")
+
+
+def _onnx_cache_key(checkpoint: Path, roi_shape: tuple[int, int]) -> str:
+    """What the exported graph depends on: the checkpoint's bytes, the exporter (torch's
+    version, the opset) and the ROI shape it is traced for."""
+    digest = hashlib.sha256(checkpoint.read_bytes())
+    digest.update(f"|torch {torch.__version__}|opset {ONNX_OPSET}|roi {roi_shape[0]}x"
+                  f"{roi_shape[1]}".encode())
+    return digest.hexdigest()
+
+
+def cached_onnx_graph(checkpoint: Path, model: UNet, roi_shape: tuple[int, int]) -> bytes:
+    """onnx_graph(model, roi_shape) of `model`, the model loaded from the checkpoint file
+    `checkpoint`, exported once and then read from onnx_cache_path(checkpoint). The cache is one
+    header line (ONNX_CACHE_FORMAT, the key of _onnx_cache_key and the SHA-256 of the graph) and
+    the graph; a cache of another key (the checkpoint retrained, another torch) or whose graph
+    does not match its hash (damaged) is exported again and replaced, written atomically. A cache
+    that cannot be written (a read-only directory) costs only the export: a warning says so."""
+    checkpoint = Path(checkpoint)
+    cache = onnx_cache_path(checkpoint)
+    key = _onnx_cache_key(checkpoint, roi_shape)
+    try:
+        header, _, graph = cache.read_bytes().partition(b"\n")
+        if header.decode("ascii", "replace").split() == [
+                *ONNX_CACHE_FORMAT.split(), key, hashlib.sha256(graph).hexdigest()]:
+            return graph
+    except OSError:
+        pass  # no cache yet (or unreadable): export
+    graph = onnx_graph(model, roi_shape)
+    header = f"{ONNX_CACHE_FORMAT} {key} {hashlib.sha256(graph).hexdigest()}\n".encode()
+    try:
+        write_atomically(cache, header + graph)
+    except OSError as error:
+        warnings.warn(f"{cache}: cannot keep the exported ONNX graph ({error.strerror or error}); "
+                      "it is exported again at every start", stacklevel=2)
+    return graph
 
 
 class OnnxRuntimeModel:
     """roi_outputs through ONNX Runtime's CPU provider on `threads` threads (measured ~2× faster
     than eager torch here for these small convolutions, batch 1)."""
 
-    def __init__(self, model: UNet, roi_shape: tuple[int, int], threads: int = 1) -> None:
+    def __init__(self, model: UNet, roi_shape: tuple[int, int], threads: int = 1,
+                 graph: bytes | None = None) -> None:
+        """`graph`: onnx_graph(model, roi_shape) if already exported (cached_onnx_graph)."""
         import onnxruntime
 
         options = onnxruntime.SessionOptions()
@@ -303,8 +353,8 @@ class OnnxRuntimeModel:
         options.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
         options.graph_optimization_level = onnxruntime.GraphOptimizationLevel.ORT_ENABLE_ALL
         self.roi_shape = roi_shape
-        self.session = onnxruntime.InferenceSession(onnx_graph(model, roi_shape), options,
-                                                    providers=["CPUExecutionProvider"])
+        self.session = onnxruntime.InferenceSession(graph or onnx_graph(model, roi_shape),
+                                                    options, providers=["CPUExecutionProvider"])
 
     def __call__(self, roi: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """1×1×rows×cols float32 in [0, 1] → (1×classes×rows×cols logits, 1×4 state logits or

@@ -45,6 +45,7 @@ from robdvt.segmentation.model import (
     Detection,
     OnnxRuntimeModel,
     UNet,
+    cached_onnx_graph,
     inference_copy,
     load_checkpoint,
 )
@@ -150,7 +151,8 @@ def check_geometry(frame: _core.UltrasoundGeometry, trained: _core.UltrasoundGeo
 
 class Segmenter:
     """A loaded checkpoint ready to segment frames one at a time on the CPU, through ONNX
-    Runtime (default) or eager torch, or through a given `engine`."""
+    Runtime (default) or eager torch, or through a given `engine`. A checkpoint given as a file
+    has its ONNX graph exported once and kept beside it (model.cached_onnx_graph)."""
 
     def __init__(self, checkpoint: Path | Checkpoint, threads: int = 1,
                  backend: str = "onnxruntime", engine: Engine | None = None) -> None:
@@ -169,7 +171,9 @@ class Segmenter:
         if engine is not None:
             self.engine = engine
         elif backend == "onnxruntime":
-            self.engine = OnnxRuntimeModel(model, roi_shape, threads)
+            graph = (None if isinstance(checkpoint, Checkpoint)
+                     else cached_onnx_graph(Path(checkpoint), model, roi_shape))
+            self.engine = OnnxRuntimeModel(model, roi_shape, threads, graph)
         else:
             self.engine = TorchModel(model)
         self.backend = "custom" if engine is not None else backend
