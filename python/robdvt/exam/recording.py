@@ -5,7 +5,8 @@ the log alone.
     ExamLogger(path)           lcm-logger as a child process (flushes every 100 ms)
     read_exam_log(path)        ExamLog: events (EXAM_EVENT), observations (VESSEL_OBS), the
                                controller's status at ≤ STATUS_RATE Hz, the path models
-                               (PATH_MODEL), the robot's final configuration
+                               (PATH_MODEL), the robot's final configuration (the last
+                               ROBOT_STATE: the only one decoded)
     us_frames(path, indices)   the US frames (US_FRAME) with those indices, in a second pass
     cut_torn_tail(path)        a log ending in a part record (its writer was killed) cut back to
                                its last whole record before a resumed exam appends to it
@@ -308,6 +309,7 @@ def read_exam_log(path: Path) -> ExamLog:
     compute: list[float] = []
     next_status_t = 0.0
     run = -1  # each exam_start begins a run (its own controller, its own robot clock)
+    last_robot_state: tuple[bytes, float] | None = None
     for event in _events(path):
         channel, logged = event.channel, event.timestamp * 1e-6
         reason = None
@@ -338,13 +340,16 @@ def read_exam_log(path: Path) -> ExamLog:
             if model is not None:
                 record.path_models[model.id] = model
         elif channel == CHANNELS.ROBOT_STATE:
-            q, reason = decoded(_robot_q, event.data)
-            if q is not None:
-                record.final_q = q
+            last_robot_state = (event.data, logged)
         elif channel == CHANNELS.US_FRAME:
             record.us_frame_count += 1
         if reason is not None:
             record.rejected.append(RejectedRecord(channel, logged, reason))
+    if last_robot_state is not None:  # the final configuration (the others are not decoded)
+        record.final_q, reason = decoded(_robot_q, last_robot_state[0])
+        if reason is not None:
+            record.rejected.append(RejectedRecord(CHANNELS.ROBOT_STATE, last_robot_state[1],
+                                                  reason))
     if record.rejected:
         first = record.rejected[0]
         warnings.warn(f"{path}: {len(record.rejected)} records do not decode or are out of "
