@@ -9,6 +9,7 @@ workers run them side by side without hearing each other."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -17,6 +18,13 @@ from pathlib import Path
 import pytest
 
 from robdvt.runtime.netns import private_network_argv, private_network_env
+
+# One BLAS and OpenMP thread in every test process and the processes they start (numpy is not
+# imported yet: OpenBLAS reads these when it loads). pytest workers on 2 cores beside the
+# controllers: an OpenBLAS pool per process spins against the others (one path fit took 6× the
+# CPU of a single thread at load 12); no test needs more than one thread.
+for _threads in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_threads, "1")
 
 SCENARIOS = Path(__file__).parent / "scenarios"
 
