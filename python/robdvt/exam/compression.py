@@ -120,7 +120,7 @@ class LiveExam:
             if time.monotonic() > deadline:
                 raise ControllerTimeout(f"seg serve: no VESSEL_OBS for a frame after t = {t:.2f} s "
                                         f"within {ANSWER_TIMEOUT:g} s")
-            self.client.handle(0.01, f"seg serve's answer to a frame after t = {t:.2f} s")
+            self.client.handle(0.01)
 
     def observed_since(self, t: float, count: int, what: str) -> None:
         """Waits (up to ANSWER_TIMEOUT) until `count` answers for frames after t have arrived;
@@ -128,7 +128,7 @@ class LiveExam:
         deadline = time.monotonic() + ANSWER_TIMEOUT
         while len(self.since(t)) < count and time.monotonic() < deadline:
             _in_sweep(self.client, what)
-            self.client.handle(0.01, what)
+            self.client.handle(0.01)
 
     def since(self, t: float) -> list[SiteObservation]:
         return [o for o in self.observations if o.t >= t]
@@ -212,7 +212,7 @@ def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, st
     deadline = start + 3 * (settings.max_force - settings.rest_force) / settings.rate + 10.0
     judged = 0  # observations all_closed has seen: it is evaluated once per new answer
     while client.robot_time < deadline:
-        client.handle(0.01, what)
+        client.handle(0.01)
         _in_sweep(client, what)
         now = client.robot_time
         fresh = bool(live.observations) and live.observations[-1].t >= now - STALE_ANSWER
