@@ -35,9 +35,10 @@ contact:                 # LAND / SWEEP: hybrid force/motion control (paper Eq. 
   landing_law: spring_lead                        # paper: Eq. 4–5 alone; spring_lead: Eq. 4–5 with the
                                                   # reference kept where the spring holds the measured force
                                                   # while landing short of f_d (control/force_law.h)
-  tracking_law: feed_forward                      # paper: Eq. 3–5 act on e_f alone; feed_forward: ḟ_d fed forward
+  tracking_law: paper                             # paper: Eq. 3–5 act on e_f alone; feed_forward: ḟ_d fed forward
                                                   # through the estimated tissue stiffness, and INTERACT's hand
-                                                  # push along the probe axis held off the tissue (force_law.h)
+                                                  # push along the probe axis held off the tissue (force_law.h;
+                                                  # it drove a ±5 N limit cycle on a random phantom: docs/known-gaps.md)
   tissue_stiffness_prior: 1500.0                  # N/m, the tissue stiffness estimate before any motion in contact
   stiffness_memory_depth: 0.002                   # m of indentation over which the estimate forgets
   settle_error: 0.3                               # LAND done when |e_f| < 0.3 N ...

@@ -1,12 +1,15 @@
 """robdvt.bench.vf's metrics on a hand-made trace with known answers: which ticks are moving and
-which compressing, |e_f| statistics, the probe's speed, and its deviation from the path."""
+which compressing, |e_f| statistics, the probe's speed, and its deviation from the path; its
+default tracking law."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
-from robdvt.bench.vf import readme_table, vf_metrics, vf_samples
+from robdvt.bench.controllers import CONFIG
+from robdvt.bench.vf import DEFAULT_TRACKING_LAW, readme_table, vf_metrics, vf_samples
 from robdvt.geometry import probe_axis, quaternion_multiply
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
 from robdvt.sim.oracle import oracle_path_model
@@ -120,3 +123,12 @@ def test_the_targets_hold_the_expert_to_the_issue_and_the_novice_to_twice_that()
     assert all(result["feed_forward/expert"].values())
     assert all(result["feed_forward/novice"].values())  # 1.9× the expert targets: within 2×
     assert not any(result["paper/expert"].values())
+
+
+def test_the_default_tracking_law_is_the_shipped_config_s_and_it_is_the_paper_law():
+    """bench vf writes no config for a run of its default law: a default that is not the shipped
+    config's would run the wrong law under the other's name. The default is `paper`: bench vf
+    found `feed_forward` swinging the tissue force ±5 N about f_d on random phantom 418541524
+    (docs/known-gaps.md)."""
+    shipped = yaml.safe_load(CONFIG.read_text())["contact"]["tracking_law"]
+    assert DEFAULT_TRACKING_LAW == shipped == "paper"

@@ -136,6 +136,8 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="comma-separated contact.tracking_law values (default: both)")
     parser.add_argument("--styles", help="comma-separated clinician styles (expert, novice, "
                         "hurried; default: the scenario's)")
+    parser.add_argument("--keep", type=output_directory,
+                        help="keep each run's directory (trace.csv, config, clinician log) here")
     parser.set_defaults(run=_vf)
 
     parser = bench.add_parser("exam", help="the exam on randomised phantoms: site sensitivity "

@@ -67,7 +67,7 @@ from robdvt.sim.oracle import oracle_path_model
 
 CONTROLLERS = ("proposed", "constrained", "fundamental")
 TRACKING_LAWS = ("paper", "feed_forward")
-DEFAULT_TRACKING_LAW = "feed_forward"  # config/controller.yaml's contact.tracking_law
+DEFAULT_TRACKING_LAW = "paper"  # config/controller.yaml's contact.tracking_law
 DEFAULT_SCENARIO = REPO_ROOT / "scenarios" / "paper-phri.yaml"
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
 RANDOM_PHANTOMS = 3
@@ -214,6 +214,7 @@ def run_vf(phantom: BenchPhantom, model: _core.PathModel, scenario: Scenario, co
         summary = process.stop()
     trace = load_trace(trace_path)
     operator = phase_log_json(node)
+    (out / "clinician.json").write_text(json.dumps(operator) + "\n")
     samples = vf_samples(trace, model, operator)
     record = {"controller": controller, "tracking_law": tracking_law, "style": scenario.style,
               "phantom": phantom.label, "seed": seed, "outcome": outcome,
@@ -506,7 +507,7 @@ def run_command(args: argparse.Namespace) -> int:
     enter_network(owns_run=True)
     with tempfile.TemporaryDirectory() as scratch:
         result = run_bench(args.phantom or [], random_phantoms, controllers, args.seeds,
-                           args.scenario, args.plot, Path(scratch), laws, styles)
+                           args.scenario, args.plot, args.keep or Path(scratch), laws, styles)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result["targets"], indent=2))

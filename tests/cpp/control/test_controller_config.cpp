@@ -40,7 +40,9 @@ TEST(ControllerConfig, TheLandingLawIsSelectedByNameAndTheShippedOneIsTheDefault
 TEST(ControllerConfig, TheTrackingLawIsSelectedByNameAndTheShippedOneIsTheDefault) {
   const ControllerConfig shipped = loadControllerConfig("config/controller.yaml");
   EXPECT_EQ(shipped.tracking_law, defaultControllerConfig().tracking_law);
-  EXPECT_EQ(defaultControllerConfig().tracking_law, TrackingLaw::kFeedForward);
+  // The default is the law bench vf found safe on every phantom (docs/results.md): with
+  // feed_forward the tissue force swung ±5 N about f_d on random phantom 418541524.
+  EXPECT_EQ(defaultControllerConfig().tracking_law, TrackingLaw::kPaper);
   EXPECT_EQ(shipped.stiffness_estimate.prior, defaultControllerConfig().stiffness_estimate.prior);
   EXPECT_EQ(shipped.stiffness_estimate.memory_depth,
             defaultControllerConfig().stiffness_estimate.memory_depth);

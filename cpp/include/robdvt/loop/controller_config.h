@@ -87,7 +87,7 @@ struct ControllerConfig {
   ContactFilterParams contact_filter;      // Eq. 4
   double approach_speed = 0.015;           // v_0 of Eq. 5, m/s
   LandingLaw landing_law = LandingLaw::kSpringLead;  // how LAND lands (force_law.h)
-  TrackingLaw tracking_law = TrackingLaw::kFeedForward;  // how a changing f_d is followed
+  TrackingLaw tracking_law = TrackingLaw::kPaper;  // how a changing f_d is followed
   StiffnessEstimatorParams stiffness_estimate;       // k̂_e for the feed-forward of ḟ_d
   double impedance_axis_stiffness = 100.0; // impedance baseline: N/m along z_P
   double impedance_offset = 0.006;         // impedance baseline: path pushed into the skin, m
