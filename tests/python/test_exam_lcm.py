@@ -19,7 +19,9 @@ from pathlib import Path
 import pytest
 
 from robdvt import cli
+from robdvt.exam.recording import read_exam_log
 from robdvt.path.io import save_model
+from robdvt.runtime.controller_process import PACING_ENV
 from robdvt.sim.oracle import oracle_path_model
 
 pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
@@ -50,24 +52,37 @@ def printed_resume_command(stderr: str) -> list[str]:
     return shlex.split(found.group(1))[1:]
 
 
+def vein_verdicts(report: dict) -> list[tuple]:
+    return [(site["index"], vein["vein"], vein["verdict"]) for site in report["sites"]
+            for vein in site["veins"]]
+
+
 def test_short_exam_flags_the_thrombosed_site_and_its_log_rebuilds_the_report(tmp_path):
-    run = exam(tmp_path / "exam", "--max-sites", "2")
-    out, err = run.communicate(timeout=600)
-    assert run.returncode == 0, out + err
-    report = json.loads((tmp_path / "exam" / "report.json").read_text())
-    verdicts = [site["verdict"] for site in report["sites"]]
-    assert verdicts == ["non-compressible", "compressible"], report["sites"]
-    assert report["summary"]["suspected_dvt"] is True
-    assert report["controller"]["faults"] == []
-    assert cli.main(["report", str(tmp_path / "exam" / "exam.lcmlog"),
+    """In real time (the default) and with --lockstep alike: the same site and vein verdicts."""
+    reports = {}
+    for pacing, extra in (("realtime", ()), ("lockstep", ("--lockstep",))):
+        run = exam(tmp_path / pacing, "--max-sites", "2", *extra)
+        out, err = run.communicate(timeout=600)
+        assert run.returncode == 0, out + err
+        report = reports[pacing] = json.loads((tmp_path / pacing / "report.json").read_text())
+        verdicts = [site["verdict"] for site in report["sites"]]
+        assert verdicts == ["non-compressible", "compressible"], (pacing, report["sites"])
+        assert report["summary"]["suspected_dvt"] is True
+        assert report["controller"]["faults"] == []
+        log = read_exam_log(tmp_path / pacing / "exam.lcmlog")  # the controller's own word:
+        assert log.lockstep_statuses == (0 if pacing == "realtime" else log.tick_compute_us.size)
+        print(f"{pacing}: {report['timing']['wall_time_s']:.1f} s wall for "
+              f"{report['timing']['robot_time_s']:.1f} s of robot time")
+    assert vein_verdicts(reports["lockstep"]) == vein_verdicts(reports["realtime"])
+    assert cli.main(["report", str(tmp_path / "realtime" / "exam.lcmlog"),
                      "--out", str(tmp_path / "again")]) == 0
     again = json.loads((tmp_path / "again" / "report.json").read_text())
-    assert again["sites"] == report["sites"]
+    assert again["sites"] == reports["realtime"]["sites"]
 
 
 def test_assisted_exam_the_clinician_compresses_on_the_fixture_and_the_verdicts_hold(tmp_path):
     # The simulated clinician drives INTERACT to each site and presses with the pedal to 12 N.
-    run = exam(tmp_path / "exam", "--mode", "assisted", "--max-sites", "2")
+    run = exam(tmp_path / "exam", "--mode", "assisted", "--max-sites", "2", "--lockstep")
     out, err = run.communicate(timeout=600)
     assert run.returncode == 0, out + err
     report = json.loads((tmp_path / "exam" / "report.json").read_text())
@@ -87,7 +102,7 @@ def test_segmenter_killed_mid_exam_stops_it_and_its_resume_command_finishes_it(t
     (a log ending in a part record, as when lcm-logger is killed mid-write: the resume appended
     after it and its rebuilt verdicts never matched)."""
     out_dir = tmp_path / "exam"
-    run = exam(out_dir, "--max-sites", "3")
+    run = exam(out_dir, "--max-sites", "3", "--lockstep")
     deadline = time.monotonic() + 300
     while "exam: site 0 (1 of 3" not in run.stdout.readline():
         assert time.monotonic() < deadline and run.poll() is None, run.stderr.read()
@@ -105,6 +120,7 @@ def test_segmenter_killed_mid_exam_stops_it_and_its_resume_command_finishes_it(t
     whole = log.read_bytes()
     log.write_bytes(whole[:-10])  # its last record torn
 
+    assert printed_resume_command(err)[-1] == "--lockstep"  # continued in its own pacing
     resumed = robdvt(*printed_resume_command(err))
     out, err = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, out + err
@@ -121,12 +137,15 @@ def test_segmenter_killed_mid_exam_stops_it_and_its_resume_command_finishes_it(t
     assert len(report["timing"]["runs"]) == 2
 
 
-def test_bench_examines_side_by_side_in_separate_networks_and_scores_the_repeat(tmp_path):
+def test_bench_examines_side_by_side_in_separate_networks_and_scores_the_repeat(tmp_path,
+                                                                              monkeypatch):
     # Two exams at once (the first bench phantom and its repeat with other sensor noise): on one LCM
-    # network their commanders would take each other's controller and both would fail.
+    # network their commanders would take each other's controller and both would fail. In
+    # lockstep (every controller the bench's exams start), as studies run exams.
     from robdvt.bench.exam import run_bench
     from robdvt.exam.exam import ExamSettings
 
+    monkeypatch.setenv(PACING_ENV, "lockstep")
     result = run_bench(1, tmp_path / "bench.json", repeats=1, keep=tmp_path / "exams",
                        settings=ExamSettings(max_sites=1), jobs=2)
     assert result["failed_exams"] == 0, result["per_phantom"]

@@ -67,6 +67,10 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="path model JSON to examine along (default: planned)")
     parser.add_argument("--resume", action="store_true",
                         help="continue the exam recorded in --out after its last completed site")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="robot time waits for the exam and seg serve wherever the exam acts "
+                        "on their answers: as fast as the CPUs allow, with the verdicts of real "
+                        "time (default: real time)")
     parser.set_defaults(run=_exam)
 
     parser = commands.add_parser("report", help="rebuild an exam's report from its log alone")

@@ -35,7 +35,7 @@ from robdvt.exam.sites import site_parameters
 from robdvt.exam.verdict import SiteVerdict
 from robdvt.path.io import load_model
 from robdvt.runtime import phases
-from robdvt.runtime.controller_process import ControllerProcess
+from robdvt.runtime.controller_process import ControllerProcess, run_pacing, set_run_pacing
 from robdvt.runtime.failures import Terminated, WorkflowFailure
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
@@ -161,8 +161,10 @@ def resumed_plan(out: Path) -> ExamPlan:
 
 
 def resume_command(out: Path) -> str:
-    """The command line that continues the exam recorded in `out` (what a stopped exam prints)."""
-    return f"robdvt exam --resume --out {shlex.quote(str(out))}"
+    """The command line that continues the exam recorded in `out` (what a stopped exam prints),
+    in this run's pacing."""
+    lockstep = " --lockstep" if run_pacing() == "lockstep" else ""
+    return f"robdvt exam --resume --out {shlex.quote(str(out))}{lockstep}"
 
 
 def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path | None = None,
@@ -267,6 +269,8 @@ def run_command(args: argparse.Namespace) -> int:
         raise ValueError("--style is the simulated clinician's: only with --mode assisted")
     settings = ExamSettings(mode=args.mode, style=args.style, site_spacing=args.site_spacing,
                             max_sites=args.max_sites, compression=compression)
+    if args.lockstep:
+        set_run_pacing("lockstep")
     enter_network(owns_run=True)
     report = run_exam(args.phantom, args.out, settings, args.path, resume=args.resume)
     summary = report["summary"]

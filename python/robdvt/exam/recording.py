@@ -142,6 +142,7 @@ class ExamLog:
     ticks: int = 0          # the newest status' tick and late-tick count
     late_ticks: int = 0
     fault_union: int = 0    # every fault flag any status carried
+    lockstep_statuses: int = 0  # statuses of a controller in lockstep (robdvt exam --lockstep)
     event_records: list[tuple[int, bytes]] = field(default_factory=list)  # (run, SHA-256) of
     #                                         every EXAM_EVENT record in log order, decoded or not
 
@@ -331,6 +332,7 @@ def read_exam_log(path: Path) -> ExamLog:
                 compute.append(message.tick_compute_us)
                 record.ticks, record.late_ticks = message.tick, message.late_ticks
                 record.fault_union |= message.fault_flags
+                record.lockstep_statuses += bool(message.lockstep)
                 t = message.utime * 1e-6
                 if t >= next_status_t:
                     status_rows.append((t, message.f, message.f_d, message.s, message.mode))
