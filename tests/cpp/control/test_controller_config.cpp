@@ -2,6 +2,8 @@
 // value or unknown field is an error naming the file and the field.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -12,9 +14,11 @@
 namespace robdvt {
 namespace {
 
-// The error loading a config whose only content is `yaml`, or "" if it loads.
+// The error loading a config whose only content is `yaml`, or "" if it loads. The file is this
+// test process's own: ctest -j runs each test of this file as a process at the same time.
 std::string loadError(const std::string& yaml) {
-  const std::string path = ::testing::TempDir() + "controller_config_test.yaml";
+  const std::string path =
+      ::testing::TempDir() + "controller_config_test_" + std::to_string(::getpid()) + ".yaml";
   std::ofstream(path) << yaml;
   try {
     loadControllerConfig(path);
@@ -84,7 +88,7 @@ TEST(ControllerConfig, TheShippedVirtualFixtureIsTheDefaultsAndTheAuthorsValues)
 TEST(ControllerConfig, ABadVirtualFixtureFieldNamesTheFileAndTheField) {
   EXPECT_EQ(loadError("virtual_fixture: {path_gain: 0.05}"), "");
   const std::string unknown = loadError("virtual_fixture: {dead_zone: 1.0}");
-  EXPECT_NE(unknown.find("controller_config_test.yaml"), std::string::npos) << unknown;
+  EXPECT_NE(unknown.find("controller_config_test_"), std::string::npos) << unknown;
   EXPECT_NE(unknown.find("virtual_fixture.dead_zone"), std::string::npos) << unknown;
   EXPECT_NE(loadError("virtual_fixture: {f_max: 15.0}").find("virtual_fixture.f_max"), std::string::npos);
   EXPECT_NE(loadError("virtual_fixture: {f_min: 1.5}").find("virtual_fixture.f_min"),
