@@ -98,6 +98,8 @@ def test_bench_writes_json_and_a_table_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(bench_path, "TABLE_PATHS", {"arc": REFERENCE_PATHS["arc"]})
     monkeypatch.setattr(bench_path, "TABLE_SPACINGS_MM", (5.0,))
     monkeypatch.setattr(bench_path, "TABLE_NOISE_MM", (0.5,))
+    monkeypatch.setattr(bench_path, "FIT_REPEATS", 3)  # the timings' medians: only their keys are
+    monkeypatch.setattr(bench_path, "EVAL_CALLS", 20_000)  # checked here
     out = tmp_path / "bench.json"
     assert cli.main(["bench", "path", "--json", str(out), "--seeds", "1", "--table-seeds", "2"]) == 0
     result = json.loads(out.read_text())

@@ -188,7 +188,9 @@ def test_the_loss_does_not_let_a_missed_sliver_vanish():
 def test_training_on_tiny_data_lowers_the_loss_and_writes_a_reproducible_record(tmp_path):
     settings = TrainSettings(train_n=64, val_n=16, data_seed=11, val_seed=12, epochs=12,
                              batch_size=8, channels="4,8,8", levels=2, input_rows=192,
-                             roi_rows=192, threads=2, init="", learning_rate=1e-2)  # a body of its own
+                             roi_rows=192, threads=1, init="", learning_rate=1e-2)  # a body of its own
+    # One intra-op thread: on 2 cores shared with another pytest worker a second one only spins
+    # (about 5× the CPU for the same losses).
     out = tmp_path / "tiny.pt"
     metadata = train(settings, out, cache=tmp_path / "cache", progress=False)
     losses = [epoch["train_loss"] for epoch in metadata["history"]]
