@@ -13,7 +13,7 @@ BUILD := build
 JOBS ?= 2
 OUT ?= out
 
-.PHONY: setup apt venv build demo test test-fast test-cpp test-python lint bench spy clean
+.PHONY: setup apt venv build demo test test-fast test-faults test-cpp test-python lint bench spy clean
 
 setup: apt venv build
 
@@ -62,9 +62,15 @@ test-cpp:
 # PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first;
 # an idle worker takes tests queued on a busy one: --dist worksteal). One by default: three on
 # 2 cores starve the real-time tests' seg serve (docs/results.md, "The test suite in parallel").
+# The fault matrix's cases beyond one per workflow and killed process (marker fault_matrix) are
+# left out here: `make test-faults` runs the whole matrix.
 PYTEST_WORKERS ?= 1
 test-python:
-	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist worksteal
+	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist worksteal -m "not fault_matrix"
+
+# Every workflow (sweep, exam, plan) with its controller or seg serve SIGKILLed in every phase.
+test-faults: setup
+	$(VENV)/bin/pytest -q tests/python/test_workflow_kills_lcm.py
 
 # Benchmarks (not tests): each writes out/bench/NAME.json and prints its docs/results.md table line.
 bench: setup

@@ -57,7 +57,12 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_configure(config):
-    """pytest-xdist starts its workers with SIGINT ignored, and a process started with SIGINT
-    ignored keeps ignoring it (a Python child never raises KeyboardInterrupt): the tests that
-    interrupt a workflow need what a terminal gives, SIGINT's default."""
+    """The `fault_matrix` marker; and SIGINT's default handler: pytest-xdist starts its workers
+    with SIGINT ignored, and a process started with SIGINT ignored keeps ignoring it (a Python
+    child never raises KeyboardInterrupt): the tests that interrupt a workflow need what a
+    terminal gives."""
+    config.addinivalue_line(
+        "markers", "fault_matrix: a case of a long fault matrix beyond its representative ones "
+        "(one per workflow and process kind): `make test` leaves it out, `make test-faults` runs "
+        "the whole matrix")
     signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -95,8 +95,18 @@ def check_what_was_recorded(workflow: str, out: Path, victim: str) -> None:
         assert DEAD[victim] in json.dumps(report), "the report says why the exam stopped"
 
 
+# `make test` runs one case per workflow × killed process (the phase where that process's death
+# ends the longest wait: the sweep, the force ramp, the coarse path's sweep); the whole matrix,
+# every phase, is `make test-faults` (marker fault_matrix).
+REPRESENTATIVE = ("sweep-sweeping", "exam-plan-survey", "exam-compression", "exam-compression-seg",
+                  "plan-coarse-sweep", "plan-coarse-sweep-seg")
+assert set(REPRESENTATIVE) <= set(CASES), "a representative case that is not in CASES"
+
+
 @pytest.mark.filterwarnings("ignore:.*the last row is cut short")
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", [
+    pytest.param(case, marks=() if case in REPRESENTATIVE else pytest.mark.fault_matrix)
+    for case in CASES])
 def test_a_workflow_whose_process_is_killed_in_a_phase_stops_at_once(case, tmp_path, run_scenario):
     workflow, victim, trigger = CASES[case]
     out = tmp_path / "run"
