@@ -58,15 +58,17 @@ test-fast: setup
 test-cpp:
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
-# pytest exits 5 when it collected no test: that fails here like any other failure.
-# PYTEST_WORKERS > 1 runs the tests on that many pytest-xdist workers (real-process tests first;
-# an idle worker takes tests queued on a busy one: --dist worksteal). One by default: three on
-# 2 cores starve the real-time tests' seg serve (docs/results.md, "The test suite in parallel").
+# pytest exits 5 when it collected no test: that fails here like any other failure (each run).
+# First every test not paced by the wall clock, on PYTEST_WORKERS pytest-xdist workers
+# (real-process tests first; an idle worker takes tests queued on a busy one: --dist
+# worksteal); then the tests marked `realtime`, one at a time with nothing beside them (a second
+# worker on 2 cores starves their seg serve: docs/results.md, "The test suite in parallel").
 # The fault matrix's cases beyond one per workflow and killed process (marker fault_matrix) are
-# left out here: `make test-faults` runs the whole matrix.
-PYTEST_WORKERS ?= 1
+# left out: `make test-faults` runs the whole matrix.
+PYTEST_WORKERS ?= 2
 test-python:
-	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist worksteal -m "not fault_matrix"
+	$(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist worksteal -m "not realtime and not fault_matrix"
+	$(VENV)/bin/pytest -q -p no:xdist -m "realtime and not fault_matrix"
 
 # Every workflow (sweep, exam, plan) with its controller or seg serve SIGKILLed in every phase.
 test-faults: setup

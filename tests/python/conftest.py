@@ -2,7 +2,11 @@
 order of the suite.
 
 A module whose tests start real processes (the controller, seg serve, LCM traffic) says so with
-`pytestmark = pytest.mark.process`; `make test-fast` leaves them out. Every such process runs in
+`pytestmark = pytest.mark.process`; `make test-fast` leaves them out. A test paced by the wall
+clock (a controller in real time, a bound in seconds of wall clock) is also marked `realtime`:
+`make test` runs those one at a time after the others, with no other test beside them (on 2
+cores a second pytest worker starves their seg serve and sensor thread); the others run on two
+workers (controllers in --fast or lockstep wait for what they need, whatever the load). Every such process runs in
 a network namespace of its own (scenario_result, or the `robdvt` command's own), so pytest-xdist's
 workers run them side by side without hearing each other."""
 
@@ -57,10 +61,13 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_configure(config):
-    """The `fault_matrix` marker; and SIGINT's default handler: pytest-xdist starts its workers
-    with SIGINT ignored, and a process started with SIGINT ignored keeps ignoring it (a Python
-    child never raises KeyboardInterrupt): the tests that interrupt a workflow need what a
-    terminal gives."""
+    """The `realtime` and `fault_matrix` markers; and SIGINT's default handler: pytest-xdist
+    starts its workers with SIGINT ignored, and a process started with SIGINT ignored keeps
+    ignoring it (a Python child never raises KeyboardInterrupt): the tests that interrupt a
+    workflow need what a terminal gives."""
+    config.addinivalue_line(
+        "markers", "realtime: paced by the wall clock; `make test` runs it with no other test "
+        "beside it (module docstring)")
     config.addinivalue_line(
         "markers", "fault_matrix: a case of a long fault matrix beyond its representative ones "
         "(one per workflow and process kind): `make test` leaves it out, `make test-faults` runs "

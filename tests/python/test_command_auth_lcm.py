@@ -10,7 +10,8 @@ from robdvt._core import REJECTION_KINDS
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, controller_binary
 from robdvt.runtime.netns import private_network_env
 
-pytestmark = pytest.mark.process
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 KIND = {kind.name: kind.value for kind in REJECTION_KINDS}
 

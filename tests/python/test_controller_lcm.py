@@ -2,7 +2,8 @@
 
 import pytest
 
-pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 
 def test_robot_state_arrives_at_1khz_and_bad_commands_are_dropped_and_counted(run_scenario):

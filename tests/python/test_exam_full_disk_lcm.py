@@ -3,7 +3,7 @@ exam named lcm-logger's "No space left on device", then died with an OSError tra
 and left a 0-byte report.json): --out on a small tmpfs in a private mount namespace, filled up
 once the exam has started its sites. The exam stops (exit 3) naming the cause, the log keeps
 what was recorded, and no file is left truncated: report.json is whole or absent, no temporary
-file stays behind."""
+file stays behind. The exam runs with --lockstep: what it is about is the disk, not the pacing."""
 
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def test_a_full_disk_stops_the_exam_naming_it_and_leaves_no_truncated_file(tmp_p
     run = subprocess.Popen(
         [*unshare, "--", "sh", "-c", SCRIPT % DISK_SIZE, "sh", str(disk), str(saved),
          sys.executable, "-m", "robdvt.cli", "exam", "--phantom", str(PHANTOM), "--out",
-         str(disk / "exam"), "--path", str(path), "--max-sites", "20"],
+         str(disk / "exam"), "--path", str(path), "--max-sites", "20", "--lockstep"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"})
     deadline = time.monotonic() + 300

@@ -22,7 +22,8 @@ from robdvt.exam.recording import read_exam_log
 from robdvt.path.io import save_model
 from robdvt.sim.oracle import oracle_path_model
 
-pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 PHANTOM = Path(__file__).resolve().parents[1] / "data" / "phantoms" / "thrombus_near_start.yaml"
 STOPPED_FOR = 3.0      # s of wall clock: beyond the keeper's 2 s and the watchdog's 0.5 s

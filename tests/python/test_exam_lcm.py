@@ -57,6 +57,7 @@ def vein_verdicts(report: dict) -> list[tuple]:
             for vein in site["veins"]]
 
 
+@pytest.mark.realtime  # its first exam
 def test_short_exam_flags_the_thrombosed_site_and_its_log_rebuilds_the_report(tmp_path):
     """In real time (the default) and with --lockstep alike: the same site and vein verdicts."""
     reports = {}
@@ -171,7 +172,8 @@ def _processes_mentioning(text: str) -> list[str]:
     return found
 
 
-def test_a_stopped_bench_stops_its_running_exams_and_starts_no_more(tmp_path):
+def test_a_stopped_bench_stops_its_running_exams_and_starts_no_more(tmp_path, monkeypatch):
+    monkeypatch.setenv(PACING_ENV, "lockstep")  # its exams' controllers: stopped, not judged
     exams = tmp_path / "exams"
     bench = subprocess.Popen(
         [sys.executable, "-m", "robdvt.cli", "bench", "exam", "--phantoms", "4", "--repeats", "0",

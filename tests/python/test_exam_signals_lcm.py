@@ -19,7 +19,8 @@ from robdvt.path.io import save_model
 from robdvt.sim.oracle import oracle_path_model
 from test_exam_lcm import PHANTOM, printed_resume_command
 
-pytestmark = pytest.mark.process
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 EXITS = {"SIGTERM": 143, "SIGINT": 130}
 SAID = {"SIGTERM": "terminated (SIGTERM)", "SIGINT": "interrupted (SIGINT)"}

@@ -5,7 +5,8 @@ import pytest
 
 from robdvt.runtime.heartbeat_keeper import LIVENESS_WINDOW
 
-pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 WATCHDOG_TIMEOUT = 0.5  # s of robot time, config/controller.yaml safety.commander_timeout
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 
 def test_lockstep_waits_for_its_answers_and_drops_the_dead(run_scenario):

@@ -1,7 +1,9 @@
-"""`robdvt plan --evaluate` end to end as a user runs it (real controller in real time, seg serve,
+"""`robdvt plan --evaluate --lockstep` end to end as a user runs it (real controller, seg serve,
 LCM in the command's own private network namespace) on the default phantom: the fine path
 centres the vein within the issue's bounds and far better than the coarse path; and bad input
-is refused before any controller starts."""
+is refused before any controller starts. In lockstep robot time waits for seg serve's answer to
+every frame (in real time a busy machine drops frames), so the test can run beside others (the
+planning in real time: test_workflow_kills_lcm.py's plan cases, `robdvt bench plan`)."""
 
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ def plan(*arguments: str, timeout: float = 900) -> subprocess.CompletedProcess:
 
 
 def test_plan_evaluate_on_the_default_phantom_centres_the_vein(tmp_path):
-    run = plan("--out", str(tmp_path), "--evaluate")
+    run = plan("--out", str(tmp_path), "--evaluate", "--lockstep")
     assert run.returncode == 0, run.stdout + run.stderr
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     fine, coarse = metrics["deviation"]["fine"], metrics["deviation"]["coarse"]

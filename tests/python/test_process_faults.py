@@ -117,6 +117,7 @@ def test_sweep_killed_outright_takes_its_controller_with_it(tmp_path):
     assert gone_within(controller, 10.0), "the controller outlived its parent"
 
 
+@pytest.mark.realtime  # a controller in real time, started as by hand
 def test_dead_commander_of_an_attached_controller_trips_its_watchdog(run_scenario):
     """The terminals of README.md's "several terminals": controller, seg serve and an attached sweep started separately."""
     result = run_scenario("attached_commander_killed", timeout=240.0)

@@ -2,7 +2,8 @@
 
 import pytest
 
-pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 
 def test_seg_serve_answers_controller_frames_with_centroids_within_1mm(run_scenario):

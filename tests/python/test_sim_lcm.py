@@ -2,7 +2,8 @@
 
 import pytest
 
-pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 
 def test_sensor_frames_arrive_with_pose_at_acquisition_and_camera_answers_requests(run_scenario):

@@ -13,7 +13,8 @@ import pytest
 from conftest import scenario_result
 from robdvt.runtime.controller_process import controller_binary
 
-pytestmark = pytest.mark.process  # real processes (controller, viewer, Xvfb): not in `make test-fast`
+# Real processes paced by the wall clock (the markers: conftest.py).
+pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 WIDTH, HEIGHT = 800, 600  # the scenario's window
 

@@ -105,7 +105,9 @@ assert set(REPRESENTATIVE) <= set(CASES), "a representative case that is not in 
 
 @pytest.mark.filterwarnings("ignore:.*the last row is cut short")
 @pytest.mark.parametrize("case", [
-    pytest.param(case, marks=() if case in REPRESENTATIVE else pytest.mark.fault_matrix)
+    pytest.param(case, marks=[
+        *(() if case in REPRESENTATIVE else (pytest.mark.fault_matrix,)),
+        *(() if CASES[case][0] == "sweep" else (pytest.mark.realtime,))])  # sweep: --fast
     for case in CASES])
 def test_a_workflow_whose_process_is_killed_in_a_phase_stops_at_once(case, tmp_path, run_scenario):
     workflow, victim, trigger = CASES[case]

@@ -7,6 +7,9 @@ open3d, scikit-image, OpenCV, matplotlib) is imported when run.
         sweep the coarse path with seg serve → fine path: DIR/fine.json, fine.png, metrics.json
     robdvt plan --phantom P --out DIR [--evaluate]
         both; --evaluate sweeps each path once more: deviation.png, deviation.csv, deviation.*
+
+Each takes --lockstep (ROBDVT_PACING=lockstep for its controller and seg serve; real time by
+default).
 """
 
 from __future__ import annotations
@@ -24,7 +27,14 @@ def _plan(args: argparse.Namespace) -> int:
     return run_command(args)
 
 
+def _add_pacing_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--lockstep", action="store_true",
+                        help="robot time waits for the planner and seg serve wherever the planner "
+                        "acts on their answers: as fast as the CPUs allow (default: real time)")
+
+
 def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_pacing_argument(parser)
     parser.add_argument("--force", type=float, default=2.0,
                         help="contact force of the planning sweeps, N (default 2)")
     parser.add_argument("--speed", type=float, default=0.010,
@@ -49,6 +59,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     coarse = stages.add_parser("coarse", help="coarse path from one survey RGBD frame")
     coarse.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     coarse.add_argument("--out", type=output_directory, required=True)
+    _add_pacing_argument(coarse)
     coarse.set_defaults(run=_plan, evaluate=False)
     fine = stages.add_parser("fine", help="fine path from an ultrasound sweep of a coarse path")
     fine.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
