@@ -168,6 +168,11 @@ void bindController(py::module_& m) {
       [](const std::optional<std::string>& config_path) { return configFrom(config_path).contact_filter.f_high; },
       py::arg("config_path") = py::none(),
       "The least f_d a LAND or SWEEP accepts, N: contact_filter.f_high (Eq. 4), where contact is established.");
+  m.def(
+      "max_force_rate",
+      [](const std::optional<std::string>& config_path) { return configFrom(config_path).approach.max_force_rate; },
+      py::arg("config_path") = py::none(),
+      "The contact controller's f_d ramp, N/s (approach.max_force_rate): a new f_d is reached no faster.");
 
   py::class_<VirtualFixtureParams>(
       m, "VirtualFixtureParams",

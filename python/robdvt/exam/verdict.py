@@ -204,6 +204,12 @@ def _coupling_at(observation: Observation, column: float, half_width: float) -> 
     return float(columns[lo:hi].mean()) if hi > lo else None
 
 
+def in_contact(observations: Sequence[Observation]) -> list[Observation]:
+    """The observations with the probe in contact (at least CONTACT_FORCE, not no_contact): the
+    rest frames a site's veins are taken from."""
+    return [o for o in observations if o.force >= CONTACT_FORCE and o.state != "no_contact"]
+
+
 def rest_tracks(rest: Sequence[Observation]) -> list[VeinTrack]:
     """The site's veins: the columns where a vein is seen in at least MIN_REST_FOUND_FRACTION of
     the rest frames (module docstring), left to right."""
@@ -382,7 +388,7 @@ def site_verdict(rest: Sequence[Observation], compress: Sequence[Observation],
 
     if len(rest) < MIN_REST_OBSERVATIONS:
         return site(INCONCLUSIVE, f"too few frames at rest ({len(rest)}, need {MIN_REST_OBSERVATIONS})")
-    rest = [o for o in rest if o.force >= CONTACT_FORCE and o.state != "no_contact"]
+    rest = in_contact(rest)
     tracks = rest_tracks(rest)
     artery_column = _artery_column(rest)
     if not tracks:
@@ -414,7 +420,7 @@ def site_verdict(rest: Sequence[Observation], compress: Sequence[Observation],
 
 def all_closed(rest: Sequence[Observation], compress: Sequence[Observation]) -> bool:
     """Every vein of the site has closed (the ramp may stop): what site_verdict would see."""
-    rest = [o for o in rest if o.force >= CONTACT_FORCE and o.state != "no_contact"]
+    rest = in_contact(rest)
     tracks = rest_tracks(rest)
     if not tracks:
         return False
