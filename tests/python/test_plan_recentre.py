@@ -30,9 +30,9 @@ class Robot:
         monkeypatch.setattr(fine_sweeps, "sweep_observations", self.observations)
         monkeypatch.setattr(fine_sweeps, "publish_projected", self.publish)
 
-    def sweep(self, client, recorder, model, settings):
+    def sweep(self, client, recorder, model, settings, start=None):
         self.swept.append(int(model.id))
-        return SimpleNamespace(number=len(self.swept))
+        return SimpleNamespace(number=len(self.swept), duration_s=1.0, robot_s=2.0)
 
     def observations(self, record, path):
         drop = self.drops[min(record.number, len(self.drops)) - 1]

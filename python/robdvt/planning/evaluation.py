@@ -12,9 +12,12 @@
                           docs/design.md, whose skin points lie on the vein's normal line, where the
                           probe sees the vein on its centre line; and ("vertical") to the vein
                           centre line itself, which differs from it by depth · sin(slope) where
-                          the skin slopes; and ("axis") the distance of the vein centre line
+                          the skin slopes; ("axis") the distance of the vein centre line
                           from the probe axis through each path point, which is what puts the
-                          vein on the image's centre line whatever the probe's tilt
+                          vein on the image's centre line whatever the probe's tilt; and
+                          ("orientation") the rotation angle from the oracle path's probe frame
+                          at the closest oracle point to the path's own, the half turn about the
+                          probe axis (the controller's probe_flipped) not counted
 
 A path sample counts towards path_to_vein when its closest oracle point is not one of the
 oracle's ends, so that a path running a little past a sticker is not scored along its length.
@@ -25,11 +28,12 @@ from __future__ import annotations
 import numpy as np
 
 from robdvt import _core
-from robdvt.geometry import probe_axis
+from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_multiply
 from robdvt.path.reference import distance_to_polyline
 from robdvt.planning.coarse import CoarsePlan
 from robdvt.planning.fine import Centreline, Observations
 from robdvt.runtime.sensors import RgbdFrame
+from robdvt.sim.oracle import oracle_path_model
 
 PATH_SAMPLES = 1001
 ORACLE_SAMPLES = 2001
@@ -132,9 +136,31 @@ def path_to_vein(model: _core.PathModel, phantom: _core.Phantom) -> dict:
         distance = _horizontal_distance(line, samples)
         distance = distance[np.isfinite(distance)] * 1e3
         result[key] = _distance_stats(distance)
-    axis = axis_to_vein(samples, probe_axis(np.asarray(model.orientation(s))), vein)
+    orientations = np.asarray(model.orientation(s))
+    axis = axis_to_vein(samples, probe_axis(orientations), vein)
     result["axis"] = _distance_stats(axis[np.isfinite(axis)] * 1e3)
-    return {**result["skin"], "vertical": result["vertical"], "axis": result["axis"]}
+    angle = orientation_error(samples, orientations, oracle_path_model(phantom))
+    angle = np.degrees(angle[np.isfinite(angle)])
+    return {**result["skin"], "vertical": result["vertical"], "axis": result["axis"],
+            "orientation": {"mean_deg": float(angle.mean()), "max_deg": float(angle.max()),
+                            "samples": len(angle)}}
+
+
+def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """rad, the angle of the rotation between unit quaternions (N×4 each, w x y z)."""
+    return 2.0 * np.arccos(np.clip(np.abs(np.sum(a * b, axis=1)), 0.0, 1.0))
+
+
+def orientation_error(positions: np.ndarray, orientations: np.ndarray,
+                      oracle: _core.PathModel) -> np.ndarray:
+    """rad per path sample (N×3 positions, N×4 orientations): the rotation angle from the oracle
+    model's frame at its point closest to the sample, or from that frame turned 180° about the
+    probe axis if nearer; NaN where the closest point is an end of the oracle path."""
+    s = np.asarray(oracle.closest_s(positions))
+    truth = np.asarray(oracle.orientation(s)).reshape(-1, 4)
+    turned = quaternion_multiply(truth, HALF_TURN_ABOUT_Z)
+    angle = np.minimum(rotation_angle(orientations, truth), rotation_angle(orientations, turned))
+    return np.where((s > 0.0) & (s < 1.0), angle, np.nan)
 
 
 def _distance_stats(distance_mm: np.ndarray) -> dict:

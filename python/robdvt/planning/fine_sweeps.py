@@ -30,7 +30,12 @@ from robdvt.planning.fine import (
     recentred_centres,
     trace_centroids,
 )
-from robdvt.planning.recorded_sweep import SweepRecord, SweepRecorder, lift_off, recorded_sweep
+from robdvt.planning.recorded_sweep import (
+    SweepRecord,
+    SweepRecorder,
+    lift_off,
+    recorded_sweep,
+)
 from robdvt.runtime import phases
 from robdvt.runtime.lcm_client import ControllerClient, PathRefused
 from robdvt.runtime.phases import SweepSettings
@@ -40,10 +45,26 @@ RECENTRED_MODEL_ID = 110  # + 10 · (sweep − 1) + tilt attempt: the re-centred
 TILT_SCALES = (1.0, 0.85, 0.7, 0.55)  # of the skin normal's tilt, tried in turn (publish_projected)
 
 
+def vein_centroid(observation) -> tuple[list[float], list[float]] | None:
+    """(centroid px, centroid in B) of the target vein of a VESSEL_OBS: its lumen's when found,
+    its coapted walls' when seg serve sees it closed (a soft vein under the planning force: at the
+    2 N contact floor a vein of collapse force near 2 N is closed under the probe, and is still
+    where it is); None when no vein is the target."""
+    if observation.found:
+        return list(observation.centroid_px), list(observation.centroid_b)
+    if 0 <= observation.target_vein < len(observation.veins):
+        vein = observation.veins[observation.target_vein]
+        if vein.state == "closed":
+            return list(vein.centroid_px), list(vein.centroid_b)
+    return None
+
+
 def sweep_observations(record: SweepRecord, path: _core.PathModel) -> Observations:
-    found = [o for o in record.observations if o.found]
-    return Observations.on_path([o.frame_index for o in found], [o.centroid_px for o in found],
-                                [o.centroid_b for o in found], path)
+    """The target vein's centre in every frame of the sweep that shows it (vein_centroid)."""
+    seen = [(o.frame_index, centre) for o in record.observations
+            if (centre := vein_centroid(o)) is not None]
+    return Observations.on_path([index for index, _ in seen], [c[0] for _, c in seen],
+                                [c[1] for _, c in seen], path)
 
 
 def fine_centreline(record: SweepRecord, swept: _core.PathModel, image_width: int,
@@ -104,10 +125,11 @@ class FinePlan:
     centreline: Centreline
 
 
-def sweep_summary(path: _core.PathModel, observations: Observations,
+def sweep_summary(path: _core.PathModel, record: SweepRecord, observations: Observations,
                   centreline: Centreline) -> dict:
-    """One sweep's entry of metrics.json's planning_sweeps."""
+    """One sweep's entry of metrics.json's planning_sweeps (robot times in s)."""
     return {"path_id": int(path.id), "path_length_mm": path.path_length * 1e3,
+            "sweep_s": record.duration_s, "robot_s": record.robot_s,
             "vein_found": len(observations), "centres": len(centreline.observations),
             "bridged_gaps": len(centreline.gaps),
             "longest_bridged_mm": max(((hi - lo) * 1e3 for lo, hi in centreline.gaps),
@@ -129,12 +151,14 @@ def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _cor
     for number in range(1, settings.max_sweeps + 1):
         say(f"plan: sweep {number}: path {swept.id} at {sweep.force:g} N, "
             f"{sweep.speed * 1e3:g} mm/s with seg serve")
-        record = recorded_sweep(client, recorder, swept, sweep)
+        # The coarse path from its red sticker (the manual first pick is a pixel of its first
+        # frames), a re-centred one from the end the last sweep left the probe at.
+        record = recorded_sweep(client, recorder, swept, sweep, 0.0 if number == 1 else None)
         records["planning_sweep" if number == 1 else f"planning_sweep_{number}"] = record
         centreline, observations = fine_centreline(record, swept, recorder.geometry.width,
                                                    settings, first_centroid_px)
         offset = largest_offset(centreline, recorder.geometry)
-        sweeps.append(sweep_summary(swept, observations, centreline) | {
+        sweeps.append(sweep_summary(swept, record, observations, centreline) | {
             "largest_offset_mm": offset * 1e3})
         if number == settings.max_sweeps or not (centreline.lost
                                                   or offset > settings.recentre_offset):

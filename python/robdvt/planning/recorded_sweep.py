@@ -2,15 +2,18 @@
 VESSEL_OBS of `seg serve` is recorded.
 
     SweepRecorder                       keeps every US_FRAME pose and VESSEL_OBS on the client's LCM
-    recorded_sweep(client, recorder, model, settings)
-                                        publish a path, LAND at s = 0, SWEEP to s = 1, RETRACT;
-                                        the frames and observations of the SWEEP
+    recorded_sweep(client, recorder, model, settings, start=None)
+                                        publish a path, LAND at one end (by default the one
+                                        nearer the probe), SWEEP to the other,
+                                        RETRACT; the frames and observations of the SWEEP
+    nearer_end(client, model)           the path end (s = 0 or 1) nearer the probe
     lift_off(client)                    RETRACT if a contact mode holds the probe on a path
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,11 +21,11 @@ from robdvt_lcm import us_frame_t, vessel_obs_t
 
 from robdvt import _core
 from robdvt.runtime import phases
-from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.lcm_client import ControllerClient, ControllerTimeout
 from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.recovery import repeat_after_lapse, retract
 
-OBSERVATION_LAG = 0.5         # s of wall clock to wait after a sweep for its last VESSEL_OBS
+OBSERVATION_LAG = 0.5         # s of wall clock from a sweep's end that its last VESSEL_OBS may take
 SEG_READY_TIMEOUT = 120.0     # s for seg serve to load its model and answer a frame
 
 
@@ -39,6 +42,7 @@ class SweepRecord:
     observations: list[vessel_obs_t] = field(default_factory=list)  # VESSEL_OBS of these frames
     probe_flipped: bool = False
     duration_s: float = 0.0     # s of robot time of the SWEEP
+    robot_s: float = 0.0        # s of robot time from the path's publication to the RETRACT's end
     attempts: int = 1           # sweeps made (> 1: after a commander lapse)
 
 
@@ -47,6 +51,7 @@ class SweepRecorder:
 
     def __init__(self, client: ControllerClient) -> None:
         self.frames: list[tuple[int, int, list, list, float, bool]] = []
+        self.frame_utime: dict[int, int] = {}  # us_frame_t.index → utime
         self.observations: list[vessel_obs_t] = []
         self.geometry: _core.UltrasoundGeometry | None = None  # of the first US frame
         client.lcm.subscribe(_core.channels.US_FRAME, self._on_frame)
@@ -59,9 +64,16 @@ class SweepRecorder:
                                                      footprint=frame.footprint, depth=frame.depth)
         self.frames.append((frame.index, frame.utime, list(frame.position),
                             list(frame.orientation), frame.force, frame.in_contact))
+        self.frame_utime[frame.index] = frame.utime
 
     def _on_observation(self, channel: str, data: bytes) -> None:
         self.observations.append(vessel_obs_t.decode(data))
+
+    def answered_after(self, utime: int) -> bool:
+        """seg serve has answered a frame acquired after `utime` (it answers frames in order:
+        every earlier frame it will answer is in)."""
+        return any(self.frame_utime.get(o.frame_index, -1) > utime
+                   for o in self.observations[-3:])
 
     def window(self, start_utime: int, end_utime: int) -> SweepRecord:
         frames = [f for f in self.frames if start_utime <= f[1] <= end_utime]
@@ -78,29 +90,51 @@ class SweepRecorder:
             observations)
 
 
+def nearer_end(client: ControllerClient, model: _core.PathModel) -> float:
+    """0.0 or 1.0: the end of `model` nearer the probe's position (its newest ROBOT_STATE)."""
+    probe = np.asarray(client.state.position, dtype=float)
+    ends = np.asarray(model.position(np.array([0.0, 1.0]))).reshape(2, 3)
+    return float(np.argmin(np.linalg.norm(ends - probe, axis=1)))
+
+
 def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _core.PathModel,
-                   settings: SweepSettings) -> SweepRecord:
-    """LAND at s = 0 and SWEEP to s = 1 of `model`, then RETRACT; the frames acquired during the
-    SWEEP. Swept anew from s = 0 (at most COMMAND_SENDS times in all) when it failed because of
-    this process (a commander lapse, runtime/recovery.py). The probe leaves the skin before the workflow computes on the frames
-    (fits, plots: seconds without a command), not pressed on it meanwhile."""
+                   settings: SweepSettings, start: float | None = None) -> SweepRecord:
+    """LAND at s = `start` (0 or 1; None: the end nearer the probe, no transit along the path)
+    of `model` and SWEEP to the other end, then RETRACT; the
+    frames acquired during the SWEEP. Swept anew from `start` (at most COMMAND_SENDS times in
+    all) when it failed because of this process (a commander lapse, runtime/recovery.py). The
+    probe leaves the skin before the workflow waits for the sweep's last VESSEL_OBS (at most
+    OBSERVATION_LAG from the sweep's end) and computes on the frames (fits, plots: seconds
+    without a command), not pressed on it meanwhile."""
+    if start is None:
+        start = nearer_end(client, model)
+
     def sweep(attempt: int) -> tuple[int, int, int]:
         lift_off(client)
         phases.path(client, model)
-        phases.press(client, 0.0, settings.force, settings.controller, settings.gain)
-        start = client.state.utime
-        phases.sweep(client, 1.0, settings.speed, settings.force)
-        return start, client.state.utime, attempt
+        phases.press(client, start, settings.force, settings.controller, settings.gain)
+        start_utime = client.state.utime
+        phases.sweep(client, 1.0 - start, settings.speed, settings.force)
+        return start_utime, client.state.utime, attempt
 
-    start, end, attempt = repeat_after_lapse(
+    began = client.robot_time
+    start_utime, end_utime, attempt = repeat_after_lapse(
         client, sweep, lambda _, error: print(f"plan: {error}; sweeping path {model.id} again",
                                               file=sys.stderr))
-    client.handle(OBSERVATION_LAG)
+    swept_at = time.monotonic()
     if (failure := retract(client)) is not None:
         raise failure
-    record = recorder.window(start, end)
+    lag_left = OBSERVATION_LAG - (time.monotonic() - swept_at)
+    if lag_left > 0.0 and not recorder.answered_after(end_utime):
+        try:
+            client.wait_for(lambda c: recorder.answered_after(end_utime), lag_left,
+                            "a VESSEL_OBS of a frame after the sweep")
+        except ControllerTimeout:
+            pass  # seg serve dropped the last frames: the sweep is what it answered
+    record = recorder.window(start_utime, end_utime)
     record.probe_flipped = bool(client.status.probe_flipped)
-    record.duration_s = (end - start) * 1e-6
+    record.duration_s = (end_utime - start_utime) * 1e-6
+    record.robot_s = client.robot_time - began
     record.attempts = attempt
     return record
 

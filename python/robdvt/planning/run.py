@@ -10,7 +10,8 @@ from pathlib import Path
 
 from robdvt.runtime.netns import enter_network
 
-SUMMARY_KEYS = ("outcome", "deviation", "deviation_obs", "path_to_vein", "timing", "controller")
+SUMMARY_KEYS = ("outcome", "deviation", "deviation_obs", "path_to_vein", "timing", "robot_time",
+                "controller")
 
 
 def request_of(args: argparse.Namespace):

@@ -102,6 +102,7 @@ def run_planning(request: PlanRequest, say=print) -> dict:
         cloud, normals = load_cloud(request.cloud_path or request.coarse_path.parent / "arm_cloud.npz")
     started = time.monotonic()
     timing: dict[str, float] = {}
+    robot: dict[str, float] = {}  # s of robot time per stage (ROBOT_STATE utime)
     failure: BaseException | None = None
     records: dict[str, SweepRecord] = {}
     set_niceness(WORKFLOW_NICENESS)  # its loop before seg serve's work
@@ -110,9 +111,10 @@ def run_planning(request: PlanRequest, say=print) -> dict:
         client.watch(controller, seg)
         recorder = SweepRecorder(client)
         client.wait_for_controller(timeout=30.0)
+        planning_start = client.robot_time
         try:
             if request.coarse:
-                stage = time.monotonic()
+                stage, robot_stage = time.monotonic(), client.robot_time
                 say("plan: MOVE the camera to the survey pose, CAMERA_REQUEST")
                 frame = survey_frame(client, phantom)
                 plan = plan_coarse(frame, request.coarse_settings)
@@ -124,9 +126,10 @@ def run_planning(request: PlanRequest, say=print) -> dict:
                 metrics["coarse"] = evaluation.coarse_metrics(plan, coarse, frame)
                 plots.plot_coarse(frame, plan, coarse, out / "coarse.png")
                 timing["coarse_s"] = time.monotonic() - stage
+                robot["coarse_s"] = client.robot_time - robot_stage
                 say(f"plan: coarse path {coarse.path_length * 1e3:.1f} mm → {out}/coarse.json")
             if request.fine:
-                stage = time.monotonic()
+                stage, robot_stage = time.monotonic(), client.robot_time
                 wait_for_segmentation(client, recorder)
                 surface = ArmSurface(cloud, normals, request.fine_settings)
                 metrics["planning_sweeps"] = sweeps = []
@@ -143,16 +146,18 @@ def run_planning(request: PlanRequest, say=print) -> dict:
                 plots.plot_fine(cloud, coarse, fine, planned.observations, planned.centreline,
                                 phantom, out / "fine.png", swept=planned.swept)
                 timing["fine_s"] = time.monotonic() - stage
+                robot["fine_s"] = client.robot_time - robot_stage
+                robot["planning_s"] = client.robot_time - planning_start
                 say(f"plan: fine path from {len(planned.centreline.observations)} vein centres "
                     f"of {len(sweeps)} sweep(s) → {out}/fine.json")
             if request.evaluate:
-                stage = time.monotonic()
+                stage, robot_stage = time.monotonic(), client.robot_time
                 for name, model in (("coarse", coarse), ("fine", fine)):
                     say(f"plan: evaluation sweep of the {name} path")
-                    records[name] = recorded_sweep(
-                        client, recorder, renumbered(model, EVALUATION_MODEL_ID[name]),
-                        request.sweep)
+                    evaluated = renumbered(model, EVALUATION_MODEL_ID[name])
+                    records[name] = recorded_sweep(client, recorder, evaluated, request.sweep)
                 timing["evaluate_s"] = time.monotonic() - stage
+                robot["evaluate_s"] = client.robot_time - robot_stage
                 metrics["evaluation_sweep_attempts"] = {name: records[name].attempts
                                                         for name in ("coarse", "fine")}
         except PlanningError as error:
@@ -184,6 +189,7 @@ def run_planning(request: PlanRequest, say=print) -> dict:
         plots.plot_deviation(per_frame, deviation, out / "deviation.png")
         write_deviation_csv(per_frame, out / "deviation.csv")
     metrics["timing"] = timing
+    metrics["robot_time"] = robot
     metrics["controller"] = None if summary is None else {
         key: summary[key] for key in ("tick_compute_us", "late_ticks", "ticks", "realtime_factor")}
     metrics["seg_serve"] = seg_summary
