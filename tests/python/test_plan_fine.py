@@ -8,9 +8,16 @@ import numpy as np
 import pytest
 
 from robdvt import _core
+from robdvt.geometry import HALF_TURN_ABOUT_Z, quaternion_multiply
 from robdvt.path.fit import fit_path
 from robdvt.planning.coarse import PlanningError
-from robdvt.planning.evaluation import axis_to_vein, deviation_stats, lateral_mm, path_to_vein
+from robdvt.planning.evaluation import (
+    axis_to_vein,
+    deviation_stats,
+    lateral_mm,
+    orientation_error,
+    path_to_vein,
+)
 from robdvt.planning.fine import (
     ArmSurface,
     FineSettings,
@@ -298,6 +305,21 @@ def test_path_to_vein_of_the_oracle_path_and_of_a_shifted_one():
     # The oracle's probe axis runs through the vein; 2 mm across the skin it misses it by ~2 mm.
     assert oracle["axis"]["max_mm"] < 0.1
     assert shifted["axis"]["mean_mm"] == pytest.approx(2.0, abs=0.2)
+    assert oracle["orientation"]["max_deg"] < 0.01
+
+
+def test_orientation_error_is_the_rotation_from_the_oracle_frame_up_to_the_half_turn():
+    oracle = straight_path()
+    s = np.linspace(0.0, 1.0, 11)
+    positions = np.asarray(oracle.position(s))
+    frames = np.asarray(oracle.orientation(s))
+    tilt = np.array([np.cos(np.radians(2.5)), np.sin(np.radians(2.5)), 0.0, 0.0])  # 5° about x_P
+    tilted = quaternion_multiply(frames, tilt)
+    turned = quaternion_multiply(frames, HALF_TURN_ABOUT_Z)  # the controller's probe_flipped
+    np.testing.assert_allclose(np.degrees(orientation_error(positions, tilted, oracle))[1:-1], 5.0,
+                               atol=1e-6)
+    np.testing.assert_allclose(orientation_error(positions, turned, oracle)[1:-1], 0.0, atol=1e-6)
+    assert np.isnan(orientation_error(positions, frames, oracle)[[0, -1]]).all()  # the ends
 
 
 def test_axis_to_vein_of_axes_through_beside_and_past_the_end_of_a_straight_vein():

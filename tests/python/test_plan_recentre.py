@@ -29,6 +29,7 @@ class Robot:
         monkeypatch.setattr(fine_sweeps, "recorded_sweep", self.sweep)
         monkeypatch.setattr(fine_sweeps, "sweep_observations", self.observations)
         monkeypatch.setattr(fine_sweeps, "publish_projected", self.publish)
+        monkeypatch.setattr(fine_sweeps, "reachable_from_ready", self.planned)
 
     def sweep(self, client, recorder, model, settings, start=None):
         self.swept.append(int(model.id))
@@ -42,6 +43,9 @@ class Robot:
             obs.centroid_b[:, 0] -= self.shift
             obs.centroid_px[:, 1] += self.shift / (0.0375 / WIDTH)
         return obs
+
+    def planned(self, centres, surface, source, first_id, say):
+        return self.publish(None, centres, surface, source, first_id, say)
 
     def publish(self, client, centres, surface, source, first_id, say):
         self.published.append((source, first_id, centres))

@@ -1,17 +1,24 @@
 """The fine path from ultrasound sweeps (paper Sec. III-B, Eq. 10): sweep the coarse path beside
 `seg serve`, chain the vein centres it saw, sweep a path re-centred over the vein where the
-chain lost it or saw it far off the image centre, and publish the path over the last sweep's
-vein centres, projected onto the arm surface.
+chain lost it or saw it far off the image centre, and plan the path over the last sweep's
+vein centres, projected onto the arm surface, that the controller can follow from the ready pose
+(where the exam's controller starts).
 
     planned_fine(client, recorder, coarse, surface, sweep, settings, first_centroid_px, ...)
                                         the sweeps and the fine path (FinePlan)
+    path_candidates(centres, surface, source, first_id, reverse_first)
+                                        the paths over vein centres, perpendicular to the skin
+                                        first, then less tilted, each in both directions
     publish_projected(client, centres, surface, source, first_id)
-                                        the path over vein centres, perpendicular to the skin if
-                                        the controller can follow it so, else less tilted
+                                        the first candidate the controller takes where the probe is
+    reachable_from_ready(centres, surface, source, first_id)
+                                        the first candidate its reachability check takes from
+                                        the ready pose
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,12 +44,14 @@ from robdvt.planning.recorded_sweep import (
     recorded_sweep,
 )
 from robdvt.runtime import phases
+from robdvt.runtime.controller_process import REPO_ROOT
 from robdvt.runtime.lcm_client import ControllerClient, PathRefused
 from robdvt.runtime.phases import SweepSettings
 
-FINE_MODEL_ID = 102
-RECENTRED_MODEL_ID = 110  # + 10 · (sweep − 1) + tilt attempt: the re-centred paths
-TILT_SCALES = (1.0, 0.85, 0.7, 0.55)  # of the skin normal's tilt, tried in turn (publish_projected)
+URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
+FINE_MODEL_ID = 102       # + candidate (path_candidates): the fine path
+RECENTRED_MODEL_ID = 110  # + 10 · sweep + candidate: the re-centred paths
+TILT_SCALES = (1.0, 0.85, 0.7, 0.55)  # of the skin normal's tilt, tried in turn (path_candidates)
 
 
 def vein_centroid(observation) -> tuple[list[float], list[float]] | None:
@@ -77,41 +86,84 @@ def fine_centreline(record: SweepRecord, swept: _core.PathModel, image_width: in
     return centreline, observations
 
 
-def centre_points(centreline: Centreline) -> np.ndarray:
-    """The chained vein centres (K×3, B) in order along the swept path."""
+def centre_points(centreline: Centreline, coarse: _core.PathModel) -> np.ndarray:
+    """The chained vein centres (K×3, B) in order along the swept path, from the coarse path's
+    start (red sticker) to its end (green) whichever way the swept path ran."""
     order = np.argsort(centreline.observations.along, kind="stable")
-    return centreline.observations.centroid_b[order]
+    centres = centreline.observations.centroid_b[order]
+    first, last = np.asarray(coarse.closest_s(centres[[0, -1]]))
+    return centres[::-1] if first > last else centres
 
 
-def projected_model(centres: np.ndarray, surface: ArmSurface, tilt_scale: float, source: str,
-                    model_id: int) -> _core.PathModel:
-    """A path over vein centres (K×3, in order): projected onto the arm surface (Eq. 10), fitted."""
-    points, axes = project_to_surface(centres, surface, tilt_scale)
-    return fit_path(points, axes, source=source, model_id=model_id)
+def path_candidates(centres: np.ndarray, surface: ArmSurface, source: str, first_id: int,
+                    reverse_first: bool) -> Iterator[tuple[float, bool, _core.PathModel]]:
+    """(tilt scale, reversed, model) of the paths over vein centres (K×3, in order along the
+    swept path), projected onto the arm surface (Eq. 10) and fitted, best first: perpendicular to
+    the skin, then with the probe tilt from vertical scaled down by TILT_SCALES in turn (the vein
+    stays on the image's centre line: the skin point moves along with the axis); each scale in
+    both directions, reversed first if `reverse_first`. Ids first_id, first_id + 1, ...
+
+    Why both directions: the controller's reachability check (robot/path_reachability.h) follows
+    the arm's redundant posture by IK from the path's first pose, from the configuration the
+    path arrives in, and where it ends up depends on where it starts: a path whose
+    as-fitted check drifts the wrist (joint 6) into its limit towards s = 1 can be reachable,
+    every pose within the joint margins, when the same poses are followed from the other end,
+    and a path starting far from where the probe is can leave the IK stuck at a joint limit
+    from that far seed. Reversed, the path's x_P turns with its tangent: the probe's 180°
+    about its axis, which the controller may turn back (probe_flipped); the image is the same
+    cross-section."""
+    index = 0
+    for scale in TILT_SCALES:
+        points, axes = project_to_surface(centres, surface, scale)
+        for reverse in (reverse_first, not reverse_first):
+            order = slice(None, None, -1) if reverse else slice(None)
+            yield scale, reverse, fit_path(points[order], axes[order], source=source,
+                                           model_id=first_id + index)
+            index += 1
 
 
 def publish_projected(client: ControllerClient, centres: np.ndarray, surface: ArmSurface,
                       source: str, first_id: int, say=print,
                       ) -> tuple[_core.PathModel, float, list[str]]:
-    """Publishes the path over `centres` (projected_model), perpendicular to the skin if the
-    controller can follow it so, else with the probe tilt from vertical scaled down by
-    TILT_SCALES in turn (the vein stays on the image's centre line: the skin point moves along
-    with the axis), as ids first_id, first_id + 1, ... Returns (model, tilt scale, the refusals
-    on the way); PathRefused if even the last is refused."""
+    """Publishes the first of path_candidates the controller takes, starting at the end of the
+    centres nearer the probe (no transit along the path, the IK seeded near its first pose).
+    Returns (model, tilt scale, the refusals on the way); PathRefused if even the last is
+    refused, or at once for a refusal other than "unreachable"."""
     refusals = []
     lift_off(client)
-    for attempt, scale in enumerate(TILT_SCALES):
-        model = projected_model(centres, surface, scale, source, first_id + attempt)
+    probe = np.asarray(client.state.position, dtype=float)
+    reverse_first = bool(np.linalg.norm(centres[-1] - probe) < np.linalg.norm(centres[0] - probe))
+    candidates = list(path_candidates(centres, surface, source, first_id, reverse_first))
+    for k, (scale, reverse, model) in enumerate(candidates):
         try:
             phases.path(client, model)
             return model, scale, refusals
         except PathRefused as refused:
-            if "unreachable" not in str(refused) or attempt == len(TILT_SCALES) - 1:
+            if "unreachable" not in str(refused) or k == len(candidates) - 1:
                 raise
             refusals.append(str(refused))
-            say(f"plan: {source} path with tilt × {scale:g} refused as unreachable; "
-                f"tilt × {TILT_SCALES[attempt + 1]:g}")
+            say(f"plan: {source} path with tilt × {scale:g}"
+                + (" (reversed)" if reverse else "") + " refused as unreachable")
     raise AssertionError("unreachable")
+
+
+def reachable_from_ready(centres: np.ndarray, surface: ArmSurface, source: str, first_id: int,
+                         say=print) -> tuple[_core.PathModel, float, list[str]]:
+    """The first of path_candidates (as planned first: red to green sticker) that the
+    controller's own reachability check takes from the ready pose, where the exam's controller
+    starts and receives it. Returns (model, tilt scale, the reasons of the ones before);
+    PathRefused naming every candidate's reason if none is reachable."""
+    reasons = []
+    for scale, reverse, model in path_candidates(centres, surface, source, first_id, False):
+        try:
+            _core.plan_path_reachability(model, str(URDF), np.asarray(_core.READY_POSE))
+            return model, scale, reasons
+        except ValueError as refused:
+            reasons.append(f"path model {model.id} (tilt × {scale:g}"
+                           + (", reversed" if reverse else "") + f"): {refused}")
+            say(f"plan: {source} path with tilt × {scale:g}" + (" (reversed)" if reverse else "")
+                + " is unreachable from the ready pose")
+    raise PathRefused(f"no {source} path is reachable from the ready pose: " + "; ".join(reasons))
 
 
 @dataclass
@@ -175,6 +227,6 @@ def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _cor
         path_name = "coarse path" if swept is coarse else f"re-centred path (sweep {len(sweeps)})"
         raise PlanningError(lost_message(*centreline.lost[0], swept.path_length,
                                          settings.max_gap, path_name))
-    fine, tilt_scale, refusals = publish_projected(client, centre_points(centreline), surface,
-                                                   "fine", FINE_MODEL_ID, say)
+    fine, tilt_scale, refusals = reachable_from_ready(centre_points(centreline, coarse), surface,
+                                                      "fine", FINE_MODEL_ID, say)
     return FinePlan(fine, tilt_scale, refusals, swept, record, observations, centreline)

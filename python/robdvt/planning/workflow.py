@@ -31,6 +31,7 @@ from robdvt.planning.fine_sweeps import planned_fine
 from robdvt.planning.recorded_sweep import (
     SweepRecord,
     SweepRecorder,
+    publish_sweepable,
     recorded_sweep,
     renumbered,
     wait_for_segmentation,
@@ -52,6 +53,7 @@ from robdvt.runtime.seg_serve import SegServe
 
 COARSE_MODEL_ID = 101
 EVALUATION_MODEL_ID = {"coarse": 201, "fine": 202}
+EVALUATION_REVERSED_ID_OFFSET = 10  # the same paths reversed (recorded_sweep.publish_sweepable)
 EXIT_CODES = {"completed": 0, "bad_input": EXIT_BAD_INPUT, "refused": EXIT_WORKFLOW_FAILED,
               "faulted": EXIT_WORKFLOW_FAILED}
 # The planning sweeps: the controller's least contact force (contact_filter.f_high; the veins of
@@ -154,7 +156,9 @@ def run_planning(request: PlanRequest, say=print) -> dict:
                 stage, robot_stage = time.monotonic(), client.robot_time
                 for name, model in (("coarse", coarse), ("fine", fine)):
                     say(f"plan: evaluation sweep of the {name} path")
-                    evaluated = renumbered(model, EVALUATION_MODEL_ID[name])
+                    evaluated = publish_sweepable(
+                        client, renumbered(model, EVALUATION_MODEL_ID[name]),
+                        EVALUATION_MODEL_ID[name] + EVALUATION_REVERSED_ID_OFFSET)
                     records[name] = recorded_sweep(client, recorder, evaluated, request.sweep)
                 timing["evaluate_s"] = time.monotonic() - stage
                 robot["evaluate_s"] = client.robot_time - robot_stage
