@@ -33,7 +33,7 @@ class Robot:
 
     def sweep(self, client, recorder, model, settings, start=None):
         self.swept.append(int(model.id))
-        return SimpleNamespace(number=len(self.swept), duration_s=1.0, robot_s=2.0)
+        return SimpleNamespace(number=len(self.swept), duration_s=1.0, robot_s=2.0, phase_s={})
 
     def observations(self, record, path):
         drop = self.drops[min(record.number, len(self.drops)) - 1]

@@ -98,10 +98,11 @@ def centre_points(centreline: Centreline, coarse: _core.PathModel) -> np.ndarray
 def path_candidates(centres: np.ndarray, surface: ArmSurface, source: str, first_id: int,
                     reverse_first: bool) -> Iterator[tuple[float, bool, _core.PathModel]]:
     """(tilt scale, reversed, model) of the paths over vein centres (K×3, in order along the
-    swept path), projected onto the arm surface (Eq. 10) and fitted, best first: perpendicular to
-    the skin, then with the probe tilt from vertical scaled down by TILT_SCALES in turn (the vein
-    stays on the image's centre line: the skin point moves along with the axis); each scale in
-    both directions, reversed first if `reverse_first`. Ids first_id, first_id + 1, ...
+    swept path), projected onto the arm surface (Eq. 10) and fitted, in the order to try them:
+    in one direction (reversed if `reverse_first`) perpendicular to the skin, then with the probe
+    tilt from vertical scaled down by TILT_SCALES in turn (the vein stays on the image's centre
+    line: the skin point moves along with the axis); then the same in the other direction. Ids
+    first_id, first_id + 1, ...
 
     Why both directions: the controller's reachability check (robot/path_reachability.h) follows
     the arm's redundant posture by IK from the path's first pose, from the configuration the
@@ -112,11 +113,11 @@ def path_candidates(centres: np.ndarray, surface: ArmSurface, source: str, first
     from that far seed. Reversed, the path's x_P turns with its tangent: the probe's 180°
     about its axis, which the controller may turn back (probe_flipped); the image is the same
     cross-section."""
+    projected = {scale: project_to_surface(centres, surface, scale) for scale in TILT_SCALES}
     index = 0
-    for scale in TILT_SCALES:
-        points, axes = project_to_surface(centres, surface, scale)
-        for reverse in (reverse_first, not reverse_first):
-            order = slice(None, None, -1) if reverse else slice(None)
+    for reverse in (reverse_first, not reverse_first):
+        order = slice(None, None, -1) if reverse else slice(None)
+        for scale, (points, axes) in projected.items():
             yield scale, reverse, fit_path(points[order], axes[order], source=source,
                                            model_id=first_id + index)
             index += 1
@@ -125,8 +126,9 @@ def path_candidates(centres: np.ndarray, surface: ArmSurface, source: str, first
 def publish_projected(client: ControllerClient, centres: np.ndarray, surface: ArmSurface,
                       source: str, first_id: int, say=print,
                       ) -> tuple[_core.PathModel, float, list[str]]:
-    """Publishes the first of path_candidates the controller takes, starting at the end of the
-    centres nearer the probe (no transit along the path, the IK seeded near its first pose).
+    """Publishes the first of path_candidates the controller takes, those starting at the end of
+    the centres nearer the probe first (its first pose near the probe: no transit along the path,
+    and the controller's first posture, seeded by the arm's configuration, close to it).
     Returns (model, tilt scale, the refusals on the way); PathRefused if even the last is
     refused, or at once for a refusal other than "unreachable"."""
     refusals = []
@@ -181,7 +183,7 @@ def sweep_summary(path: _core.PathModel, record: SweepRecord, observations: Obse
                   centreline: Centreline) -> dict:
     """One sweep's entry of metrics.json's planning_sweeps (robot times in s)."""
     return {"path_id": int(path.id), "path_length_mm": path.path_length * 1e3,
-            "sweep_s": record.duration_s, "robot_s": record.robot_s,
+            "sweep_s": record.duration_s, "robot_s": record.robot_s, "phase_s": record.phase_s,
             "vein_found": len(observations), "centres": len(centreline.observations),
             "bridged_gaps": len(centreline.gaps),
             "longest_bridged_mm": max(((hi - lo) * 1e3 for lo, hi in centreline.gaps),
@@ -203,9 +205,7 @@ def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _cor
     for number in range(1, settings.max_sweeps + 1):
         say(f"plan: sweep {number}: path {swept.id} at {sweep.force:g} N, "
             f"{sweep.speed * 1e3:g} mm/s with seg serve")
-        # The coarse path from its red sticker (the manual first pick is a pixel of its first
-        # frames), a re-centred one from the end the last sweep left the probe at.
-        record = recorded_sweep(client, recorder, swept, sweep, 0.0 if number == 1 else None)
+        record = recorded_sweep(client, recorder, swept, sweep)
         records["planning_sweep" if number == 1 else f"planning_sweep_{number}"] = record
         centreline, observations = fine_centreline(record, swept, recorder.geometry.width,
                                                    settings, first_centroid_px)

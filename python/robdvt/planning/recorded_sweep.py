@@ -2,14 +2,14 @@
 VESSEL_OBS of `seg serve` is recorded.
 
     SweepRecorder                       keeps every US_FRAME pose and VESSEL_OBS on the client's LCM
-    recorded_sweep(client, recorder, model, settings, start=None)
-                                        publish a path, LAND at one end (by default the one
-                                        nearer the probe), SWEEP to the other,
-                                        RETRACT; the frames and observations of the SWEEP
+    recorded_sweep(client, recorder, model, settings)
+                                        publish a path, LAND at s = 0, SWEEP to s = 1, RETRACT;
+                                        the frames and observations of the SWEEP
     nearer_end(client, model)           the path end (s = 0 or 1) nearer the probe
     publish_sweepable(client, model, reversed_id)
                                         publish a path, or the same poses in the other
-                                        direction, whichever the controller can follow
+                                        direction, whichever the controller can follow (the one
+                                        starting nearer the probe first)
     lift_off(client)                    RETRACT if a contact mode holds the probe on a path
 """
 
@@ -48,6 +48,8 @@ class SweepRecord:
     probe_flipped: bool = False
     duration_s: float = 0.0     # s of robot time of the SWEEP
     robot_s: float = 0.0        # s of robot time from the path's publication to the RETRACT's end
+    phase_s: dict[str, float] = field(default_factory=dict)  # of it, s per phase (path, tare, land,
+                                                             # sweep, retract, answers)
     attempts: int = 1           # sweeps made (> 1: after a commander lapse)
 
 
@@ -103,23 +105,31 @@ def nearer_end(client: ControllerClient, model: _core.PathModel) -> float:
 
 
 def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _core.PathModel,
-                   settings: SweepSettings, start: float | None = None) -> SweepRecord:
-    """LAND at s = `start` (0 or 1; None: the end nearer the probe, no transit along the path)
-    of `model` and SWEEP to the other end, then RETRACT; the
-    frames acquired during the SWEEP. Swept anew from `start` (at most COMMAND_SENDS times in
-    all) when it failed because of this process (a commander lapse, runtime/recovery.py). The
-    probe leaves the skin before the workflow waits for the sweep's last VESSEL_OBS (at most
-    OBSERVATION_LAG from the sweep's end) and computes on the frames (fits, plots: seconds
-    without a command), not pressed on it meanwhile."""
-    if start is None:
-        start = nearer_end(client, model)
+                   settings: SweepSettings) -> SweepRecord:
+    """LAND at s = 0 of `model` and SWEEP to s = 1, then RETRACT; the frames acquired during
+    the SWEEP. Swept anew from s = 0 (at most COMMAND_SENDS times in all) when it failed because
+    of this process (a commander lapse, runtime/recovery.py). The probe leaves the skin before
+    the workflow waits for the sweep's last VESSEL_OBS (at most OBSERVATION_LAG from the sweep's
+    end) and computes on the frames (fits, plots: seconds without a command), not pressed on it
+    meanwhile."""
+    phase_s: dict[str, float] = {}
+    clock = [client.robot_time]
+
+    def timed(name: str) -> None:
+        phase_s[name] = phase_s.get(name, 0.0) + client.robot_time - clock[0]
+        clock[0] = client.robot_time
 
     def sweep(attempt: int) -> tuple[int, int, int]:
         lift_off(client)
         phases.path(client, model)
-        phases.press(client, start, settings.force, settings.controller, settings.gain)
+        timed("path")
+        phases.tare(client)  # phases.press, timed: TARE where the probe is, then LAND
+        timed("tare")
+        phases.land(client, 0.0, settings.force, settings.controller, settings.gain)
+        timed("land")
         start_utime = client.state.utime
-        phases.sweep(client, 1.0 - start, settings.speed, settings.force)
+        phases.sweep(client, 1.0, settings.speed, settings.force)
+        timed("sweep")
         return start_utime, client.state.utime, attempt
 
     began = client.robot_time
@@ -129,6 +139,7 @@ def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _co
     swept_at = time.monotonic()
     if (failure := retract(client)) is not None:
         raise failure
+    timed("retract")
     lag_left = OBSERVATION_LAG - (time.monotonic() - swept_at)
     if lag_left > 0.0 and not recorder.answered_after(end_utime):
         try:
@@ -136,7 +147,9 @@ def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _co
                             "a VESSEL_OBS of a frame after the sweep")
         except ControllerTimeout:
             pass  # seg serve dropped the last frames: the sweep is what it answered
+    timed("answers")
     record = recorder.window(start_utime, end_utime)
+    record.phase_s = phase_s
     record.probe_flipped = bool(client.status.probe_flipped)
     record.duration_s = (end_utime - start_utime) * 1e-6
     record.robot_s = client.robot_time - began
