@@ -26,6 +26,7 @@ from robdvt import _core
 from robdvt.path.fit import fit_path
 from robdvt.path.io import load_model, save_model
 from robdvt.planning.coarse import CoarsePlan, CoarseSettings, PlanningError, plan_coarse
+from robdvt.planning.commands import PLANNING_SPEED
 from robdvt.planning.fine import ArmSurface, FineSettings
 from robdvt.planning.fine_sweeps import planned_fine
 from robdvt.planning.recorded_sweep import (
@@ -57,8 +58,8 @@ EVALUATION_REVERSED_ID_OFFSET = 10  # the same paths reversed (recorded_sweep.pu
 EXIT_CODES = {"completed": 0, "bad_input": EXIT_BAD_INPUT, "refused": EXIT_WORKFLOW_FAILED,
               "faulted": EXIT_WORKFLOW_FAILED}
 # The planning sweeps: the controller's least contact force (contact_filter.f_high; the veins of
-# random phantoms that were lost at higher forces stayed 77–94 % open), slowly.
-PLANNING_SWEEP = SweepSettings(force=2.0, speed=0.010)
+# random phantoms that were lost at higher forces stayed 77–94 % open), at PLANNING_SPEED.
+PLANNING_SWEEP = SweepSettings(force=2.0, speed=PLANNING_SPEED)
 
 
 def coarse_model(plan: CoarsePlan) -> _core.PathModel:
