@@ -11,23 +11,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
-
-from robdvt import _core
-from robdvt.path.io import load_model
-from robdvt.planning.evaluation import path_to_vein
-from robdvt.planning.fine_sweeps import URDF
-from robdvt.runtime.controller_process import PACING_ENV, REPO_ROOT
 
 pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
 
 
-def plan(*arguments: str, timeout: float = 900, pacing: str = "realtime",
-         ) -> subprocess.CompletedProcess:
+def plan(*arguments: str, timeout: float = 900) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "robdvt.cli", "plan", *arguments],
                           capture_output=True, text=True, timeout=timeout, check=False,
-                          env={**os.environ, "PYTHONUNBUFFERED": "1", PACING_ENV: pacing})
+                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
 
 def test_plan_evaluate_on_the_default_phantom_centres_the_vein(tmp_path):
@@ -42,23 +34,6 @@ def test_plan_evaluate_on_the_default_phantom_centres_the_vein(tmp_path):
     for name in ("coarse.json", "fine.json", "arm_cloud.npz", "coarse.png", "fine.png",
                  "deviation.png", "deviation.csv"):
         assert (tmp_path / name).is_file(), name
-
-
-def test_plan_on_the_wrist_limit_arm_completes_with_a_path_reachable_from_the_ready_pose(tmp_path):
-    """models/phantoms/wrist-limit.yaml: an arm turned across the table, a vein wandering ±13 mm.
-    The re-centred sweeps' paths start at the end where the last sweep left the probe (or the
-    controller's IK, seeded by the arm's configuration there, stuck at joint 6's limit for the
-    far end: "unreachable" though the poses are not), and the fine path is one the controller
-    follows from the ready pose, where the exam starts (lockstep: the same robot time, sooner)."""
-    phantom = REPO_ROOT / "models" / "phantoms" / "wrist-limit.yaml"
-    run = plan("--phantom", str(phantom), "--out", str(tmp_path), pacing="lockstep")
-    assert run.returncode == 0, run.stdout + run.stderr
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert metrics["outcome"] == "completed"
-    fine = load_model(tmp_path / "fine.json")
-    check = _core.plan_path_reachability(fine, str(URDF), np.asarray(_core.READY_POSE))
-    assert check.min_margin >= 0.15  # config/controller.yaml reachability.margin
-    assert path_to_vein(fine, _core.Phantom.from_file(str(phantom)))["axis"]["max_mm"] <= 1.0
 
 
 def test_a_missing_coarse_path_is_refused_before_anything_starts(tmp_path):

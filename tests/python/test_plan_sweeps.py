@@ -1,6 +1,6 @@
 """Planning's sweeps without a robot (robdvt.planning.recorded_sweep, fine_sweeps): the vein
-centre each VESSEL_OBS gives (its lumen's, or a closed vein's coapted walls'), the path end a
-sweep starts from, and when seg serve has answered every frame of a sweep."""
+centre each VESSEL_OBS gives (its lumen's, or a closed vein's coapted walls'), and when seg
+serve has answered every frame of a sweep."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 from robdvt_lcm import us_frame_t, vein_obs_t, vessel_obs_t
 
 from robdvt.planning.fine_sweeps import sweep_observations, vein_centroid
-from robdvt.planning.recorded_sweep import SweepRecorder, nearer_end
+from robdvt.planning.recorded_sweep import SweepRecorder
 from test_plan_fine import straight_path
 
 
@@ -49,14 +49,6 @@ def test_a_sweep_over_a_vein_closed_under_the_probe_keeps_its_centre_line():
     assert len(observed) == 170
     np.testing.assert_allclose(observed.across, 0.003, atol=1e-6)
     np.testing.assert_allclose(np.diff(observed.along), 1e-3, atol=1e-6)
-
-
-def test_a_sweep_starts_at_the_path_end_nearer_the_probe():
-    path = straight_path()  # y from −0.12 to 0.12 m
-    near_end = SimpleNamespace(state=SimpleNamespace(position=[0.52, 0.10, 0.15]))
-    near_start = SimpleNamespace(state=SimpleNamespace(position=[0.40, -0.05, 0.30]))
-    assert nearer_end(near_end, path) == 1.0
-    assert nearer_end(near_start, path) == 0.0
 
 
 class Subscriber:

@@ -17,11 +17,6 @@ from pathlib import Path
 from robdvt.runtime.arguments import output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
 
-# m/s, the planning sweeps' scan speed: a frame every 0.8 mm at 30 Hz, five or more in the
-# chain's ±3 mm support window (planning/fine.py) even with seg serve dropping a third of them
-# under load (at 30 mm/s, the scan-speed limit, it dropped two thirds on a loaded machine).
-PLANNING_SPEED = 0.025
-
 
 def _plan(args: argparse.Namespace) -> int:
     from robdvt.planning.run import run_command
@@ -32,8 +27,8 @@ def _plan(args: argparse.Namespace) -> int:
 def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", type=float, default=2.0,
                         help="contact force of the planning sweeps, N (default 2)")
-    parser.add_argument("--speed", type=float, default=PLANNING_SPEED,
-                        help=f"scan speed of the planning sweeps, m/s (default {PLANNING_SPEED:g})")
+    parser.add_argument("--speed", type=float, default=0.025,  # workflow.PLANNING_SWEEP's
+                        help="scan speed of the planning sweeps, m/s (default 0.025)")
     parser.add_argument("--first-centroid-px", type=float, nargs=2, metavar=("ROW", "COL"),
                         help="pick the first vein centre nearest this pixel (default: the "
                              "detection nearest the image's horizontal centre)")

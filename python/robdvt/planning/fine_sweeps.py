@@ -10,7 +10,8 @@ vein centres, projected onto the arm surface, that the controller can follow fro
                                         the paths over vein centres, perpendicular to the skin
                                         first, then less tilted, each in both directions
     publish_projected(client, centres, surface, source, first_id)
-                                        the first candidate the controller takes where the probe is
+                                        the first candidate in the centres' direction that the
+                                        controller takes where the probe is
     reachable_from_ready(centres, surface, source, first_id)
                                         the first candidate its reachability check takes from
                                         the ready pose
@@ -126,17 +127,17 @@ def path_candidates(centres: np.ndarray, surface: ArmSurface, source: str, first
 def publish_projected(client: ControllerClient, centres: np.ndarray, surface: ArmSurface,
                       source: str, first_id: int, say=print,
                       ) -> tuple[_core.PathModel, float, list[str]]:
-    """Publishes the first of path_candidates the controller takes, those starting at the end of
-    the centres nearer the probe first (its first pose near the probe: no transit along the path,
-    and the controller's first posture, seeded by the arm's configuration, close to it).
-    Returns (model, tilt scale, the refusals on the way); PathRefused if even the last is
-    refused, or at once for a refusal other than "unreachable"."""
+    """Publishes the first of path_candidates in the centres' own direction that the controller
+    takes (the largest tilt scale). Returns (model, tilt scale, the refusals on the way);
+    PathRefused if even the last is refused, or at once for a refusal other than "unreachable".
+    Not the reversed ones: from where a sweep leaves the probe, the LAND's transit to a reversed
+    re-centred path's first posture ran a joint into its limit on wrist-limit.yaml (the
+    controller's joint_limit fault; docs/known-gaps.md)."""
     refusals = []
     lift_off(client)
-    probe = np.asarray(client.state.position, dtype=float)
-    reverse_first = bool(np.linalg.norm(centres[-1] - probe) < np.linalg.norm(centres[0] - probe))
-    candidates = list(path_candidates(centres, surface, source, first_id, reverse_first))
-    for k, (scale, reverse, model) in enumerate(candidates):
+    candidates = [(scale, model) for scale, reverse, model
+                  in path_candidates(centres, surface, source, first_id, False) if not reverse]
+    for k, (scale, model) in enumerate(candidates):
         try:
             phases.path(client, model)
             return model, scale, refusals
@@ -144,8 +145,7 @@ def publish_projected(client: ControllerClient, centres: np.ndarray, surface: Ar
             if "unreachable" not in str(refused) or k == len(candidates) - 1:
                 raise
             refusals.append(str(refused))
-            say(f"plan: {source} path with tilt × {scale:g}"
-                + (" (reversed)" if reverse else "") + " refused as unreachable")
+            say(f"plan: {source} path with tilt × {scale:g} refused as unreachable")
     raise AssertionError("unreachable")
 
 

@@ -5,11 +5,6 @@ VESSEL_OBS of `seg serve` is recorded.
     recorded_sweep(client, recorder, model, settings)
                                         publish a path, LAND at s = 0, SWEEP to s = 1, RETRACT;
                                         the frames and observations of the SWEEP
-    nearer_end(client, model)           the path end (s = 0 or 1) nearer the probe
-    publish_sweepable(client, model, reversed_id)
-                                        publish a path, or the same poses in the other
-                                        direction, whichever the controller can follow (the one
-                                        starting nearer the probe first)
     lift_off(client)                    RETRACT if a contact mode holds the probe on a path
 """
 
@@ -23,10 +18,8 @@ import numpy as np
 from robdvt_lcm import us_frame_t, vessel_obs_t
 
 from robdvt import _core
-from robdvt.geometry import probe_axis
-from robdvt.path.fit import fit_path
 from robdvt.runtime import phases
-from robdvt.runtime.lcm_client import ControllerClient, ControllerTimeout, PathRefused
+from robdvt.runtime.lcm_client import ControllerClient, ControllerTimeout
 from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.recovery import repeat_after_lapse, retract
 
@@ -97,13 +90,6 @@ class SweepRecorder:
             observations)
 
 
-def nearer_end(client: ControllerClient, model: _core.PathModel) -> float:
-    """0.0 or 1.0: the end of `model` nearer the probe's position (its newest ROBOT_STATE)."""
-    probe = np.asarray(client.state.position, dtype=float)
-    ends = np.asarray(model.position(np.array([0.0, 1.0]))).reshape(2, 3)
-    return float(np.argmin(np.linalg.norm(ends - probe, axis=1)))
-
-
 def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _core.PathModel,
                    settings: SweepSettings) -> SweepRecord:
     """LAND at s = 0 of `model` and SWEEP to s = 1, then RETRACT; the frames acquired during
@@ -155,38 +141,6 @@ def recorded_sweep(client: ControllerClient, recorder: SweepRecorder, model: _co
     record.robot_s = client.robot_time - began
     record.attempts = attempt
     return record
-
-
-def reversed_model(model: _core.PathModel, model_id: int) -> _core.PathModel:
-    """The same poses from s = 1 to s = 0 (fitted to the model's own every-millimetre samples
-    in reverse; x_P turns with the tangent, the probe's 180° about its axis)."""
-    s = np.linspace(0.0, 1.0, max(2, int(np.ceil(model.path_length / 0.001)) + 1))
-    positions = np.asarray(model.position(s))
-    axes = probe_axis(np.asarray(model.orientation(s)))
-    return fit_path(positions[::-1], axes[::-1], source=model.source, model_id=model_id)
-
-
-def publish_sweepable(client: ControllerClient, model: _core.PathModel,
-                      reversed_id: int) -> _core.PathModel:
-    """Publishes `model` or reversed_model(model, reversed_id), the one starting at the end
-    nearer the probe first, the other if the controller refuses it as unreachable (its
-    reachability check follows the arm's posture from the path's first pose: see
-    fine_sweeps.path_candidates); returns the one in use. PathRefused naming both refusals."""
-    lift_off(client)
-    candidates = [model, reversed_model(model, reversed_id)]
-    if nearer_end(client, model) == 1.0:
-        candidates.reverse()
-    try:
-        phases.path(client, candidates[0])
-        return candidates[0]
-    except PathRefused as first:
-        if "unreachable" not in str(first):
-            raise
-        try:
-            phases.path(client, candidates[1])
-            return candidates[1]
-        except PathRefused as second:
-            raise PathRefused(f"{first}; reversed: {second}") from second
 
 
 def lift_off(client: ControllerClient) -> None:

@@ -19,20 +19,18 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from robdvt import _core
 from robdvt.path.fit import fit_path
 from robdvt.path.io import load_model, save_model
 from robdvt.planning.coarse import CoarsePlan, CoarseSettings, PlanningError, plan_coarse
-from robdvt.planning.commands import PLANNING_SPEED
 from robdvt.planning.fine import ArmSurface, FineSettings
 from robdvt.planning.fine_sweeps import planned_fine
 from robdvt.planning.recorded_sweep import (
     SweepRecord,
     SweepRecorder,
-    publish_sweepable,
     recorded_sweep,
     renumbered,
     wait_for_segmentation,
@@ -54,12 +52,18 @@ from robdvt.runtime.seg_serve import SegServe
 
 COARSE_MODEL_ID = 101
 EVALUATION_MODEL_ID = {"coarse": 201, "fine": 202}
-EVALUATION_REVERSED_ID_OFFSET = 10  # the same paths reversed (recorded_sweep.publish_sweepable)
+# m/s, at most, of the evaluation sweeps (a measurement, not planning time): at 25 mm/s the
+# first sweep of a default phantom's fine path tripped the controller's probe_speed (a measured
+# 50 mm/s in contact), never at 10 mm/s.
+EVALUATION_SPEED = 0.010
 EXIT_CODES = {"completed": 0, "bad_input": EXIT_BAD_INPUT, "refused": EXIT_WORKFLOW_FAILED,
               "faulted": EXIT_WORKFLOW_FAILED}
-# The planning sweeps: the controller's least contact force (contact_filter.f_high; the veins of
-# random phantoms that were lost at higher forces stayed 77–94 % open), at PLANNING_SPEED.
-PLANNING_SWEEP = SweepSettings(force=2.0, speed=PLANNING_SPEED)
+# The planning sweeps (the defaults of commands.py's --force, --speed): the controller's least
+# contact force (contact_filter.f_high; the veins of random phantoms that were lost at higher
+# forces stayed 77–94 % open), at 25 mm/s: a frame every 0.8 mm at 30 Hz, five or more in the
+# chain's ±3 mm support window (planning/fine.py) even with seg serve dropping a third of them
+# under load (at 30 mm/s, the scan-speed limit, it dropped two thirds on a loaded machine).
+PLANNING_SWEEP = SweepSettings(force=2.0, speed=0.025)
 
 
 def coarse_model(plan: CoarsePlan) -> _core.PathModel:
@@ -157,10 +161,9 @@ def run_planning(request: PlanRequest, say=print) -> dict:
                 stage, robot_stage = time.monotonic(), client.robot_time
                 for name, model in (("coarse", coarse), ("fine", fine)):
                     say(f"plan: evaluation sweep of the {name} path")
-                    evaluated = publish_sweepable(
-                        client, renumbered(model, EVALUATION_MODEL_ID[name]),
-                        EVALUATION_MODEL_ID[name] + EVALUATION_REVERSED_ID_OFFSET)
-                    records[name] = recorded_sweep(client, recorder, evaluated, request.sweep)
+                    records[name] = recorded_sweep(
+                        client, recorder, renumbered(model, EVALUATION_MODEL_ID[name]),
+                        replace(request.sweep, speed=min(request.sweep.speed, EVALUATION_SPEED)))
                 timing["evaluate_s"] = time.monotonic() - stage
                 robot["evaluate_s"] = client.robot_time - robot_stage
                 metrics["evaluation_sweep_attempts"] = {name: records[name].attempts
