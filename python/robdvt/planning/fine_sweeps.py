@@ -38,12 +38,7 @@ from robdvt.planning.fine import (
     recentred_centres,
     trace_centroids,
 )
-from robdvt.planning.recorded_sweep import (
-    SweepRecord,
-    SweepRecorder,
-    lift_off,
-    recorded_sweep,
-)
+from robdvt.planning.recorded_sweep import SweepRecord, SweepRecorder, lift_off, recorded_sweep
 from robdvt.runtime import phases
 from robdvt.runtime.controller_process import REPO_ROOT
 from robdvt.runtime.lcm_client import ControllerClient, PathRefused
@@ -87,13 +82,11 @@ def fine_centreline(record: SweepRecord, swept: _core.PathModel, image_width: in
     return centreline, observations
 
 
-def centre_points(centreline: Centreline, coarse: _core.PathModel) -> np.ndarray:
-    """The chained vein centres (K×3, B) in order along the swept path, from the coarse path's
-    start (red sticker) to its end (green) whichever way the swept path ran."""
+def centre_points(centreline: Centreline) -> np.ndarray:
+    """The chained vein centres (K×3, B) in order along the swept path (red to green sticker:
+    every swept path runs the coarse path's way)."""
     order = np.argsort(centreline.observations.along, kind="stable")
-    centres = centreline.observations.centroid_b[order]
-    first, last = np.asarray(coarse.closest_s(centres[[0, -1]]))
-    return centres[::-1] if first > last else centres
+    return centreline.observations.centroid_b[order]
 
 
 def path_candidates(centres: np.ndarray, surface: ArmSurface, source: str, first_id: int,
@@ -135,14 +128,12 @@ def publish_projected(client: ControllerClient, centres: np.ndarray, surface: Ar
     controller's joint_limit fault; docs/known-gaps.md)."""
     refusals = []
     lift_off(client)
-    candidates = [(scale, model) for scale, reverse, model
-                  in path_candidates(centres, surface, source, first_id, False) if not reverse]
-    for k, (scale, model) in enumerate(candidates):
+    for scale, _, model in path_candidates(centres, surface, source, first_id, False):
         try:
             phases.path(client, model)
             return model, scale, refusals
         except PathRefused as refused:
-            if "unreachable" not in str(refused) or k == len(candidates) - 1:
+            if "unreachable" not in str(refused) or scale == TILT_SCALES[-1]:
                 raise
             refusals.append(str(refused))
             say(f"plan: {source} path with tilt × {scale:g} refused as unreachable")
@@ -227,6 +218,6 @@ def planned_fine(client: ControllerClient, recorder: SweepRecorder, coarse: _cor
         path_name = "coarse path" if swept is coarse else f"re-centred path (sweep {len(sweeps)})"
         raise PlanningError(lost_message(*centreline.lost[0], swept.path_length,
                                          settings.max_gap, path_name))
-    fine, tilt_scale, refusals = reachable_from_ready(centre_points(centreline, coarse), surface,
+    fine, tilt_scale, refusals = reachable_from_ready(centre_points(centreline), surface,
                                                       "fine", FINE_MODEL_ID, say)
     return FinePlan(fine, tilt_scale, refusals, swept, record, observations, centreline)
