@@ -2,6 +2,7 @@
 //   robdvt_controller --phantom FILE [--realtime|--fast|--lockstep] [--duration S] [--trace FILE.csv]
 //                     [--lcm-url URL] [--session-key FILE] [--config FILE] [--summary FILE.json]
 //                     [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ] [--rt-priority N]
+//                     [--motion FILE.yaml]
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
@@ -40,6 +41,7 @@ constexpr const char* kUsage =
     "                         [--config FILE]\n"
     "                         [--summary FILE.json] [--no-lcm]\n"
     "                         [--no-sensors] [--us-rate HZ] [--rgbd-rate HZ]\n"
+    "                         [--motion FILE.yaml]\n"
     "\n"
     "Runs the 1 kHz robdvt controller on the MuJoCo world built from a phantom spec. With LCM on,\n"
     "the simulated clinician's hand acts on the probe handle through SIM_OPERATOR_WRENCH (in\n"
@@ -62,11 +64,13 @@ constexpr const char* kUsage =
     "  --no-sensors       no simulated ultrasound / RGBD camera (US_FRAME, CAMERA_RGBD)\n"
     "  --us-rate HZ       ultrasound frames per second of robot time (default 30, 0 = off)\n"
     "  --rgbd-rate HZ     periodic RGBD frames per second (default 0.2; 0 = on CAMERA_REQUEST only)\n"
+    "  --motion FILE      the patient moves by this motion scenario (scenarios/motion/*.yaml; times\n"
+    "                     in s of robot time); its true pose is published on PHANTOM_TRUTH\n"
     "  --rt-priority N    SCHED_FIFO priority of the tick thread with --realtime (1-99, default 80;\n"
     "                     0 = ordinary scheduling); memory is locked when permitted\n"
     "\n"
-    "Exit status: 0 done, 1 error, 2 bad arguments or input files (config, phantom, trace,\n"
-    "summary: the message names the file and field), 3 ended in FAULT (the summary is still\n"
+    "Exit status: 0 done, 1 error, 2 bad arguments or input files (config, phantom, motion,\n"
+    "trace, summary: the message names the file and field), 3 ended in FAULT (the summary is still\n"
     "printed), 4 the trace could not be written completely.\n";
 
 struct Options {
@@ -77,6 +81,7 @@ struct Options {
   std::string summary;
   std::string lcm_url;
   std::string session_key;  // --session-key; empty: $ROBDVT_SESSION_KEY
+  std::string motion;       // --motion; empty: the patient holds still
   bool use_lcm = true;
   bool sensors = true;
   double us_rate = 30.0;
@@ -115,6 +120,8 @@ Options parseOptions(int argc, char** argv) {
       options.lcm_url = value("--lcm-url");
     } else if (arg == "--session-key") {
       options.session_key = value("--session-key");
+    } else if (arg == "--motion") {
+      options.motion = value("--motion");
     } else if (arg == "--no-lcm") {
       options.use_lcm = false;
     } else if (arg == "--no-sensors") {
@@ -165,6 +172,7 @@ struct Inputs {
   robdvt::ControllerConfig config;
   robdvt::PhantomSpec spec;
   robdvt::SessionKey session_key{};  // with LCM only
+  robdvt::MotionScenario motion{};    // still without --motion
 };
 
 // An output file that cannot be written is bad input too, found before anything runs (the
@@ -178,6 +186,7 @@ void checkWritable(const std::string& path, const char* option) {
 
 Inputs loadInputs(const Options& options) {
   Inputs inputs{robdvt::loadControllerConfig(options.config), robdvt::loadPhantomSpec(options.phantom)};
+  if (!options.motion.empty()) inputs.motion = robdvt::loadMotionScenario(options.motion);
   if (!options.trace.empty()) checkWritable(options.trace, "--trace");
   if (!options.summary.empty()) checkWritable(options.summary, "--summary");
   if (options.use_lcm) {
@@ -272,6 +281,7 @@ int main(int argc, char** argv) {
     const robdvt::PhantomSpec& spec = inputs.spec;
     robdvt::MujocoWorld world(spec);
     world.setConfiguration(robdvt::toVector7d(robdvt::kPandaReadyPose));
+    if (!inputs.motion.still()) world.setPatientMotion(inputs.motion);
     robdvt::MujocoRobot robot(world, options.urdf, robdvt::robotSimNoise(spec));
     robdvt::KdlModel model(options.urdf);
     auto loop = std::make_unique<robdvt::ControlLoop>(robot, model, config);
@@ -335,7 +345,8 @@ int main(int argc, char** argv) {
         }
       }
     }
-    std::fprintf(stderr, "robdvt_controller: phantom '%s', %s, %s%s\n", spec.name.c_str(),
+    std::fprintf(stderr, "robdvt_controller: phantom '%s'%s, %s, %s%s\n", spec.name.c_str(),
+                 inputs.motion.still() ? "" : (", patient motion " + options.motion).c_str(),
                  options.lockstep ? "lockstep" : options.pacing == robdvt::Pacing::kFast ? "fast" : "realtime",
                  options.use_lcm ? "LCM on" : "LCM off",
                  options.pacing == robdvt::Pacing::kRealtime ? (", " + realtime.describe()).c_str() : "");
@@ -347,6 +358,13 @@ int main(int argc, char** argv) {
 
     std::string summary = summaryJson(*loop, bridge.get(), hand.get(), realtime, lockstep.get());
     if (sensors) summary.insert(summary.size() - 1, ", \"sensors\": " + sensors->summaryJson());
+    if (!inputs.motion.still()) {
+      int flinches = 0;
+      for (int i = 0; i < inputs.motion.count; ++i) flinches += world.patientMotion().flinchFirings(i);
+      summary.insert(summary.size() - 1, ", \"patient_motion\": {\"scenario\": " + jsonString(options.motion) +
+                                             ", \"motions\": " + std::to_string(inputs.motion.count) +
+                                             ", \"flinches\": " + std::to_string(flinches) + "}");
+    }
     std::cout << summary << std::endl;
     if (!options.summary.empty()) {
       std::ofstream file(options.summary);

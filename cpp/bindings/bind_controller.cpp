@@ -141,6 +141,7 @@ void bindController(py::module_& m) {
   channels.attr("SIM_OPERATOR_WRENCH") = kSimOperatorWrenchChannel;
   channels.attr("EXAM_EVENT") = kExamEventChannel;
   channels.attr("LOCKSTEP_ACK") = kLockstepAckChannel;
+  channels.attr("PHANTOM_TRUTH") = kPhantomTruthChannel;
   std::vector<std::string> controllers;
   for (ForceControllerType type : kForceControllerTypes) {
     controllers.emplace_back(forceControllerName(type));

@@ -7,13 +7,14 @@
 //   UltrasoundParams(): every appearance and tissue parameter as an attribute
 //     (ultrasound_simulator.h), .to_dict(), UltrasoundParams.from_dict(d) (unknown fields: error)
 //   UltrasoundSimulator(phantom, geometry=None (the phantom's presets), params=UltrasoundParams())
-//     .simulate(position, quaternion, twist=None, time=0.0) -> dict (image, mask, labels,
-//     collapsed_walls, column_coupled, contact, ground truth of every vein and the artery)
+//     .simulate(position, quaternion, twist=None, time=0.0, phantom_pose=None) -> dict (image,
+//     mask, labels, collapsed_walls, column_coupled, contact, ground truth of every vein and the
+//     artery); phantom_pose (position, quaternion w, x, y, z): the patient's T_B_A (moved phantom)
 //     .place_on_oracle_path(s, force, lateral=0.0) -> (position, quaternion w, x, y, z)
 //     .place_probe(skin_point, axis, scan_direction, force) -> (position, quaternion)
 //     .geometry, .params
 //   RgbdCamera(phantom, width=640, height=480, shadows=False)
-//     .capture(q) -> dict (rgb, depth, intrinsics, T_B_C calibrated and true)
+//     .capture(q, phantom_pose=None) -> dict (rgb, depth, intrinsics, T_B_C calibrated and true)
 //   camera_survey_configuration(phantom, urdf_path, height=0.42) -> q (rad)
 // Images are numpy arrays, row 0 first; positions m in B; quaternions w, x, y, z. The contact
 // state of a pose comes from the same TissueContact spring model as the simulated world's.
@@ -180,13 +181,16 @@ class PyUltrasound {
   }
 
   py::dict simulate(const Eigen::Vector3d& position, const Eigen::Vector4d& wxyz,
-                    const std::optional<Vector6d>& twist, double time) {
+                    const std::optional<Vector6d>& twist, double time,
+                    const std::optional<std::pair<Eigen::Vector3d, Eigen::Vector4d>>& phantom_pose) {
     const Pose pose = poseFrom(position, wxyz);
+    const PhantomPose phantom{phantom_pose ? poseFrom(phantom_pose->first, phantom_pose->second) : Pose{},
+                              Vector6d::Zero()};
     {
       py::gil_scoped_release release;
       tissue_->compute(pose.position, pose.orientation.toRotationMatrix(),
-                       twist.value_or(Vector6d::Zero()), contact_);
-      simulator_->simulate(pose, contact_, frame_, time);
+                       twist.value_or(Vector6d::Zero()), phantom, contact_);
+      simulator_->simulate(pose, phantom.T_B_A, contact_, frame_, time);
     }
     return frameDict();
   }
@@ -254,10 +258,12 @@ class PyRgbdCamera {
     camera_ = std::make_unique<RgbdCamera>(phantom, options);
   }
 
-  py::dict capture(const Vector7d& q) {
+  py::dict capture(const Vector7d& q,
+                   const std::optional<std::pair<Eigen::Vector3d, Eigen::Vector4d>>& phantom_pose) {
+    const Pose T_B_A = phantom_pose ? poseFrom(phantom_pose->first, phantom_pose->second) : Pose{};
     {
       py::gil_scoped_release release;
-      camera_->capture(q, frame_);
+      camera_->capture(q, T_B_A, frame_);
     }
     const int h = frame_.rgb.height, w = frame_.rgb.width;
     py::array_t<std::uint8_t> rgb({h, w, 3});
@@ -371,12 +377,13 @@ void bindSensors(py::module_& module) {
            "phantom"_a, "geometry"_a = py::none(), "params"_a = UltrasoundParams{},
            "geometry None: the phantom's scanner presets (ultrasound.depth).")
       .def("simulate", &PyUltrasound::simulate, "position"_a, "quaternion"_a, "twist"_a = py::none(),
-           "time"_a = 0.0,
+           "time"_a = 0.0, "phantom_pose"_a = py::none(),
            "Frame for probe pose T_B_P (position m, quaternion w, x, y, z) moving with `twist` "
            "(linear m/s, angular rad/s in B; default at rest) at time `time` (s, the artery's "
            "pulse). Returns image, mask (any vein), labels (0, vein k + 1, 255 artery), "
            "collapsed_walls (H×W uint8), column_coupled (W), contact, and ground truth of every "
-           "vein (veins, vein = the target's) and of the artery.")
+           "vein (veins, vein = the target's) and of the artery. phantom_pose (position, "
+           "quaternion): the patient's pose T_B_A (default: still); positions stay in B.")
       .def("place_on_oracle_path", &PyUltrasound::placeOnOraclePath, "s"_a, "force"_a,
            "lateral"_a = 0.0,
            "Quasi-static probe pose over the oracle path at s with contact force `force` N, "
@@ -391,10 +398,11 @@ void bindSensors(py::module_& module) {
                            "phantom's scene: rendered RGB, noisy 1 mm depth, T_B_C.")
       .def(py::init<const Phantom&, int, int, bool>(), "phantom"_a, "width"_a = 640, "height"_a = 480,
            "shadows"_a = false)
-      .def("capture", &PyRgbdCamera::capture, "q"_a,
+      .def("capture", &PyRgbdCamera::capture, "q"_a, "phantom_pose"_a = py::none(),
            "Puts the robot at q (rad) and captures: rgb (H×W×3 uint8), depth (H×W float32 m, 0 = "
            "no return), depth_raw (uint16 units of depth_unit m), intrinsics, T_B_C (4×4, as "
-           "calibrated: what the pipeline gets), T_B_C_true (4×4, ground truth), index.")
+           "calibrated: what the pipeline gets), T_B_C_true (4×4, ground truth), index; "
+           "phantom_pose (position, quaternion w, x, y, z): the patient's T_B_A (default: still).")
       .def_property_readonly("intrinsics", &PyRgbdCamera::intrinsics)
       .def_property_readonly("calibration_error", &PyRgbdCamera::calibrationError,
                              "ΔT = T_{C_true C_cal} (4×4): T_B_C = T_B_C_true · ΔT.")

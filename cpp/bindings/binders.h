@@ -8,6 +8,7 @@ namespace robdvt::bindings {
 
 void bindKinematics(pybind11::module_& m);  // KdlModel, Panda limits
 void bindPhantom(pybind11::module_& m);     // PhantomSpec, Phantom, tissue law
+void bindMotion(pybind11::module_& m);      // MotionScenario, PatientMotion (the patient's pose)
 void bindRender(pybind11::module_& m);      // OffscreenRenderer
 void bindPath(pybind11::module_& m);        // PathModel, fit helpers, validation, LCM/JSON coding
 void bindController(pybind11::module_& m);  // faults, modes, limits, reachability, channels

@@ -7,6 +7,7 @@ PYBIND11_MODULE(_core, module) {
   using namespace robdvt::bindings;
   bindKinematics(module);
   bindPhantom(module);
+  bindMotion(module);
   bindRender(module);
   bindPath(module);
   bindController(module);

@@ -15,6 +15,7 @@
 #include "robdvt_lcm/exam_command_t.hpp"
 #include "robdvt_lcm/lockstep_ack_t.hpp"
 #include "robdvt_lcm/pedal_t.hpp"
+#include "robdvt_lcm/phantom_truth_t.hpp"
 #include "robdvt_lcm/robot_state_t.hpp"
 
 namespace robdvt {
@@ -226,6 +227,7 @@ void LcmBridge::stop() {
 void LcmBridge::publishQueued() {
   while (samples_.tryPop(newest_)) {
     latest_q_ = newest_.state.q;
+    publishPhantomTruth(newest_);
     const auto now = std::chrono::steady_clock::now();
     if (now - last_publish_ < min_publish_interval_) {
       if (newest_pending_) ++skipped_samples_;  // the one it replaces is never published
@@ -412,6 +414,29 @@ void LcmBridge::onPathModel(const void* data, std::size_t size) {
   rejected_path_id_ = model_data.id;
   path_rejection_ = *reason;
   report(kPathModelChannel, "path model " + std::to_string(model_data.id) + " rejected: " + *reason);
+}
+
+void LcmBridge::publishPhantomTruth(const TickSample& sample) {
+  const SimulationTruth& truth = sample.truth;
+  const Pose& pose = truth.phantom_pose;
+  if (!pose.position.allFinite() || !pose.orientation.coeffs().allFinite()) return;  // hardware
+  const bool moved = pose.position != phantom_truth_.position ||
+                     pose.orientation.coeffs() != phantom_truth_.orientation.coeffs();
+  const double period = moved ? kPhantomTruthMovingPeriod : kPhantomTruthStillPeriod;
+  const double t = sample.state.time;
+  constexpr double kTickSlack = 1e-7;  // s: robot times are sums of the period
+  if (phantom_truth_time_ >= 0.0 && t - phantom_truth_time_ < period - kTickSlack) return;
+  robdvt_lcm::phantom_truth_t message;
+  message.utime = toMicroseconds(t);
+  copyTo(message.position, Eigen::Vector3d(pose.position));
+  message.orientation[0] = pose.orientation.w();
+  message.orientation[1] = pose.orientation.x();
+  message.orientation[2] = pose.orientation.y();
+  message.orientation[3] = pose.orientation.z();
+  copyTo(message.twist, truth.phantom_twist);
+  lcm_->publish(kPhantomTruthChannel, &message);
+  phantom_truth_ = pose;
+  phantom_truth_time_ = t;
 }
 
 void LcmBridge::publish(const TickSample& sample) {

@@ -16,7 +16,8 @@ TraceWriter::TraceWriter(ControlLoop& loop, const std::string& path)
                ",x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,ref_x,ref_y,ref_z,ref_qw,ref_qx,ref_qy,ref_qz"
                ",ft_fx,ft_fy,ft_fz,ft_tx,ft_ty,ft_tz,ext_fx,ext_fy,ext_fz,ext_tx,ext_ty,ext_tz"
                ",s,f_d,f,e_f,alpha,v_f,motion_done,fault_flags,probe_speed,joint_limit_distance"
-               ",probe_flipped,tick_compute_us,true_f,pedal,fi_x,fi_y,fi_z,k_e\n");
+               ",probe_flipped,tick_compute_us,true_f,pedal,fi_x,fi_y,fi_z,k_e"
+               ",phantom_x,phantom_y,phantom_z,phantom_qw,phantom_qx,phantom_qy,phantom_qz\n");
 }
 
 TraceWriter::~TraceWriter() {
@@ -76,9 +77,13 @@ void TraceWriter::write(const TickSample& s) {
       c.e_f, c.alpha, c.v_f, c.motion_done ? 1 : 0, c.fault_flags, c.probe_speed,
       c.joint_limit_distance, c.probe_flipped ? 1 : 0, s.tick_compute_us, s.truth.contact_force);
   if (written >= 0) {
-    written = std::fprintf(file_, ",%d,%.6g,%.6g,%.6g,%.6g\n", c.pedal_pressed ? 1 : 0,
+    written = std::fprintf(file_, ",%d,%.6g,%.6g,%.6g,%.6g", c.pedal_pressed ? 1 : 0,
                            c.interaction_force.x(), c.interaction_force.y(),
                            c.interaction_force.z(), c.tissue_stiffness);
+  }
+  if (written >= 0) {
+    write_pose(s.truth.phantom_pose);
+    written = std::fprintf(file_, "\n");
   }
   if (written < 0) write_failed_ = true;
   ++rows_;

@@ -27,6 +27,8 @@ SimulationTruth MujocoRobot::simulationTruth() const {
   SimulationTruth truth;
   const Eigen::Vector3d n_z = world_.probePose().orientation * Eigen::Vector3d::UnitZ();
   truth.contact_force = -n_z.dot(world_.tissueContact().force);
+  truth.phantom_pose = world_.phantomPose().T_B_A;
+  truth.phantom_twist = world_.phantomPose().twist;
   return truth;
 }
 

@@ -84,7 +84,8 @@ std::string MujocoWorld::sceneXml(const Phantom& phantom, const WorldOptions& op
       << "    <light name=\"side\" pos=\"1.2 -1.0 1.2\" dir=\"-0.6 0.5 -0.6\" diffuse=\"0.4 0.4 0.4\"/>\n"
       << "    <geom name=\"table\" type=\"box\" pos=\"0.45 0 " << spec.arm.origin[2] - 0.0201
       << "\" size=\"0.6 0.6 0.02\" material=\"table\" contype=\"1\" conaffinity=\"1\"/>\n"
-      << "    <geom name=\"phantom\" type=\"hfield\" hfield=\"phantom\" pos=\"" << grid.center.x()
+      << "    <body name=\"" << kPhantomBody << "\" mocap=\"true\">\n"
+      << "      <geom name=\"phantom\" type=\"hfield\" hfield=\"phantom\" pos=\"" << grid.center.x()
       << ' ' << grid.center.y() << ' ' << grid.base_z << "\" material=\"skin\" contype=\"1\""
          " conaffinity=\"1\"/>\n";
   const char* sticker_names[2] = {"sticker_start", "sticker_end"};
@@ -92,12 +93,14 @@ std::string MujocoWorld::sceneXml(const Phantom& phantom, const WorldOptions& op
   for (int k = 0; k < 2; ++k) {
     const Eigen::Vector3d centre = phantom.stickerCenter(k == 0);
     const Eigen::Vector3d normal = phantom.surfaceNormal(centre.x(), centre.y());
-    xml << "    <geom name=\"" << sticker_names[k] << "\" type=\"cylinder\" size=\""
+    xml << "      <geom name=\"" << sticker_names[k] << "\" type=\"cylinder\" size=\""
         << phantom.stickerRadius() << " 0.0004\" pos=\"" << centre.x() << ' ' << centre.y() << ' '
         << centre.z() << "\" zaxis=\"" << normal.x() << ' ' << normal.y() << ' ' << normal.z()
         << "\" rgba=\"" << sticker_colours[k] << "\" contype=\"0\" conaffinity=\"0\"/>\n";
   }
-  xml << "  </worldbody>\n</mujoco>\n";
+  xml << "    </body>\n  </worldbody>\n"
+      << "  <contact><exclude body1=\"world\" body2=\"" << kPhantomBody << "\"/></contact>\n"
+      << "</mujoco>\n";
   return xml.str();
 }
 
@@ -139,6 +142,8 @@ void MujocoWorld::build(const PhantomSpec& spec, const WorldOptions& options) {
     actuator_[j] = requireId(model_, mjOBJ_ACTUATOR, joint + "_motor");
   }
   probe_body_ = requireId(model_, mjOBJ_BODY, "probe");
+  phantom_body_ = requireId(model_, mjOBJ_BODY, kPhantomBody);
+  phantom_mocap_ = model_->body_mocapid[phantom_body_];
   handle_body_ = requireId(model_, mjOBJ_BODY, "handle");
   tcp_site_ = requireId(model_, mjOBJ_SITE, "probe_tcp");
   handle_site_ = requireId(model_, mjOBJ_SITE, "handle_site");
@@ -211,7 +216,8 @@ void MujocoWorld::refuseStartInsidePhantom() {
   std::vector<Touch> touches;
   for (int i = 0; i < data_->ncon; ++i) {
     const mjContact& contact = data_->contact[i];
-    const int bodies[2] = {model_->geom_bodyid[contact.geom1], model_->geom_bodyid[contact.geom2]};
+    int bodies[2] = {model_->geom_bodyid[contact.geom1], model_->geom_bodyid[contact.geom2]};
+    for (int& body : bodies) body = body == phantom_body_ ? 0 : body;  // the patient is scene
     if (bodies[0] == 0 && bodies[1] == 0) continue;  // static scene geoms
     const int robot = bodies[0] != 0 ? 0 : 1;
     const int other = 1 - robot;
@@ -255,13 +261,17 @@ void MujocoWorld::release() {
 
 void MujocoWorld::setConfiguration(const Vector7d& q) {
   mj_resetData(model_, data_);
+  motion_.reset();
+  phantom_pose_ = PhantomPose{motion_.pose(data_->time), Vector6d::Zero()};
+  writePhantomPose();
   for (int j = 0; j < kDof; ++j) data_->qpos[qpos_adr_[j]] = q[j];
   mj_forward(model_, data_);
   // Held still against gravity, so that the sensors read the static load.
   for (int j = 0; j < kDof; ++j) data_->ctrl[actuator_[j]] = data_->qfrc_bias[dof_adr_[j]];
   mj_forward(model_, data_);
   const Pose tcp = probePose();
-  tissue_->compute(tcp.position, tcp.orientation.toRotationMatrix(), Vector6d::Zero(), contact_);
+  tissue_->compute(tcp.position, tcp.orientation.toRotationMatrix(), Vector6d::Zero(),
+                   PhantomPose{phantom_pose_.T_B_A, Vector6d::Zero()}, contact_);
   TissueContact::relax(contact_, tissue_memory_);
   for (int j = 0; j < kDof; ++j) link_torque_[j] = data_->qfrc_bias[dof_adr_[j]];
   external_torque_.setZero();
@@ -274,8 +284,9 @@ void MujocoWorld::step(const Vector7d& actuator_torque) {
 
   const Pose tcp = probePose();
   const Vector6d twist = probeTwist();
+  const double step_start = data_->time;
   tissue_->compute(tcp.position, tcp.orientation.toRotationMatrix(), twist, period(), tissue_memory_,
-                   contact_);
+                   phantom_pose_, contact_);
   mju_zero(data_->xfrc_applied, 6 * model_->nbody);
   addBodyWrench(data_, data_->xfrc_applied, probe_body_, contact_.force, contact_.torque,
                 tcp.position);
@@ -294,6 +305,7 @@ void MujocoWorld::step(const Vector7d& actuator_torque) {
   }
 
   mj_step2(model_, data_);
+  if (!motion_.still()) movePhantom(step_start);
 
   // The torque sensor sits between rotor and link: it sees neither the rotor's inertia nor the
   // motor-side damping, and it sees the (link-side) friction through the link's motion.
@@ -313,6 +325,33 @@ void MujocoWorld::step(const Vector7d& actuator_torque) {
   for (int j = 0; j < kDof; ++j) {
     external_torque_[j] = qfrc_scratch_[dof_adr_[j]] + data_->qfrc_constraint[dof_adr_[j]];
   }
+}
+
+void MujocoWorld::setPatientMotion(const MotionScenario& scenario) {
+  motion_ = PatientMotion(scenario, *phantom_);
+  phantom_pose_ = PhantomPose{motion_.pose(data_->time), Vector6d::Zero()};
+  writePhantomPose();
+  mj_kinematics(model_, data_);
+}
+
+void MujocoWorld::movePhantom(double step_start) {
+  motion_.noteContactForce(step_start, contact_.normal_force);
+  const Pose previous = phantom_pose_.T_B_A;
+  phantom_pose_.T_B_A = motion_.pose(data_->time);
+  const double dt = data_->time - step_start;
+  phantom_pose_.twist.head<3>() = (phantom_pose_.T_B_A.position - previous.position) / dt;
+  const Eigen::AngleAxisd turn(phantom_pose_.T_B_A.orientation * previous.orientation.conjugate());
+  phantom_pose_.twist.tail<3>() = turn.angle() / dt * turn.axis();
+  writePhantomPose();
+}
+
+void MujocoWorld::writePhantomPose() {
+  const Pose& pose = phantom_pose_.T_B_A;
+  for (int k = 0; k < 3; ++k) data_->mocap_pos[3 * phantom_mocap_ + k] = pose.position[k];
+  data_->mocap_quat[4 * phantom_mocap_ + 0] = pose.orientation.w();
+  data_->mocap_quat[4 * phantom_mocap_ + 1] = pose.orientation.x();
+  data_->mocap_quat[4 * phantom_mocap_ + 2] = pose.orientation.y();
+  data_->mocap_quat[4 * phantom_mocap_ + 3] = pose.orientation.z();
 }
 
 Vector7d MujocoWorld::q() const {

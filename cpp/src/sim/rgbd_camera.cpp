@@ -66,10 +66,12 @@ RgbdCamera::RgbdCamera(const Phantom& phantom, const RgbdCameraOptions& options)
   const HeightfieldGrid grid = phantom.heightfield(options.heightfield_cell);
   const int hfield = mj_name2id(model_, mjOBJ_HFIELD, "phantom");
   camera_id_ = mj_name2id(model_, mjOBJ_CAMERA, kCameraName);
-  if (hfield < 0 || camera_id_ < 0) {
+  const int phantom_body = mj_name2id(model_, mjOBJ_BODY, MujocoWorld::kPhantomBody);
+  phantom_mocap_ = phantom_body < 0 ? -1 : model_->body_mocapid[phantom_body];
+  if (hfield < 0 || camera_id_ < 0 || phantom_mocap_ < 0) {
     mj_deleteModel(model_);
-    throw std::invalid_argument(std::string("RgbdCamera: the scene lacks hfield 'phantom' or camera '") +
-                                kCameraName + "'");
+    throw std::invalid_argument(std::string("RgbdCamera: the scene lacks hfield 'phantom', mocap body '") +
+                                MujocoWorld::kPhantomBody + "' or camera '" + kCameraName + "'");
   }
   std::copy(grid.data.begin(), grid.data.end(), model_->hfield_data + model_->hfield_adr[hfield]);
   if (!options.shadows) {
@@ -102,8 +104,14 @@ RgbdCamera::~RgbdCamera() {
   if (model_) mj_deleteModel(model_);
 }
 
-void RgbdCamera::capture(const Vector7d& q, RgbdFrame& frame) {
+void RgbdCamera::capture(const Vector7d& q, RgbdFrame& frame) { capture(q, Pose{}, frame); }
+
+void RgbdCamera::capture(const Vector7d& q, const Pose& T_B_A, RgbdFrame& frame) {
   for (int j = 0; j < kDof; ++j) data_->qpos[qpos_adr_[j]] = q[j];
+  for (int k = 0; k < 3; ++k) data_->mocap_pos[3 * phantom_mocap_ + k] = T_B_A.position[k];
+  const double quaternion[4] = {T_B_A.orientation.w(), T_B_A.orientation.x(), T_B_A.orientation.y(),
+                                T_B_A.orientation.z()};
+  for (int k = 0; k < 4; ++k) data_->mocap_quat[4 * phantom_mocap_ + k] = quaternion[k];
   mj_kinematics(model_, data_);
   mj_comPos(model_, data_);
   mj_camlight(model_, data_);

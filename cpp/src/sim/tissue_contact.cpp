@@ -7,6 +7,35 @@
 #include "robdvt/sim/phantom_spec.h"
 
 namespace robdvt {
+namespace {
+
+// The probe's TCP pose and twist in the phantom's frame A, the twist relative to the tissue.
+struct ProbeInPhantom {
+  Eigen::Vector3d position;
+  Eigen::Matrix3d rotation;
+  Vector6d twist;
+};
+
+ProbeInPhantom probeInPhantom(const Eigen::Vector3d& p_B, const Eigen::Matrix3d& R_B_P,
+                              const Vector6d& twist, const PhantomPose& phantom,
+                              const Eigen::Matrix3d& R_B_A) {
+  const Eigen::Vector3d from_origin = p_B - phantom.T_B_A.position;
+  const Eigen::Vector3d tissue_velocity =
+      phantom.twist.head<3>() + phantom.twist.tail<3>().cross(from_origin);
+  ProbeInPhantom probe;
+  probe.position = R_B_A.transpose() * from_origin;
+  probe.rotation = R_B_A.transpose() * R_B_P;
+  probe.twist.head<3>() = R_B_A.transpose() * (twist.head<3>() - tissue_velocity);
+  probe.twist.tail<3>() = R_B_A.transpose() * (twist.tail<3>() - phantom.twist.tail<3>());
+  return probe;
+}
+
+void forceToWorld(const Eigen::Matrix3d& R_B_A, TissueContactState& state) {
+  state.force = R_B_A * state.force;
+  state.torque = R_B_A * state.torque;
+}
+
+}  // namespace
 
 TissueLaw tissueLaw(const PhantomSpec& spec) {
   TissueLaw law;
@@ -137,6 +166,26 @@ void TissueContact::compute(const Eigen::Vector3d& p_B, const Eigen::Matrix3d& R
       std::max(0.0, state.elastic_force + memory.relaxing_force +
                         params_.law.damping * geometry.indentation_rate);
   distribute(geometry, twist, state);
+}
+
+void TissueContact::compute(const Eigen::Vector3d& p_B, const Eigen::Matrix3d& R_B_P,
+                            const Vector6d& twist, const PhantomPose& phantom,
+                            TissueContactState& state) const {
+  if (phantom.atRest()) return compute(p_B, R_B_P, twist, state);
+  const Eigen::Matrix3d R_B_A = phantom.T_B_A.orientation.toRotationMatrix();
+  const ProbeInPhantom probe = probeInPhantom(p_B, R_B_P, twist, phantom, R_B_A);
+  compute(probe.position, probe.rotation, probe.twist, state);
+  forceToWorld(R_B_A, state);
+}
+
+void TissueContact::compute(const Eigen::Vector3d& p_B, const Eigen::Matrix3d& R_B_P,
+                            const Vector6d& twist, double dt, TissueMemory& memory,
+                            const PhantomPose& phantom, TissueContactState& state) const {
+  if (phantom.atRest()) return compute(p_B, R_B_P, twist, dt, memory, state);
+  const Eigen::Matrix3d R_B_A = phantom.T_B_A.orientation.toRotationMatrix();
+  const ProbeInPhantom probe = probeInPhantom(p_B, R_B_P, twist, phantom, R_B_A);
+  compute(probe.position, probe.rotation, probe.twist, dt, memory, state);
+  forceToWorld(R_B_A, state);
 }
 
 void TissueContact::relax(const TissueContactState& state, TissueMemory& memory) {

@@ -570,6 +570,12 @@ void UltrasoundSimulator::prepareVessel(int vessel, const Pose& T_B_P, const Eig
 
 void UltrasoundSimulator::simulate(const Pose& T_B_P, const TissueContactState& contact,
                                    UltrasoundFrame& frame, double time) {
+  simulate(T_B_P, Pose{}, contact, frame, time);
+}
+
+void UltrasoundSimulator::simulate(const Pose& T_B_P, const Pose& T_B_A,
+                                   const TissueContactState& contact, UltrasoundFrame& frame,
+                                   double time) {
   const int vein_count = phantom_.veinCount();
   if (frame.width != geometry_.width || frame.height != geometry_.height ||
       static_cast<int>(frame.veins.size()) != vein_count) {
@@ -595,14 +601,25 @@ void UltrasoundSimulator::simulate(const Pose& T_B_P, const TissueContactState& 
     std::fill(frame.image.begin(), frame.image.end(), std::uint8_t{0});
     return;
   }
-  // The probe in the phantom's frame: the one place a pose of the patient would apply (B while
-  // the patient holds still).
-  const Pose& probe = T_B_P;
+  // The probe in the phantom's frame A (T_A_P = T_B_A⁻¹·T_B_P): the one place the patient's pose
+  // applies. The anatomy's truth comes back into B below.
+  const bool moved = !(T_B_A.position.isZero(0.0) && T_B_A.orientation.w() == 1.0 &&
+                       T_B_A.orientation.vec().isZero(0.0));
+  Pose probe = T_B_P;
+  if (moved) {
+    const Eigen::Quaterniond q_A_B = T_B_A.orientation.conjugate();
+    probe.position = q_A_B * (T_B_P.position - T_B_A.position);
+    probe.orientation = (q_A_B * T_B_P.orientation).normalized();
+  }
   const Eigen::Matrix3d R = probe.orientation.toRotationMatrix();
   prepareColumns(probe, R, contact);
   for (int vessel = 0; vessel <= vein_count; ++vessel) {
     VesselTruth& truth = vessel < vein_count ? frame.veins[vessel] : frame.artery;
     prepareVessel(vessel, probe, R, contact, time, vessels_[vessel], truth);
+    if (moved && truth.present) {
+      truth.center_B = T_B_A.position + T_B_A.orientation * truth.center_B;
+      truth.rest_center_B = T_B_A.position + T_B_A.orientation * truth.rest_center_B;
+    }
   }
   frame.vein = frame.veins[0];
   int coupled = 0;

@@ -238,8 +238,10 @@ void SensorThread::run() {
 std::int64_t SensorThread::publishUltrasound(const TickSample& sample) {
   const Clock::time_point start = Clock::now();
   State& s = *state_;
-  s.tissue->compute(sample.pose.position, sample.pose.orientation.toRotationMatrix(), sample.twist, s.contact);
-  s.ultrasound->simulate(sample.pose, s.contact, s.us_frame, sample.state.time);
+  const PhantomPose phantom{sample.truth.phantom_pose, sample.truth.phantom_twist};
+  s.tissue->compute(sample.pose.position, sample.pose.orientation.toRotationMatrix(), sample.twist,
+                    phantom, s.contact);
+  s.ultrasound->simulate(sample.pose, phantom.T_B_A, s.contact, s.us_frame, sample.state.time);
 
   robdvt_lcm::us_frame_t& m = s.us_message;
   const UltrasoundGeometry& g = s.ultrasound->geometry();
@@ -270,7 +272,7 @@ std::int64_t SensorThread::publishUltrasound(const TickSample& sample) {
 void SensorThread::publishRgbd(const TickSample& sample, std::int64_t request_id) {
   const Clock::time_point start = Clock::now();
   State& s = *state_;
-  s.camera->capture(sample.state.q, s.rgbd_frame);
+  s.camera->capture(sample.state.q, sample.truth.phantom_pose, s.rgbd_frame);
   const RgbdFrame& f = s.rgbd_frame;
 
   robdvt_lcm::rgbd_frame_t& m = s.rgbd_message;

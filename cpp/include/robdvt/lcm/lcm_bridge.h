@@ -115,6 +115,10 @@ class LcmBridge {
  private:
   void run();
   void publish(const TickSample& sample);
+  // PHANTOM_TRUTH (simulated backends only: a finite SimulationTruth::phantom_pose), from every
+  // sample: every kPhantomTruthMovingPeriod of robot time while the pose changes, every
+  // kPhantomTruthStillPeriod while it holds.
+  void publishPhantomTruth(const TickSample& sample);
   void onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel);
   void onExamCommand(const void* data, std::size_t size);
   void onPathModel(const void* data, std::size_t size);
@@ -144,6 +148,10 @@ class LcmBridge {
   LockstepGate* lockstep_ = nullptr;
   std::chrono::steady_clock::duration min_publish_interval_{};
   std::chrono::steady_clock::time_point last_publish_;
+  static constexpr double kPhantomTruthMovingPeriod = 0.01;  // s of robot time
+  static constexpr double kPhantomTruthStillPeriod = 1.0;    // s of robot time
+  Pose phantom_truth_;               // the pose PHANTOM_TRUTH last published ...
+  double phantom_truth_time_ = -1.0; // ... at this robot time (s; < 0: none yet)
   TickSample newest_;            // the newest sample popped ...
   bool newest_pending_ = false;  // ... not yet published (skipped by the rate cap)
   CommandArbiter arbiter_;

@@ -2,7 +2,8 @@
 // flushed every 0.5 s: a killed controller leaves a trace whose last line may be cut short.
 // Columns: see header row; SI units, B frame, quaternions w, x, y, z. f is the controller's
 // tared, payload-compensated F/T contact force; true_f is the simulated world's (SimulationTruth,
-// "nan" on hardware): what the patient felt along z_P, for benchmarks only.
+// "nan" on hardware): what the patient felt along z_P, for benchmarks only; phantom_* likewise
+// the patient's true pose T_B_A (sim/patient_motion.h; the identity while it holds still).
 #pragma once
 
 #include <atomic>

@@ -5,6 +5,7 @@
 
 #include <limits>
 
+#include "robdvt/core/pose_math.h"
 #include "robdvt/core/types.h"
 
 namespace robdvt {
@@ -28,6 +29,11 @@ struct SimulationTruth {
   // N: the tissue's force on the probe along −z_P, i.e. the probe's force on the tissue along
   // +z_P (the quantity the tared F/T contact force f measures), as of the latest state.
   double contact_force = std::numeric_limits<double>::quiet_NaN();
+  // T_B_A, the patient's (the phantom's) pose in B (the identity while it holds still), and its
+  // twist (linear velocity of A's origin m/s, angular rad/s, in B): sim/patient_motion.h.
+  Pose phantom_pose{Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()),
+                    Eigen::Quaterniond(Eigen::Vector4d::Constant(std::numeric_limits<double>::quiet_NaN()))};
+  Vector6d phantom_twist = Vector6d::Constant(std::numeric_limits<double>::quiet_NaN());
 };
 
 class RobotInterface {

@@ -21,6 +21,13 @@
 // the phantom (PhantomSpecError naming the phantom and what intersects). The world is left at
 // that configuration, at rest.
 //
+// The patient (patient_motion.h): the phantom's geoms (heightfield, stickers) sit on the mocap body
+// kPhantomBody, whose pose is T_B_A; the tissue contact is computed in the phantom's frame A.
+// Without a motion scenario T_B_A is the identity and the world is the still one bit for bit.
+// With one, each step uses the pose of its start time, then notes the step's contact force
+// (flinches) and moves the body to the pose of the step's end (its twist: the difference quotient
+// over the step). Robot time restarts (and flinches re-arm) at setConfiguration().
+//
 // Units SI, frame B (= MuJoCo's world). Thread rules: one thread steps the world; step() and the
 // accessors are real-time safe (no allocation, no lock, no I/O). Construction and
 // setConfiguration() are not.
@@ -35,6 +42,7 @@
 #include "robdvt/core/data_paths.h"
 #include "robdvt/core/pose_math.h"
 #include "robdvt/core/types.h"
+#include "robdvt/sim/patient_motion.h"
 #include "robdvt/sim/phantom.h"
 #include "robdvt/sim/tissue_contact.h"
 
@@ -54,6 +62,8 @@ Vector7d jointFrictionTorque(const PhantomFrictionSpec& friction, const Vector7d
 
 class MujocoWorld {
  public:
+  static constexpr const char* kPhantomBody = "phantom_body";  // the mocap body of the patient
+
   MujocoWorld(const PhantomSpec& spec, const WorldOptions& options = WorldOptions{});
   ~MujocoWorld();
   MujocoWorld(const MujocoWorld&) = delete;
@@ -66,6 +76,13 @@ class MujocoWorld {
   // (if touched) is relaxed, the robot held still against gravity (linkTorque() = g(q)). Not for
   // the tick.
   void setConfiguration(const Vector7d& q);
+
+  // The patient moves by `scenario` from now on (its times: this world's robot time). Not for
+  // the tick.
+  void setPatientMotion(const MotionScenario& scenario);
+  // T_B_A and its twist as of time() (the pose the next step's tissue contact uses).
+  const PhantomPose& phantomPose() const { return phantom_pose_; }
+  const PatientMotion& patientMotion() const { return motion_; }
 
   // Applies total actuator torques (gravity included, N·m) and the current hand wrench for one
   // period, computing tissue contact and joint friction from the state at the start of the step.
@@ -115,6 +132,8 @@ class MujocoWorld {
   void release();
   void applyPlant(const PhantomPlantSpec& plant);
   void refuseStartInsidePhantom();
+  void movePhantom(double step_start);
+  void writePhantomPose();  // phantom_pose_ into the mocap body
 
   std::unique_ptr<Phantom> phantom_;
   std::unique_ptr<TissueContact> tissue_;
@@ -122,6 +141,8 @@ class MujocoWorld {
   mjModel* model_ = nullptr;
   mjData* data_ = nullptr;
   int probe_body_ = -1;
+  int phantom_body_ = -1;
+  int phantom_mocap_ = -1;
   int handle_body_ = -1;
   int tcp_site_ = -1;
   int handle_site_ = -1;
@@ -137,6 +158,8 @@ class MujocoWorld {
   Vector6d hand_wrench_ = Vector6d::Zero();
   TissueContactState contact_;
   TissueMemory tissue_memory_;
+  PatientMotion motion_;
+  PhantomPose phantom_pose_;
   Vector7d external_torque_ = Vector7d::Zero();
   Vector6d external_wrench_ = Vector6d::Zero();
   Vector7d link_torque_ = Vector7d::Zero();

@@ -32,9 +32,10 @@
 // vessels closer than kVesselClearance wall to wall anywhere along the arm, except a merging vein
 // and its parent over the merge.
 //
-// Frames: every anatomy query is in the phantom's own frame, which is B while the patient holds
-// still (arm.origin and yaw_deg place the arm in it). A consumer that images the phantom from a
-// pose in B converts that pose into this frame in one place (UltrasoundSimulator::simulate).
+// Frames: every anatomy query is in the phantom's own frame A, which is B while the patient holds
+// still (arm.origin and yaw_deg place the arm in it); the moving patient's pose T_B_A is
+// patient_motion.h's. A consumer that meets the phantom from a pose in B converts that pose into
+// A in one place (TissueContact::compute, UltrasoundSimulator::simulate).
 //
 // Tissue stiffness map (PhantomStiffnessVariationSpec): scale s(t, v) = 1 + along·A(t) + around·B(v)
 // with t the fraction along the arm (clamped to [0, 1]) and v = u / r(t) the lateral position over

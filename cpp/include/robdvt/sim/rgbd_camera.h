@@ -80,6 +80,8 @@ class RgbdCamera {
 
   // Places the robot at joint positions q (rad) in the camera's own data and captures.
   void capture(const Vector7d& q, RgbdFrame& frame);
+  // The same with the phantom (its mocap body MujocoWorld::kPhantomBody) at pose T_B_A.
+  void capture(const Vector7d& q, const Pose& T_B_A, RgbdFrame& frame);
 
   const Intrinsics& intrinsics() const { return intrinsics_; }
   const Eigen::Isometry3d& calibrationError() const { return hand_eye_error_; }
@@ -90,6 +92,7 @@ class RgbdCamera {
   mjModel* model_ = nullptr;
   mjData* data_ = nullptr;
   int camera_id_ = -1;
+  int phantom_mocap_ = -1;
   int qpos_adr_[kDof] = {};
   std::unique_ptr<OffscreenRenderer> renderer_;
   Intrinsics intrinsics_;

@@ -26,13 +26,19 @@
 // its deformation and its force agree with the world's at rest. The world's step uses the
 // stateful overload.
 //
-// Real-time safe: fixed-size storage, no allocation, no exceptions (both compute overloads,
+// Frames: the tissue is the phantom's, at its pose T_B_A (patient_motion.h). The overloads with a
+// PhantomPose convert the probe pose and twist into the phantom's frame A (the twist relative to
+// the moving tissue: damping and friction see the probe's motion against the skin), compute there
+// and return force and torque in B; the others are the still patient (A = B).
+//
+// Real-time safe: fixed-size storage, no allocation, no exceptions (every compute overload,
 // relax(), the law functions).
 #pragma once
 
 #include <array>
 
 #include "robdvt/core/types.h"
+#include "robdvt/sim/patient_motion.h"
 
 namespace robdvt {
 
@@ -100,6 +106,12 @@ class TissueContact {
   // The same over one step of dt (s) of a tissue whose memory is `memory` (updated).
   void compute(const Eigen::Vector3d& p_B, const Eigen::Matrix3d& R_B_P, const Vector6d& twist,
                double dt, TissueMemory& memory, TissueContactState& state) const;
+  // The same two on the phantom at pose `phantom` (TCP pose and twist in B; force, torque in B).
+  void compute(const Eigen::Vector3d& p_B, const Eigen::Matrix3d& R_B_P, const Vector6d& twist,
+               const PhantomPose& phantom, TissueContactState& state) const;
+  void compute(const Eigen::Vector3d& p_B, const Eigen::Matrix3d& R_B_P, const Vector6d& twist,
+               double dt, TissueMemory& memory, const PhantomPose& phantom,
+               TissueContactState& state) const;
   // Memory of a tissue fully relaxed at the contact `state` (e.g. after a teleport).
   static void relax(const TissueContactState& state, TissueMemory& memory);
 

@@ -54,8 +54,10 @@
 // walls), the vein mask (any vein) with its centroid in pixels and in B, per column whether it is
 // coupled, and per vessel its analytic section, centre and state.
 //
-// Frames: the phantom's anatomy is queried in the phantom's frame (phantom.h); simulate() converts
-// the probe pose T_B_P into that frame in one place.
+// Frames: the phantom's anatomy is queried in the phantom's frame A (phantom.h); simulate()
+// converts the probe pose T_B_P into that frame in one place, with the patient's pose T_B_A
+// (patient_motion.h; identity: the still patient), and returns every position of the frame's truth
+// (VesselTruth centres, mask_centroid_B) in B.
 //
 // Units: SI (m, N, m²); `_db` in dB, `_db_per_m` in dB per metre of depth (two-way).
 // Threads and real time: an UltrasoundSimulator owns preallocated buffers; simulate() does not
@@ -209,6 +211,9 @@ class UltrasoundSimulator {
   // time `time` (s: robot time of acquisition, which the artery's pulse follows).
   void simulate(const Pose& T_B_P, const TissueContactState& contact, UltrasoundFrame& frame,
                 double time = 0.0);
+  // The same with the phantom at pose T_B_A (`contact` computed with that pose).
+  void simulate(const Pose& T_B_P, const Pose& T_B_A, const TissueContactState& contact,
+                UltrasoundFrame& frame, double time);
 
 
   // Tissue classes of a pixel (index into the per-class echo and attenuation tables).

@@ -6,7 +6,8 @@
 // ControlLoop (lock-free SPSC, attached in the constructor), keeps only the newest, and builds each
 // frame from that snapshot alone: the US frame from the sample's probe pose T_B_P and twist (contact
 // from its own TissueContact, the world's spring model), the RGBD frame from the sample's q in the
-// camera's own render model. It never touches the loop's world or its mjData, and never blocks
+// camera's own render model; both with the patient's pose of the sample (SimulationTruth
+// phantom_pose and phantom_twist: the world's moving phantom). It never touches the loop's world or its mjData, and never blocks
 // the tick. Frames are stamped with the sample's robot time and pose ("at acquisition").
 //
 // Schedule: frame times follow robot time (state.time), so --fast runs get the same frame spacing
