@@ -42,6 +42,7 @@ from robdvt.runtime.netns import enter_network
 from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness, stopped
 from robdvt.runtime.recovery import lapse_name, repeat_after_lapse, retract
 from robdvt.runtime.seg_serve import SegServe
+from robdvt.sim.motion import controller_arguments
 
 SEGMENTER_READY_TIMEOUT = 60.0  # s for seg serve to load its model and answer a frame
 
@@ -168,9 +169,11 @@ def resume_command(out: Path) -> str:
 
 
 def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path | None = None,
-             say=print, resume: bool = False) -> dict:
+             say=print, resume: bool = False, motion: Path | None = None) -> dict:
     """Runs the exam (or, with `resume`, continues the one in `out`); returns the report (also
-    in out/report.json and out/report.html)."""
+    in out/report.json and out/report.html). `motion`: the patient moves by this scenario
+    during the exam's sites (its times: the exam controller's robot time, the clock of
+    exam.lcmlog; the planning before them sees a still patient)."""
     out.mkdir(parents=True, exist_ok=True)
     plan = resumed_plan(out) if resume else new_plan(phantom, settings, path_file, out, say)
     log_path = out / "exam.lcmlog"
@@ -183,7 +186,7 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
     interrupted: BaseException | None = None  # SIGINT or SIGTERM during the sites
     started = time.monotonic()
     set_niceness(WORKFLOW_NICENESS)
-    with ExamLogger(log_path, append=resume) as logger, ControllerProcess(plan.phantom) as controller, \
+    with ExamLogger(log_path, append=resume) as logger, ControllerProcess(plan.phantom, extra=controller_arguments(motion)) as controller, \
             SegServe() as segmenter:
         client = ControllerClient(keep_alive=True)
         client.watch(logger, controller, segmenter)
@@ -276,7 +279,8 @@ def run_command(args: argparse.Namespace) -> int:
     if args.lockstep:
         set_run_pacing("lockstep")
     enter_network(owns_run=True)
-    report = run_exam(args.phantom, args.out, settings, args.path, resume=args.resume)
+    report = run_exam(args.phantom, args.out, settings, args.path, resume=args.resume,
+                      motion=args.motion)
     summary = report["summary"]
     print(f"exam: {summary['text']}")
     print(f"exam: wrote {args.out}/report.html, report.json, exam.lcmlog")

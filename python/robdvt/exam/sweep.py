@@ -9,7 +9,9 @@ Runs the real controller process (--fast, lockstep) and commands it over LCM in 
 network namespace (or, with --attach, commands the controller already running on the
 ROBDVT_NETNS network and records what it publishes), then scores the run from the controller's
 per-tick trace (sweep_metrics). Writes DIR/metrics.json and DIR/force.png (desired, measured and
-true force, contact shaded; a recorded --attach trace has no true force).
+true force, contact shaded; a recorded --attach trace has no true force). With --motion FILE the
+patient moves (scenarios/motion/*.yaml): metrics.json's "patient_motion" has the vein's offset from
+the image centre during the sweep at the phantom's true pose, DIR/vein_offset.png plots it.
 
 metrics.json's "outcome" is "completed", "faulted" (the controller faulted or retracted for
 safety; "fault" names it) or "refused" (the controller refused the path before any motion);
@@ -43,6 +45,7 @@ from robdvt.runtime.netns import enter_network
 from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.processes import stopped
 from robdvt.runtime.trace import load_trace, stack, write_trace
+from robdvt.sim.motion import controller_arguments, motion_metrics
 from robdvt.sim.oracle import oracle_path_model
 
 F_LOW = 1.0              # N, contact sensed (paper f_low)
@@ -53,7 +56,7 @@ ERROR_SAMPLES = 2000     # |e_f| samples kept per run for distribution plots
 
 def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, out: Path,
               quiet: bool = False, config: Path | None = None, lcm_url: str | None = None,
-              attach: bool = False, plot: bool = True) -> dict:
+              attach: bool = False, plot: bool = True, motion: Path | None = None) -> dict:
     """One tare–land–sweep–retract run; returns its metrics (also written to
     out/metrics.json). `config`: controller parameters (default config/controller.yaml);
     `lcm_url`: the LCM network of this run (runs in parallel need one each). `attach`: command
@@ -76,7 +79,8 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
         write_trace(trace, trace_path)
     else:
         with ControllerProcess(phantom, fast=True, trace=trace_path, sensors=False,
-                               config=config, lcm_url=lcm_url) as controller:
+                               config=config, lcm_url=lcm_url,
+                               extra=controller_arguments(motion)) as controller:
             client = ControllerClient(lcm_url)
             try:
                 client.watch(controller)
@@ -95,6 +99,9 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
     metrics["settings"] = asdict(settings)
     metrics["controller_summary"] = None if summary is None else {
         k: summary[k] for k in ("tick_compute_us", "late_ticks", "realtime_factor", "ticks")}
+    if motion is not None:
+        metrics["patient_motion"] = motion_metrics(trace, phantom, motion,
+                                                   plot=out / "vein_offset.png" if plot else None)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if plot and np.isin(trace["mode"], ["LAND", "SWEEP", "RETRACT"]).any():
         plot_force(trace, settings, out / "force.png")
@@ -273,18 +280,22 @@ def run_command(args: argparse.Namespace) -> int:
     if args.attach and args.config is not None:
         raise ValueError("sweep --attach: --config belongs to the running controller "
                          "(pass it to `robdvt controller`)")
+    if args.attach and args.motion is not None:
+        raise ValueError("sweep --attach: --motion belongs to the running controller "
+                         "(pass it to `robdvt controller`)")
     refuse_what_the_controller_would(f"--force {args.force:g}, --speed {args.speed:g}", "SWEEP",
                                      args.config, f_d=args.force, v_s=args.speed)
     enter_network(owns_run=not args.attach)
     model = load_model(args.path) if args.path else oracle_path_model(args.phantom)
     settings = SweepSettings(args.force, args.speed, args.controller, args.gain)
     metrics = run_sweep(args.phantom, model, settings, args.out, config=args.config,
-                        attach=args.attach)
+                        attach=args.attach, motion=args.motion)
     metrics.pop("abs_force_errors_n")
     metrics.pop("abs_true_force_errors_n")
     print(json.dumps(metrics, indent=2))
     print(f"sweep: wrote {args.out}/metrics.json, trace.csv"
-          + (", force.png" if (args.out / "force.png").is_file() else ""))
+          + (", force.png" if (args.out / "force.png").is_file() else "")
+          + (", vein_offset.png" if (args.out / "vein_offset.png").is_file() else ""))
     if metrics["outcome"] != "completed":
         print(f"sweep: {metrics['outcome']}: {metrics['fault']['message']}", file=sys.stderr)
         return 3

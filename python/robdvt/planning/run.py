@@ -35,7 +35,8 @@ def request_of(args: argparse.Namespace):
         coarse_path=None if stage != "fine" else Path(coarse_path),
         cloud_path=getattr(args, "cloud", None),
         sweep=SweepSettings(args.force, args.speed),
-        first_centroid_px=None if args.first_centroid_px is None else tuple(args.first_centroid_px))
+        first_centroid_px=None if args.first_centroid_px is None else tuple(args.first_centroid_px),
+        motion=args.motion)
 
 
 def run_command(args: argparse.Namespace) -> int:

@@ -49,6 +49,7 @@ from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness, stopped
 from robdvt.runtime.recovery import retract
 from robdvt.runtime.seg_serve import SegServe
+from robdvt.sim.motion import controller_arguments
 
 COARSE_MODEL_ID = 101
 EVALUATION_MODEL_ID = {"coarse": 201, "fine": 202}
@@ -83,6 +84,7 @@ class PlanRequest:
     first_centroid_px: tuple[float, float] | None = None
     coarse_settings: CoarseSettings = field(default_factory=CoarseSettings)
     fine_settings: FineSettings = field(default_factory=FineSettings)
+    motion: Path | None = None        # the patient moves by this scenario (sim/motion.py)
 
 
 def run_planning(request: PlanRequest, say=print) -> dict:
@@ -105,7 +107,8 @@ def run_planning(request: PlanRequest, say=print) -> dict:
     failure: BaseException | None = None
     records: dict[str, SweepRecord] = {}
     set_niceness(WORKFLOW_NICENESS)  # its loop before seg serve's work
-    with ControllerProcess(request.phantom) as controller, SegServe() as seg:
+    with ControllerProcess(request.phantom, extra=controller_arguments(request.motion)) as controller, \
+            SegServe() as seg:
         client = ControllerClient(keep_alive=True)
         client.watch(controller, seg)
         recorder = SweepRecorder(client)
