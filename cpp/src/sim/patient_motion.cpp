@@ -24,7 +24,20 @@ constexpr double kMaxFrequency = 5.0;     // Hz
 constexpr double kMinStepDuration = 0.01; // s
 constexpr double kMaxForce = 100.0;       // N
 
-const char* const kKinds[] = {"step", "drift", "periodic", "flinch"};
+// Per kind (MotionKind order): its key and the keys and limits of its translation and rotation.
+struct KindKeys {
+  const char* name;
+  const char* translation;
+  double translation_limit;
+  const char* rotation;
+  double rotation_limit_deg;
+};
+constexpr KindKeys kKinds[] = {
+    {"step", "translate", kMaxTranslation, "rotate_deg", kMaxRotationDeg},
+    {"drift", "velocity", kMaxVelocity, "angular_deg_s", kMaxAngularDegS},
+    {"periodic", "amplitude", kMaxTranslation, "rotate_deg", kMaxRotationDeg},
+    {"flinch", "translate", kMaxTranslation, "rotate_deg", kMaxRotationDeg},
+};
 
 Eigen::Vector3d vector3(YamlFields& fields, const std::string& key, double limit) {
   return fields.numbers(key, Eigen::VectorXd::Zero(3), -limit, limit);
@@ -53,7 +66,7 @@ MotionEntry parseEntry(const YAML::Node& node, const std::string& source, const 
   int kinds = 0;
   MotionEntry entry;
   for (int k = 0; k < 4; ++k) {
-    if (node[kKinds[k]]) {
+    if (node[kKinds[k].name]) {
       ++kinds;
       entry.kind = static_cast<MotionKind>(k);
     }
@@ -63,28 +76,25 @@ MotionEntry parseEntry(const YAML::Node& node, const std::string& source, const 
                                    : "more than one motion: give one of step, drift, periodic, "
                                      "flinch per entry");
   }
-  const std::string kind = kKinds[static_cast<int>(entry.kind)];
+  const KindKeys& keys = kKinds[static_cast<int>(entry.kind)];
+  const std::string kind = keys.name;
   const std::string kind_field = field + "." + kind;
   if (!node[kind].IsMap()) fail(source, kind_field, "expected a mapping of fields");
   YamlFields motion = fields.child(kind);
+  entry.translation = vector3(motion, keys.translation, keys.translation_limit);
+  entry.rotation = vector3(motion, keys.rotation, keys.rotation_limit_deg) * kDegree;
+  if (entry.kind != MotionKind::kFlinch) {
+    entry.at = required(fields, node, "at", 0.0, kMaxTime, false, source, field);
+    // A step needs time to move (a jump would be an infinite velocity); the others run for a while.
+    const bool step = entry.kind == MotionKind::kStep;
+    entry.duration = required(fields, node, "duration", step ? kMinStepDuration : 0.0, kMaxTime,
+                              !step, source, field);
+  }
   switch (entry.kind) {
     case MotionKind::kStep:
-      entry.at = required(fields, node, "at", 0.0, kMaxTime, false, source, field);
-      entry.duration = required(fields, node, "duration", kMinStepDuration, kMaxTime, false, source, field);
-      entry.translation = vector3(motion, "translate", kMaxTranslation);
-      entry.rotation = vector3(motion, "rotate_deg", kMaxRotationDeg) * kDegree;
-      break;
     case MotionKind::kDrift:
-      entry.at = required(fields, node, "at", 0.0, kMaxTime, false, source, field);
-      entry.duration = required(fields, node, "duration", 0.0, kMaxTime, true, source, field);
-      entry.translation = vector3(motion, "velocity", kMaxVelocity);
-      entry.rotation = vector3(motion, "angular_deg_s", kMaxAngularDegS) * kDegree;
       break;
     case MotionKind::kPeriodic:
-      entry.at = required(fields, node, "at", 0.0, kMaxTime, false, source, field);
-      entry.duration = required(fields, node, "duration", 0.0, kMaxTime, true, source, field);
-      entry.translation = vector3(motion, "amplitude", kMaxTranslation);
-      entry.rotation = vector3(motion, "rotate_deg", kMaxRotationDeg) * kDegree;
       if (!node[kind]["frequency"]) fail(source, kind_field + ".frequency", "missing (a number of Hz is required)");
       entry.frequency = motion.number("frequency", 0.0, 0.0, kMaxFrequency);
       if (!(entry.frequency > 0.0)) fail(source, kind_field + ".frequency", "expected a number above 0 Hz");
@@ -99,8 +109,6 @@ MotionEntry parseEntry(const YAML::Node& node, const std::string& source, const 
       if (!(entry.above_force > 0.0)) fail(source, kind_field + ".above_force", "expected a force above 0 N");
       if (!node[kind]["duration"]) fail(source, kind_field + ".duration", "missing (a number of seconds is required)");
       entry.duration = motion.number("duration", 0.0, kMinStepDuration, kMaxTime);
-      entry.translation = vector3(motion, "translate", kMaxTranslation);
-      entry.rotation = vector3(motion, "rotate_deg", kMaxRotationDeg) * kDegree;
       const YAML::Node once = node[kind]["once"];
       if (once) {
         if (!isPlainScalar(once)) fail(source, kind_field + ".once", "expected true or false");

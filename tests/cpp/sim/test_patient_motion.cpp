@@ -28,6 +28,11 @@ const char* kIssueExample = R"(motion:
 
 Phantom defaultPhantom() { return Phantom::fromFile("models/phantoms/default.yaml"); }
 
+// The scenario `yaml` played on the default phantom.
+PatientMotion play(const std::string& yaml) {
+  return PatientMotion(parseMotionScenario(yaml, "test.yaml"), defaultPhantom());
+}
+
 Eigen::Vector3d transform(const Pose& T, const Eigen::Vector3d& p) { return T.position + T.orientation * p; }
 
 // The message parseMotionScenario throws for `yaml` (fails the test if it does not throw).
@@ -130,10 +135,10 @@ TEST(PatientMotion, TheStillPatientIsExactlyTheIdentity) {
 
 TEST(PatientMotion, StepAndPeriodicAddUp) {
   const Phantom phantom = defaultPhantom();
-  const PatientMotion motion(parseMotionScenario(R"(motion:
+  const PatientMotion motion = play(R"(motion:
   - {at: 1.0, step: {translate: [0.0, 0.01, 0.0]}, duration: 0.5}
   - {at: 0.0, periodic: {amplitude: [0.0, 0.0, 0.002], frequency: 0.25}, duration: 1.0e9}
-)", "sum.yaml"), phantom);
+)");
   EXPECT_DOUBLE_EQ(minimumJerk(0.5), 0.5);
   EXPECT_DOUBLE_EQ(minimumJerk(-1.0), 0.0);
   EXPECT_DOUBLE_EQ(minimumJerk(2.0), 1.0);
@@ -183,11 +188,10 @@ TEST(PatientMotion, RotationsTurnAboutTheArmsOwnFrameWhereTheArmIs) {
 }
 
 TEST(PatientMotion, DriftAndPeriodicEndWhereTheirDurationSays) {
-  const Phantom phantom = defaultPhantom();
-  const PatientMotion motion(parseMotionScenario(R"(motion:
+  const PatientMotion motion = play(R"(motion:
   - {at: 10.0, drift: {velocity: [0.002, 0.0, 0.0]}, duration: 20.0}
   - {at: 0.0, periodic: {amplitude: [0.0, 0.001, 0.0], frequency: 0.5}, duration: 5.5}
-)", "drift.yaml"), phantom);
+)");
   EXPECT_NEAR(motion.displacement(20.0).translation.x(), 0.020, 1e-15);
   EXPECT_NEAR(motion.displacement(45.0).translation.x(), 0.040, 1e-15);  // 2 mm/s for 20 s
   // The periodic runs 2 whole periods of its 5.5 s (to 4 s), then rests at 0.
