@@ -23,6 +23,7 @@ import lcm
 import numpy as np
 
 from robdvt import _core
+from robdvt.geometry import quaternion_to_matrix
 from robdvt.runtime.arguments import input_file
 
 PHANTOM_TRUTH = _core.channels.PHANTOM_TRUTH
@@ -125,25 +126,36 @@ def offset_statistics(offsets: dict) -> dict:
             "lost_fraction": lost}
 
 
+def arm_middle_displacement(poses: tuple[np.ndarray, np.ndarray], phantom: _core.Phantom) -> np.ndarray:
+    """Where the middle of the arm (its ridge at half length) moved, per pose: N×3 m in B."""
+    middle = np.asarray(phantom.arm_axis_point(0.5), dtype=float)
+    rotations = quaternion_to_matrix(poses[1])
+    return poses[0] + rotations @ middle - middle
+
+
 def motion_metrics(trace: dict, phantom: Path, motion: Path, modes: tuple[str, ...] = ("SWEEP",),
                    plot: Path | None = None) -> dict:
-    """What the patient's motion did to a traced run: the scenario, the phantom's largest
-    displacement (mm, of A's origin, and degrees), and the target vein's offset from the image
-    centre in `modes` (offset_statistics; `plot`: a PNG of the offset and the phantom's
+    """What the patient's motion did to a traced run: the scenario, the largest displacement of
+    the arm's middle (mm) and rotation (degrees), and the target vein's offset from the image
+    centre in `modes` (offset_statistics; `plot`: a PNG of the offset and the arm's lateral
     displacement over time)."""
     offsets = vein_image_offsets(trace, phantom, modes)
     poses = trace_phantom_poses(trace)
+    arm = _core.Phantom.from_file(str(phantom))
+    moved = None if poses is None else arm_middle_displacement(poses, arm)
     moved_mm = turned_deg = 0.0
     if poses is not None:
-        moved_mm = float(np.linalg.norm(poses[0], axis=1).max() * 1e3)
+        moved_mm = float(np.linalg.norm(moved, axis=1).max() * 1e3)
         turned_deg = float(np.degrees(2.0 * np.arccos(np.clip(np.abs(poses[1][:, 0]), 0.0, 1.0))).max())
     if plot is not None and offsets["t"].size:
-        _plot_offsets(trace, offsets, poses, plot)
-    return {"scenario": str(motion), "max_displacement_mm": moved_mm, "max_rotation_deg": turned_deg,
-            "modes": list(modes), "vein_offset": offset_statistics(offsets)}
+        lateral = None if moved is None else moved @ np.asarray(arm.lateral_direction)
+        _plot_offsets(trace, offsets, lateral, plot)
+    return {"scenario": str(motion), "max_arm_displacement_mm": moved_mm,
+            "max_rotation_deg": turned_deg, "modes": list(modes),
+            "vein_offset": offset_statistics(offsets)}
 
 
-def _plot_offsets(trace: dict, offsets: dict, poses, path: Path) -> None:
+def _plot_offsets(trace: dict, offsets: dict, lateral: np.ndarray | None, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -151,9 +163,9 @@ def _plot_offsets(trace: dict, offsets: dict, poses, path: Path) -> None:
 
     figure, axis = plt.subplots(figsize=(9, 3.5))
     axis.plot(offsets["t"], offsets["offset"] * 1e3, lw=1.0, label="vein centre − image centre (y_P)")
-    if poses is not None:
-        axis.plot(trace["t"], np.linalg.norm(poses[0], axis=1) * 1e3, lw=0.8, color="0.4", ls="--",
-                  label="|phantom displacement| (A's origin)")
+    if lateral is not None:
+        axis.plot(trace["t"], lateral * 1e3, lw=0.8, color="0.4", ls="--",
+                  label="arm's middle, lateral displacement (n)")
     axis.axhspan(-1.0, 1.0, color="C2", alpha=0.12, label="±1 mm")
     axis.set_xlabel("robot time (s)")
     axis.set_ylabel("mm")
