@@ -1,5 +1,6 @@
-# A 10 mm lateral step during a compression: in `robdvt exam` on the default phantom the first
-# site's compression–release runs at about 12–16 s of robot time (after seg serve's first
-# observation, the path, tare and landing); the arm shifts at 14 s over 0.3 s and stays there.
+# A 10 mm lateral step during a compression: the arm shifts at 14 s of robot time of the exam's
+# controller, over 0.3 s, and stays there. Meant to fall in the first site's compression–release
+# of `robdvt exam` on the default phantom; the exam's own times are its EXAM_EVENT records in
+# exam.lcmlog (site_start, compress, release), and `at` moves the step to another phase.
 motion:
   - {at: 14.0, step: {translate: [0.0, 0.010, 0.0]}, duration: 0.3}
