@@ -1,5 +1,6 @@
-# A 10 mm lateral step (along the arm's y: across the vein) during a sweep: the arm shifts at 10 s
+# A 10 mm lateral step (along the arm's y: across the vein) during a sweep: the arm shifts at 25 s
 # of robot time over 0.3 s (minimum-jerk, peak 62.5 mm/s) and stays there. `robdvt sweep` on the
-# default phantom is then in SWEEP (tare, hover, land and a sweep of its path at 15 mm/s).
+# default phantom sweeps its path at 15 mm/s from about 17 s to 37 s of robot time (after tare,
+# the move to the path's start and landing).
 motion:
-  - {at: 10.0, step: {translate: [0.0, 0.010, 0.0]}, duration: 0.3}
+  - {at: 25.0, step: {translate: [0.0, 0.010, 0.0]}, duration: 0.3}
