@@ -48,9 +48,10 @@ def test_every_shipped_scenario_is_accepted_and_names_its_motions():
 
 def test_patient_motion_from_python_steps_along_the_arms_lateral_direction():
     phantom = _core.Phantom.from_file(str(DEFAULT_PHANTOM))
-    scenario = _core.load_motion_scenario(str(SCENARIOS / "step_10mm_lateral_sweep.yaml"))
+    scenario = _core.parse_motion_scenario(
+        "motion:\n  - {at: 10.0, step: {translate: [0.0, 0.010, 0.0]}, duration: 0.3}\n", "step")
     motion = _core.PatientMotion(scenario, phantom)
-    position, quaternion = motion.pose(0.0)
+    position, quaternion = motion.pose(9.9)
     assert np.array_equal(position, np.zeros(3)) and np.array_equal(quaternion, [1, 0, 0, 0])
     position, quaternion = motion.pose(20.0)
     np.testing.assert_allclose(position, 0.010 * np.asarray(phantom.lateral_direction), atol=1e-15)
