@@ -7,9 +7,6 @@ open3d, scikit-image, OpenCV, matplotlib) is imported when run.
         sweep the coarse path with seg serve → fine path: DIR/fine.json, fine.png, metrics.json
     robdvt plan --phantom P --out DIR [--evaluate]
         both; --evaluate sweeps each path once more: deviation.png, deviation.csv, deviation.*
-
-Each takes --lockstep (ROBDVT_PACING=lockstep for its controller and seg serve; real time by
-default).
 """
 
 from __future__ import annotations
@@ -19,6 +16,7 @@ from pathlib import Path
 
 from robdvt.runtime.arguments import output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.sim.motion import motion_file
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -27,21 +25,20 @@ def _plan(args: argparse.Namespace) -> int:
     return run_command(args)
 
 
-def _add_pacing_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--lockstep", action="store_true",
-                        help="robot time waits for the planner and seg serve wherever the planner "
-                        "acts on their answers: as fast as the CPUs allow (default: real time)")
-
-
 def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
-    _add_pacing_argument(parser)
     parser.add_argument("--force", type=float, default=2.0,
                         help="contact force of the planning sweeps, N (default 2)")
-    parser.add_argument("--speed", type=float, default=0.010,
-                        help="scan speed of the planning sweeps, m/s (default 0.010)")
+    parser.add_argument("--speed", type=float, default=0.025,  # workflow.PLANNING_SWEEP's
+                        help="scan speed of the planning sweeps, m/s (default 0.025)")
     parser.add_argument("--first-centroid-px", type=float, nargs=2, metavar=("ROW", "COL"),
                         help="pick the first vein centre nearest this pixel (default: the "
                              "detection nearest the image's horizontal centre)")
+
+
+def _add_motion_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--motion", type=motion_file,
+                        help="the patient moves by this motion scenario (scenarios/motion/*.yaml; "
+                             "times in s of the controller's robot time)")
 
 
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
@@ -54,12 +51,13 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                       help="then sweep each path once more and measure the vein's deviation "
                            "from the image centre line (Fig. 8b)")
     _add_sweep_arguments(plan)
+    _add_motion_argument(plan)
     plan.set_defaults(run=_plan)
     stages = plan.add_subparsers(dest="plan_stage", metavar="STAGE")
     coarse = stages.add_parser("coarse", help="coarse path from one survey RGBD frame")
     coarse.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     coarse.add_argument("--out", type=output_directory, required=True)
-    _add_pacing_argument(coarse)
+    _add_motion_argument(coarse)
     coarse.set_defaults(run=_plan, evaluate=False)
     fine = stages.add_parser("fine", help="fine path from an ultrasound sweep of a coarse path")
     fine.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
@@ -68,4 +66,5 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                       help="arm point cloud (default: arm_cloud.npz beside --coarse)")
     fine.add_argument("--out", type=output_directory, required=True)
     _add_sweep_arguments(fine)
+    _add_motion_argument(fine)
     fine.set_defaults(run=_plan, evaluate=False)

@@ -8,10 +8,10 @@ import json
 import sys
 from pathlib import Path
 
-from robdvt.runtime.controller_process import set_run_pacing
 from robdvt.runtime.netns import enter_network
 
-SUMMARY_KEYS = ("outcome", "deviation", "deviation_obs", "path_to_vein", "timing", "controller")
+SUMMARY_KEYS = ("outcome", "deviation", "deviation_obs", "path_to_vein", "timing", "robot_time",
+                "controller")
 
 
 def request_of(args: argparse.Namespace):
@@ -36,7 +36,8 @@ def request_of(args: argparse.Namespace):
         coarse_path=None if stage != "fine" else Path(coarse_path),
         cloud_path=getattr(args, "cloud", None),
         sweep=SweepSettings(args.force, args.speed),
-        first_centroid_px=None if args.first_centroid_px is None else tuple(args.first_centroid_px))
+        first_centroid_px=None if args.first_centroid_px is None else tuple(args.first_centroid_px),
+        motion=args.motion)
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -50,8 +51,6 @@ def run_command(args: argparse.Namespace) -> int:
 
         load_model(request.coarse_path)
         load_cloud(request.cloud_path or request.coarse_path.parent / "arm_cloud.npz")
-    if args.lockstep:
-        set_run_pacing("lockstep")
     enter_network(owns_run=True)
     metrics = run_planning(request)
     print(json.dumps({key: metrics[key] for key in SUMMARY_KEYS if key in metrics}, indent=2))

@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from robdvt import _core
@@ -49,14 +49,22 @@ from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness, stopped
 from robdvt.runtime.recovery import retract
 from robdvt.runtime.seg_serve import SegServe
+from robdvt.sim.motion import controller_arguments
 
 COARSE_MODEL_ID = 101
 EVALUATION_MODEL_ID = {"coarse": 201, "fine": 202}
+# m/s, at most, of the evaluation sweeps (a measurement, not planning time): at 25 mm/s the
+# first sweep of a default phantom's fine path tripped the controller's probe_speed (a measured
+# 50 mm/s in contact), never at 10 mm/s.
+EVALUATION_SPEED = 0.010
 EXIT_CODES = {"completed": 0, "bad_input": EXIT_BAD_INPUT, "refused": EXIT_WORKFLOW_FAILED,
               "faulted": EXIT_WORKFLOW_FAILED}
-# The planning sweeps: the controller's least contact force (contact_filter.f_high; the veins of
-# random phantoms that were lost at higher forces stayed 77–94 % open), slowly.
-PLANNING_SWEEP = SweepSettings(force=2.0, speed=0.010)
+# The planning sweeps (the defaults of commands.py's --force, --speed): the controller's least
+# contact force (contact_filter.f_high; the veins of random phantoms that were lost at higher
+# forces stayed 77–94 % open), at 25 mm/s: a frame every 0.8 mm at 30 Hz, five or more in the
+# chain's ±3 mm support window (planning/fine.py) even with seg serve dropping a third of them
+# under load (at 30 mm/s, the scan-speed limit, it dropped two thirds on a loaded machine).
+PLANNING_SWEEP = SweepSettings(force=2.0, speed=0.025)
 
 
 def coarse_model(plan: CoarsePlan) -> _core.PathModel:
@@ -83,6 +91,7 @@ class PlanRequest:
     first_centroid_px: tuple[float, float] | None = None
     coarse_settings: CoarseSettings = field(default_factory=CoarseSettings)
     fine_settings: FineSettings = field(default_factory=FineSettings)
+    motion: Path | None = None        # the patient moves by this scenario (sim/motion.py)
 
 
 def run_planning(request: PlanRequest, say=print) -> dict:
@@ -102,17 +111,20 @@ def run_planning(request: PlanRequest, say=print) -> dict:
         cloud, normals = load_cloud(request.cloud_path or request.coarse_path.parent / "arm_cloud.npz")
     started = time.monotonic()
     timing: dict[str, float] = {}
+    robot: dict[str, float] = {}  # s of robot time per stage (ROBOT_STATE utime)
     failure: BaseException | None = None
     records: dict[str, SweepRecord] = {}
     set_niceness(WORKFLOW_NICENESS)  # its loop before seg serve's work
-    with ControllerProcess(request.phantom) as controller, SegServe() as seg:
+    with ControllerProcess(request.phantom, extra=controller_arguments(request.motion)) as controller, \
+            SegServe() as seg:
         client = ControllerClient(keep_alive=True)
         client.watch(controller, seg)
         recorder = SweepRecorder(client)
         client.wait_for_controller(timeout=30.0)
+        planning_start = client.robot_time
         try:
             if request.coarse:
-                stage = time.monotonic()
+                stage, robot_stage = time.monotonic(), client.robot_time
                 say("plan: MOVE the camera to the survey pose, CAMERA_REQUEST")
                 frame = survey_frame(client, phantom)
                 plan = plan_coarse(frame, request.coarse_settings)
@@ -124,9 +136,10 @@ def run_planning(request: PlanRequest, say=print) -> dict:
                 metrics["coarse"] = evaluation.coarse_metrics(plan, coarse, frame)
                 plots.plot_coarse(frame, plan, coarse, out / "coarse.png")
                 timing["coarse_s"] = time.monotonic() - stage
+                robot["coarse_s"] = client.robot_time - robot_stage
                 say(f"plan: coarse path {coarse.path_length * 1e3:.1f} mm → {out}/coarse.json")
             if request.fine:
-                stage = time.monotonic()
+                stage, robot_stage = time.monotonic(), client.robot_time
                 wait_for_segmentation(client, recorder)
                 surface = ArmSurface(cloud, normals, request.fine_settings)
                 metrics["planning_sweeps"] = sweeps = []
@@ -143,16 +156,19 @@ def run_planning(request: PlanRequest, say=print) -> dict:
                 plots.plot_fine(cloud, coarse, fine, planned.observations, planned.centreline,
                                 phantom, out / "fine.png", swept=planned.swept)
                 timing["fine_s"] = time.monotonic() - stage
+                robot["fine_s"] = client.robot_time - robot_stage
+                robot["planning_s"] = client.robot_time - planning_start
                 say(f"plan: fine path from {len(planned.centreline.observations)} vein centres "
                     f"of {len(sweeps)} sweep(s) → {out}/fine.json")
             if request.evaluate:
-                stage = time.monotonic()
+                stage, robot_stage = time.monotonic(), client.robot_time
                 for name, model in (("coarse", coarse), ("fine", fine)):
                     say(f"plan: evaluation sweep of the {name} path")
                     records[name] = recorded_sweep(
                         client, recorder, renumbered(model, EVALUATION_MODEL_ID[name]),
-                        request.sweep)
+                        replace(request.sweep, speed=min(request.sweep.speed, EVALUATION_SPEED)))
                 timing["evaluate_s"] = time.monotonic() - stage
+                robot["evaluate_s"] = client.robot_time - robot_stage
                 metrics["evaluation_sweep_attempts"] = {name: records[name].attempts
                                                         for name in ("coarse", "fine")}
         except PlanningError as error:
@@ -184,6 +200,7 @@ def run_planning(request: PlanRequest, say=print) -> dict:
         plots.plot_deviation(per_frame, deviation, out / "deviation.png")
         write_deviation_csv(per_frame, out / "deviation.csv")
     metrics["timing"] = timing
+    metrics["robot_time"] = robot
     metrics["controller"] = None if summary is None else {
         key: summary[key] for key in ("tick_compute_us", "late_ticks", "ticks", "realtime_factor")}
     metrics["seg_serve"] = seg_summary
