@@ -28,8 +28,8 @@ def _plan(args: argparse.Namespace) -> int:
 def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", type=float, default=2.0,
                         help="contact force of the planning sweeps, N (default 2)")
-    parser.add_argument("--speed", type=float, default=0.010,
-                        help="scan speed of the planning sweeps, m/s (default 0.010)")
+    parser.add_argument("--speed", type=float, default=0.025,  # workflow.PLANNING_SWEEP's
+                        help="scan speed of the planning sweeps, m/s (default 0.025)")
     parser.add_argument("--first-centroid-px", type=float, nargs=2, metavar=("ROW", "COL"),
                         help="pick the first vein centre nearest this pixel (default: the "
                              "detection nearest the image's horizontal centre)")
