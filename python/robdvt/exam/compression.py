@@ -15,8 +15,8 @@ Paced by what the segmenter sees, not by fixed waits:
     of the ramp) at `rate`, the rate the closing force is read at (0.1 N a frame at 3 N/s, 30 Hz);
   * release: ends once every vein seen at rest is open again, at least REOPENED_AREA_FRACTION of
     its rest area, in REOPENED_OBSERVATIONS answers in a row — or after `rest_time`.
-A site whose veins the segmenter does not see steadily keeps today's full waits, so every verdict
-rests on at least the answers it needed with fixed waits (verdict.py's minimums).
+A site whose veins the segmenter does not see steadily waits the full `rest_time` and ramps at
+`rate` throughout; every verdict keeps verdict.py's minimum numbers of answers.
 
 Forces in N, times in s of robot time, speeds in m/s.
 """
