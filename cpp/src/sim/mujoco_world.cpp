@@ -345,13 +345,14 @@ void MujocoWorld::movePhantom(double step_start) {
   writePhantomPose();
 }
 
-void MujocoWorld::writePhantomPose() {
-  const Pose& pose = phantom_pose_.T_B_A;
-  for (int k = 0; k < 3; ++k) data_->mocap_pos[3 * phantom_mocap_ + k] = pose.position[k];
-  data_->mocap_quat[4 * phantom_mocap_ + 0] = pose.orientation.w();
-  data_->mocap_quat[4 * phantom_mocap_ + 1] = pose.orientation.x();
-  data_->mocap_quat[4 * phantom_mocap_ + 2] = pose.orientation.y();
-  data_->mocap_quat[4 * phantom_mocap_ + 3] = pose.orientation.z();
+void MujocoWorld::writePhantomPose() { writeMocapPose(data_, phantom_mocap_, phantom_pose_.T_B_A); }
+
+void MujocoWorld::writeMocapPose(mjData* data, int mocap, const Pose& pose) {
+  for (int k = 0; k < 3; ++k) data->mocap_pos[3 * mocap + k] = pose.position[k];
+  data->mocap_quat[4 * mocap + 0] = pose.orientation.w();
+  data->mocap_quat[4 * mocap + 1] = pose.orientation.x();
+  data->mocap_quat[4 * mocap + 2] = pose.orientation.y();
+  data->mocap_quat[4 * mocap + 3] = pose.orientation.z();
 }
 
 Vector7d MujocoWorld::q() const {

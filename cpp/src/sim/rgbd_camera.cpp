@@ -108,10 +108,7 @@ void RgbdCamera::capture(const Vector7d& q, RgbdFrame& frame) { capture(q, Pose{
 
 void RgbdCamera::capture(const Vector7d& q, const Pose& T_B_A, RgbdFrame& frame) {
   for (int j = 0; j < kDof; ++j) data_->qpos[qpos_adr_[j]] = q[j];
-  for (int k = 0; k < 3; ++k) data_->mocap_pos[3 * phantom_mocap_ + k] = T_B_A.position[k];
-  const double quaternion[4] = {T_B_A.orientation.w(), T_B_A.orientation.x(), T_B_A.orientation.y(),
-                                T_B_A.orientation.z()};
-  for (int k = 0; k < 4; ++k) data_->mocap_quat[4 * phantom_mocap_ + k] = quaternion[k];
+  MujocoWorld::writeMocapPose(data_, phantom_mocap_, T_B_A);
   mj_kinematics(model_, data_);
   mj_comPos(model_, data_);
   mj_camlight(model_, data_);

@@ -603,8 +603,8 @@ void UltrasoundSimulator::simulate(const Pose& T_B_P, const Pose& T_B_A,
   }
   // The probe in the phantom's frame A (T_A_P = T_B_A⁻¹·T_B_P): the one place the patient's pose
   // applies. The anatomy's truth comes back into B below.
-  const bool moved = !(T_B_A.position.isZero(0.0) && T_B_A.orientation.w() == 1.0 &&
-                       T_B_A.orientation.vec().isZero(0.0));
+  const PhantomPose phantom{T_B_A};  // the pose alone: the frame does not depend on the twist
+  const bool moved = !phantom.atRest();
   Pose probe = T_B_P;
   if (moved) {
     const Eigen::Quaterniond q_A_B = T_B_A.orientation.conjugate();
@@ -617,8 +617,8 @@ void UltrasoundSimulator::simulate(const Pose& T_B_P, const Pose& T_B_A,
     VesselTruth& truth = vessel < vein_count ? frame.veins[vessel] : frame.artery;
     prepareVessel(vessel, probe, R, contact, time, vessels_[vessel], truth);
     if (moved && truth.present) {
-      truth.center_B = T_B_A.position + T_B_A.orientation * truth.center_B;
-      truth.rest_center_B = T_B_A.position + T_B_A.orientation * truth.rest_center_B;
+      truth.center_B = phantom.toWorld(truth.center_B);
+      truth.rest_center_B = phantom.toWorld(truth.rest_center_B);
     }
   }
   frame.vein = frame.veins[0];

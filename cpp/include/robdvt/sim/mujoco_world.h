@@ -71,6 +71,8 @@ class MujocoWorld {
 
   // The MJCF text of the scene (robot included by absolute path).
   static std::string sceneXml(const Phantom& phantom, const WorldOptions& options);
+  // Puts mocap body `mocap` (mjModel::body_mocapid) of `data` at `pose` (in B). Real-time safe.
+  static void writeMocapPose(mjData* data, int mocap, const Pose& pose);
 
   // Puts the robot at q with zero velocity and recomputes everything; the tissue under the probe
   // (if touched) is relaxed, the robot held still against gravity (linkTorque() = g(q)). Not for
