@@ -14,7 +14,7 @@ from robdvt.runtime.arguments import (
     output_file,
 )
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
-from robdvt.sim.motion import motion_file
+from robdvt.sim.motion import add_motion_argument
 from robdvt.sim.operator import STYLES
 
 SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
@@ -100,8 +100,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("--json", type=output_file, help="write the result here")
     parser.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     parser.add_argument("--seconds", type=float, default=LOOP_SECONDS, help="simulated seconds")
-    parser.add_argument("--motion", type=motion_file,
-                        help="the patient moves by this scenario (scenarios/motion/*.yaml)")
+    add_motion_argument(parser)
     parser.set_defaults(run=_loop)
 
     parser = bench.add_parser(

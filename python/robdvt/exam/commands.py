@@ -10,7 +10,7 @@ from pathlib import Path
 from robdvt import _core
 from robdvt.runtime.arguments import input_file, integer_in, number_in, output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
-from robdvt.sim.motion import motion_file
+from robdvt.sim.motion import add_motion_argument
 from robdvt.sim.operator import STYLES
 
 
@@ -48,10 +48,6 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-MOTION_HELP = ("the patient moves by this motion scenario (scenarios/motion/*.yaml; times in s of "
-               "the controller's robot time); its true pose is recorded (PHANTOM_TRUTH)")
-
-
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
     parser = commands.add_parser("exam", help="the DVT compression exam: plan, test sites, "
                                  "record (exam.lcmlog), report (report.html)")
@@ -76,7 +72,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="robot time waits for the exam and seg serve wherever the exam acts "
                         "on their answers: as fast as the CPUs allow, with the verdicts of real "
                         "time (default: real time)")
-    parser.add_argument("--motion", type=motion_file, help=MOTION_HELP)
+    add_motion_argument(parser)
     parser.set_defaults(run=_exam)
 
     parser = commands.add_parser("report", help="rebuild an exam's report from its log alone")
@@ -105,6 +101,6 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("--attach", action="store_true",
                         help="command the controller already running on this LCM network "
                         "(`robdvt network up`, `robdvt controller`) instead of starting one")
-    parser.add_argument("--motion", type=motion_file, help=MOTION_HELP)
+    add_motion_argument(parser)
     parser.add_argument("--out", type=output_directory, required=True)
     parser.set_defaults(run=_sweep)

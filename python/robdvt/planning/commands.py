@@ -16,7 +16,7 @@ from pathlib import Path
 
 from robdvt.runtime.arguments import output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
-from robdvt.sim.motion import motion_file
+from robdvt.sim.motion import add_motion_argument
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -35,12 +35,6 @@ def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
                              "detection nearest the image's horizontal centre)")
 
 
-def _add_motion_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--motion", type=motion_file,
-                        help="the patient moves by this motion scenario (scenarios/motion/*.yaml; "
-                             "times in s of the controller's robot time)")
-
-
 def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
     plan = commands.add_parser(
         "plan", help="plan the scan path: RGBD skeleton (coarse), then the vein (fine)",
@@ -51,13 +45,13 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                       help="then sweep each path once more and measure the vein's deviation "
                            "from the image centre line (Fig. 8b)")
     _add_sweep_arguments(plan)
-    _add_motion_argument(plan)
+    add_motion_argument(plan)
     plan.set_defaults(run=_plan)
     stages = plan.add_subparsers(dest="plan_stage", metavar="STAGE")
     coarse = stages.add_parser("coarse", help="coarse path from one survey RGBD frame")
     coarse.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     coarse.add_argument("--out", type=output_directory, required=True)
-    _add_motion_argument(coarse)
+    add_motion_argument(coarse)
     coarse.set_defaults(run=_plan, evaluate=False)
     fine = stages.add_parser("fine", help="fine path from an ultrasound sweep of a coarse path")
     fine.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
@@ -66,5 +60,5 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                       help="arm point cloud (default: arm_cloud.npz beside --coarse)")
     fine.add_argument("--out", type=output_directory, required=True)
     _add_sweep_arguments(fine)
-    _add_motion_argument(fine)
+    add_motion_argument(fine)
     fine.set_defaults(run=_plan, evaluate=False)

@@ -5,6 +5,7 @@ the vein lies in the ultrasound image under that pose (the figure patient-motion
 judged by; today's system does not track, so this measures how far the vein leaves the centre).
 
     motion_file(text) -> Path                 argparse type: an existing, valid scenario
+    add_motion_argument(parser)               the `--motion FILE` option of every command
     trace_phantom_poses(trace) -> (N×3, N×4)  the trace's phantom_* columns (None if absent)
     read_phantom_truth(log) -> dict           PHANTOM_TRUTH of an LCM log: t, position, quaternion
     vein_image_offsets(trace, phantom, ...)   the target vein's lateral offset from the image
@@ -23,12 +24,13 @@ import lcm
 import numpy as np
 
 from robdvt import _core
-from robdvt.geometry import quaternion_to_matrix
+from robdvt.geometry import quaternion_angle, quaternion_to_matrix
 from robdvt.runtime.arguments import input_file
 
 PHANTOM_TRUTH = _core.channels.PHANTOM_TRUTH
 POSE_COLUMNS = ("phantom_x", "phantom_y", "phantom_z")
 QUATERNION_COLUMNS = ("phantom_qw", "phantom_qx", "phantom_qy", "phantom_qz")
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])  # w x y z
 IMAGE_RATE = 30.0  # Hz of robot time at which vein_image_offsets samples a trace (the US rate)
 
 
@@ -41,6 +43,14 @@ def motion_file(text: str) -> Path:
     except _core.MotionScenarioError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
     return path
+
+
+def add_motion_argument(parser: argparse.ArgumentParser) -> None:
+    """The `--motion FILE` option (motion_file) of the commands that start a controller."""
+    parser.add_argument("--motion", type=motion_file,
+                        help="the patient moves by this motion scenario (scenarios/motion/*.yaml; "
+                             "times in s of the controller's robot time); the controller publishes "
+                             "its true pose on PHANTOM_TRUTH")
 
 
 def controller_arguments(motion: Path | None) -> tuple[str, ...]:
@@ -146,7 +156,7 @@ def motion_metrics(trace: dict, phantom: Path, motion: Path, modes: tuple[str, .
     moved_mm = turned_deg = 0.0
     if poses is not None:
         moved_mm = float(np.linalg.norm(moved, axis=1).max() * 1e3)
-        turned_deg = float(np.degrees(2.0 * np.arccos(np.clip(np.abs(poses[1][:, 0]), 0.0, 1.0))).max())
+        turned_deg = float(np.degrees(quaternion_angle(poses[1], IDENTITY)).max())
     if plot is not None and offsets["t"].size:
         lateral = None if moved is None else moved @ np.asarray(arm.lateral_direction)
         _plot_offsets(trace, offsets, lateral, plot)
