@@ -114,6 +114,13 @@ def quaternion_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
+def quaternion_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """rad, the angle of the rotation from unit quaternion a to b (w x y z, broadcasting over
+    leading dimensions; q and −q are one rotation): 2·arccos|a·b|."""
+    cosine = np.abs(np.sum(np.asarray(a) * np.asarray(b), axis=-1))
+    return 2.0 * np.arccos(np.clip(cosine, 0.0, 1.0))
+
+
 def quaternion_conjugate(q: np.ndarray) -> np.ndarray:
     return np.asarray(q) * np.array([1.0, -1.0, -1.0, -1.0])
 

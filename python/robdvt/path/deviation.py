@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from robdvt import _core
-from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_multiply
+from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_angle, quaternion_multiply
 
 
 def path_deviation(positions: np.ndarray, quaternions: np.ndarray, model: _core.PathModel,
@@ -22,6 +22,5 @@ def path_deviation(positions: np.ndarray, quaternions: np.ndarray, model: _core.
     axes = probe_axis(path_q)
     offset = positions - on_path
     lateral = offset - np.sum(offset * axes, axis=1, keepdims=True) * axes
-    dot = np.abs(np.sum(quaternions * path_q, axis=1))
-    angle = 2 * np.degrees(np.arccos(np.clip(dot, 0, 1)))
+    angle = np.degrees(quaternion_angle(quaternions, path_q))
     return np.linalg.norm(lateral, axis=1), angle

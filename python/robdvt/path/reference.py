@@ -26,7 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from robdvt import _core
-from robdvt.geometry import matrix_to_quaternion, probe_frames
+from robdvt.geometry import matrix_to_quaternion, probe_frames, quaternion_angle
 
 TRUTH_SAMPLES = 20001
 MODEL_SAMPLES = 2001
@@ -197,8 +197,7 @@ def path_errors(
 
     model_to_curve, nearest = distance_to_polyline(truth, fitted)
     curve_to_model = np.linalg.norm(model.position(model.closest_s(truth)) - truth, axis=1)
-    cosine = np.abs(np.sum(fitted_frames * truth_frames[nearest], axis=1))
-    angle = 2.0 * np.arccos(np.clip(cosine, 0.0, 1.0))
+    angle = quaternion_angle(fitted_frames, truth_frames[nearest])
     true_length = float(np.linalg.norm(np.diff(truth, axis=0), axis=1).sum())
     endpoint = max(np.abs(fitted[0] - start).max(), np.abs(fitted[-1] - end).max())
     return PathErrors(

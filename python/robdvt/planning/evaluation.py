@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from robdvt import _core
-from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_multiply
+from robdvt.geometry import HALF_TURN_ABOUT_Z, probe_axis, quaternion_angle, quaternion_multiply
 from robdvt.path.reference import distance_to_polyline
 from robdvt.planning.coarse import CoarsePlan
 from robdvt.planning.fine import Centreline, Observations
@@ -146,11 +146,6 @@ def path_to_vein(model: _core.PathModel, phantom: _core.Phantom) -> dict:
                             "samples": len(angle)}}
 
 
-def rotation_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """rad, the angle of the rotation between unit quaternions (N×4 each, w x y z)."""
-    return 2.0 * np.arccos(np.clip(np.abs(np.sum(a * b, axis=1)), 0.0, 1.0))
-
-
 def orientation_error(positions: np.ndarray, orientations: np.ndarray,
                       oracle: _core.PathModel) -> np.ndarray:
     """rad per path sample (N×3 positions, N×4 orientations): the rotation angle from the oracle
@@ -159,7 +154,7 @@ def orientation_error(positions: np.ndarray, orientations: np.ndarray,
     s = np.asarray(oracle.closest_s(positions))
     truth = np.asarray(oracle.orientation(s)).reshape(-1, 4)
     turned = quaternion_multiply(truth, HALF_TURN_ABOUT_Z)
-    angle = np.minimum(rotation_angle(orientations, truth), rotation_angle(orientations, turned))
+    angle = np.minimum(quaternion_angle(orientations, truth), quaternion_angle(orientations, turned))
     return np.where((s > 0.0) & (s < 1.0), angle, np.nan)
 
 
