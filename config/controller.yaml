@@ -132,6 +132,10 @@ virtual_fixture:         # INTERACT: the 6D path virtual fixture (paper Sec. IV-
   stiffness_ramp: 0.5              # s from the contact stiffness to these on entering INTERACT
   pedal_timeout: 0.3               # s of robot time without a PEDAL message: the pedal is released
 
+path_offset:             # PATH_OFFSET (the ultrasound servo): the contact modes' path shifted in the path frame
+  max_rate: 0.010                  # m/s: the applied offset (lateral, depth) moves at most this fast ...
+  max_total: 0.025                 # m ... and stays within this of the path; cleared by a new PATH_MODEL or a RETRACT
+
 lockstep:                # robdvt_controller --lockstep (loop/lockstep_gate.h): robot time waits for answers
   commander_lag: 0.020             # s of robot time the loop may run ahead of its owner's LOCKSTEP_ACK
   segmenter_lag: 0.025             # s of robot time after a US frame's acquisition by which seg serve has

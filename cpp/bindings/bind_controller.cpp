@@ -8,6 +8,8 @@
 //   READY_POSE, the configuration the simulated robot starts in (rad);
 //   virtual_fixture_params(config_path) -> VirtualFixtureParams, INTERACT's Eq. 7–8 parameters
 //   (control/virtual_fixture.h), and VirtualFixture, those laws integrated as INTERACT does;
+//   path_offset_limits(config_path) -> PathOffsetLimits and PathOffsetLimiter, the limiter of
+//   the contact modes' path offset (control/path_offset_limiter.h);
 //   REJECTION_KINDS: tuple of RejectionKind(name, value, description), the values of
 //   controller_status_t.command_rejection_kind; check_exam_command(encoded, config_path=None) ->
 //   CommandRefusal | None, the controller's own decoding, validation and limits applied to an
@@ -142,6 +144,7 @@ void bindController(py::module_& m) {
   channels.attr("EXAM_EVENT") = kExamEventChannel;
   channels.attr("LOCKSTEP_ACK") = kLockstepAckChannel;
   channels.attr("PHANTOM_TRUTH") = kPhantomTruthChannel;
+  channels.attr("PATH_OFFSET") = kPathOffsetChannel;
   std::vector<std::string> controllers;
   for (ForceControllerType type : kForceControllerTypes) {
     controllers.emplace_back(forceControllerName(type));
@@ -208,6 +211,32 @@ void bindController(py::module_& m) {
       },
       py::arg("config_path") = py::none(),
       "The virtual fixture parameters of a controller config (default: config/controller.yaml).");
+
+  py::class_<PathOffsetLimits>(m, "PathOffsetLimits",
+                               "The controller's limits of the path offset (PATH_OFFSET), "
+                               "config path_offset.")
+      .def_readonly("max_rate", &PathOffsetLimits::max_rate)
+      .def_readonly("max_total", &PathOffsetLimits::max_total);
+  m.def(
+      "path_offset_limits",
+      [](const std::optional<std::string>& config_path) {
+        return configFrom(config_path).path_offset;
+      },
+      py::arg("config_path") = py::none(),
+      "The path offset's limits of a controller config (default: config/controller.yaml).");
+  py::class_<PathOffsetLimiter>(m, "PathOffsetLimiter",
+                                "The controller's path-offset limiter (control/path_offset_limiter.h),"
+                                " stepped as the tick does: offsets (lateral, depth) in m.")
+      .def(py::init<const PathOffsetLimits&>(), py::arg("limits"))
+      .def("want",
+           [](PathOffsetLimiter& limiter, double lateral, double depth, std::int64_t clears) {
+             return limiter.want(Eigen::Vector2d(lateral, depth), clears);
+           },
+           py::arg("lateral"), py::arg("depth"), py::arg("clears"))
+      .def("step", &PathOffsetLimiter::step, py::arg("dt"))
+      .def("clear", &PathOffsetLimiter::clear)
+      .def_property_readonly("offset", &PathOffsetLimiter::offset)
+      .def_property_readonly("clears", &PathOffsetLimiter::clears);
 
   m.attr("READY_POSE") = toVector7d(kPandaReadyPose);  // rad: where the controller starts
 

@@ -14,6 +14,7 @@
 #include "robdvt_lcm/controller_status_t.hpp"
 #include "robdvt_lcm/exam_command_t.hpp"
 #include "robdvt_lcm/lockstep_ack_t.hpp"
+#include "robdvt_lcm/path_offset_t.hpp"
 #include "robdvt_lcm/pedal_t.hpp"
 #include "robdvt_lcm/phantom_truth_t.hpp"
 #include "robdvt_lcm/robot_state_t.hpp"
@@ -183,6 +184,33 @@ std::variant<ExamCommand, CommandRejection> decodeExamCommand(const void* data, 
   return std::get<ExamCommand>(command);
 }
 
+std::variant<PathOffsetMessage, std::string> decodePathOffset(const void* data, std::size_t size,
+                                                              const ControllerConfig& limits) {
+  robdvt_lcm::path_offset_t message;
+  if (auto problem = decodeLcmMessage(data, size, message, "robdvt_lcm.path_offset_t")) {
+    return *problem;
+  }
+  if (!std::isfinite(message.lateral) || !std::isfinite(message.depth)) {
+    return std::string("fields 'lateral'/'depth': NaN or infinite");
+  }
+  const double total = std::hypot(message.lateral, message.depth);
+  const double max_total = limits.path_offset.max_total;
+  if (total > max_total) {
+    return "fields 'lateral'/'depth': an offset of " + number(total) + " m, beyond " +
+           number(max_total) + " m (path_offset.max_total)";
+  }
+  if (message.clears < 0) {
+    return "field 'clears': expected the controller's path_offset_clears (≥ 0), got " +
+           std::to_string(message.clears);
+  }
+  PathOffsetMessage decoded;
+  decoded.owner_id = message.owner_id;
+  decoded.request.lateral = message.lateral;
+  decoded.request.depth = message.depth;
+  decoded.request.clears = message.clears;
+  return decoded;
+}
+
 LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const std::string& url,
                      const std::string& urdf_path, const SessionKey& session_key,
                      double max_publish_rate, LockstepGate* lockstep)
@@ -205,6 +233,7 @@ LcmBridge::LcmBridge(ControlLoop& loop, const ControllerConfig& config, const st
   lcm_->subscribe(kExamCommandChannel, &LcmBridge::onMessage, this);
   lcm_->subscribe(kPathModelChannel, &LcmBridge::onMessage, this);
   lcm_->subscribe(kPedalChannel, &LcmBridge::onMessage, this);
+  lcm_->subscribe(kPathOffsetChannel, &LcmBridge::onMessage, this);
   if (lockstep_ != nullptr) lcm_->subscribe(kLockstepAckChannel, &LcmBridge::onMessage, this);
 }
 
@@ -267,7 +296,8 @@ void LcmBridge::onMessage(const lcm::ReceiveBuffer* buffer, const std::string& c
 }
 
 void LcmBridge::handleMessage(const std::string& channel, const void* data, std::size_t size) {
-  if (channel == kExamCommandChannel || channel == kPathModelChannel || channel == kPedalChannel) {
+  if (channel == kExamCommandChannel || channel == kPathModelChannel || channel == kPedalChannel ||
+      channel == kPathOffsetChannel) {
     const MessageAuthenticator::Result auth = authenticator_.check(channel, data, size);
     if (auth.kind != RejectionKind::kNone) {
       rejectUnauthenticated(channel, data, size, auth);
@@ -280,6 +310,8 @@ void LcmBridge::handleMessage(const std::string& channel, const void* data, std:
     onPathModel(data, size);
   } else if (channel == kPedalChannel) {
     onPedal(data, size);
+  } else if (channel == kPathOffsetChannel) {
+    onPathOffset(data, size);
   } else if (channel == kLockstepAckChannel && lockstep_ != nullptr) {
     onLockstepAck(data, size);
   }
@@ -340,6 +372,10 @@ void LcmBridge::rejectCommand(const CommandRejection& rejection) {
 void LcmBridge::rejectUnauthenticated(const std::string& channel, const void* data,
                                       std::size_t size, const MessageAuthenticator::Result& result) {
   auth_rejections_.record(channel, result);
+  if (channel == kPathOffsetChannel) {
+    rejectPathOffset(result.reason);
+    return;
+  }
   if (channel != kExamCommandChannel) {
     ++(channel == kPedalChannel ? dropped_pedal_ : rejected_paths_);
     report(channel, result.reason);
@@ -388,6 +424,33 @@ void LcmBridge::onPedal(const void* data, std::size_t size) {
   }
   ++pedal_messages_;
   loop_.notePedal(message.pressed, loop_.robotTime());
+}
+
+void LcmBridge::rejectPathOffset(const std::string& reason) {
+  ++dropped_path_offsets_;
+  path_offset_rejection_ = reason;
+  report(kPathOffsetChannel, reason);
+}
+
+void LcmBridge::onPathOffset(const void* data, std::size_t size) {
+  auto decoded = decodePathOffset(data, size, config_);
+  if (auto* reason = std::get_if<std::string>(&decoded)) {
+    rejectPathOffset(*reason);
+    return;
+  }
+  const PathOffsetMessage& message = std::get<PathOffsetMessage>(decoded);
+  const std::int64_t owner = arbiter_.owner(loop_.robotTime());
+  if (owner == 0 || message.owner_id != owner) {
+    rejectPathOffset("field 'owner_id': " + std::to_string(message.owner_id) +
+                     " is not the controller's owner (" +
+                     (owner == 0 ? std::string("none") : std::to_string(owner)) + ")");
+    return;
+  }
+  if (!loop_.pathOffsetInbox().tryPush(message.request)) {
+    rejectPathOffset("path offset inbox full");
+    return;
+  }
+  ++accepted_path_offsets_;
 }
 
 void LcmBridge::onPathModel(const void* data, std::size_t size) {
@@ -506,6 +569,12 @@ void LcmBridge::publish(const TickSample& sample) {
   status.replayed_messages = auth.replayed;
   status.auth_rejection_kind = static_cast<std::int32_t>(auth.kind);
   status.auth_rejection = auth.reason;
+  status.path_offset[0] = c.path_offset.x();
+  status.path_offset[1] = c.path_offset.y();
+  status.path_offset_clears = c.path_offset_clears;
+  status.stale_path_offsets = c.stale_path_offsets;
+  status.dropped_path_offsets = dropped_path_offsets_.load();
+  status.path_offset_rejection = path_offset_rejection_;
   lcm_->publish(kControllerStatusChannel, &status);
   ++published_samples_;
 }

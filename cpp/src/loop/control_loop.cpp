@@ -87,7 +87,12 @@ void ControlLoop::tick() {
     if (plan_pending_ && !machine_.usesPath()) {
       plan_ = incoming_plan_;
       plan_pending_ = false;
+      machine_.clearPathOffset();
     }
+    PathOffsetRequest offset;
+    bool offset_wanted = false;
+    while (path_offset_inbox_.tryPop(offset)) offset_wanted = true;
+    if (offset_wanted) machine_.wantPathOffset(offset);
     ExamCommand command;
     if (inbox_.tryPop(command)) machine_.accept(context, command, state, kinematics_);
   }

@@ -273,6 +273,19 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   i.pedal_timeout = fixture.number("pedal_timeout", 0.3, 0.05, 10.0);
   fixture.rejectUnknown();
 
+  YamlFields offset = fields.child("path_offset");
+  PathOffsetLimits& o = config.path_offset;
+  o.max_rate = offset.number("max_rate", 0.010, 0.0005, 0.02);
+  o.max_total = offset.number("max_total", 0.025, 0.001, 0.05);
+  // The reference in contact moves along the path (max_scan_speed), back from an engaged
+  // offset (approach.offset_speed) and with the path offset at once: below the contact speed
+  // limit, or the servo's motion alone would retract the probe.
+  if (s.max_scan_speed + a.offset_speed + o.max_rate >= s.max_contact_probe_speed) {
+    offset.fail("max_rate", "max_rate + safety.max_scan_speed + approach.offset_speed must stay "
+                            "below safety.max_contact_probe_speed");
+  }
+  offset.rejectUnknown();
+
   YamlFields lockstep = fields.child("lockstep");
   LockstepParams& l = config.lockstep;
   constexpr double kTwoTicks = 0.002;  // s: a lag below two control periods would stall the loop

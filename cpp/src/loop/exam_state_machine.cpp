@@ -21,7 +21,21 @@ ExamStateMachine::ExamStateMachine(const ControllerConfig& config)
       land_(config_, approach_),
       sweep_(config_, approach_, contact_),
       interact_(config_, approach_, contact_),
-      tare_(config_, ft_offset_) {}
+      tare_(config_, ft_offset_),
+      path_offset_(config_.path_offset) {}
+
+void ExamStateMachine::wantPathOffset(const PathOffsetRequest& request) {
+  if (!path_offset_.want(Eigen::Vector2d(request.lateral, request.depth), request.clears)) {
+    ++status_.stale_path_offsets;
+  }
+}
+
+void ExamStateMachine::clearPathOffset() {
+  path_offset_.clear();
+  contact_.setPathOffset(path_offset_.offset(), path_offset_.rate());
+  status_.path_offset = path_offset_.offset();
+  status_.path_offset_clears = path_offset_.clears();
+}
 
 ContactReading ExamStateMachine::readContact(const RobotState& state,
                                              const TickKinematics& kinematics) const {
@@ -71,6 +85,7 @@ void ExamStateMachine::enterHold(HoldMode& mode, const ModeInputs& in) {
 
 void ExamStateMachine::enterRetract(const ModeInputs& in, std::int32_t flags) {
   contact_.disengage();
+  clearPathOffset();
   retract_.enter(in, status_,
                  (flags & kFaultForceLimit) ? FreeSpaceMotion::Unloading::kAtOnce
                                             : FreeSpaceMotion::Unloading::kGradual);
@@ -192,6 +207,9 @@ bool ExamStateMachine::react(std::int32_t flags, const ModeInputs& in) {
 Vector7d ExamStateMachine::torque(const TickContext& context, const RobotState& state,
                                   const TickKinematics& kinematics) {
   filterExternalForce(context, state);
+  path_offset_.step(context.dt);
+  contact_.setPathOffset(path_offset_.offset(), path_offset_.rate());
+  status_.path_offset = path_offset_.offset();
   const ContactReading contact = readContact(state, kinematics);
   const ModeInputs in{context, state, kinematics, contact};
   observe(in);

@@ -8,6 +8,7 @@
 #include <limits>
 #include <variant>
 
+#include "allocation_counter.h"
 #include "robdvt/control/payload_compensation.h"
 #include "robdvt/loop/control_loop.h"
 #include "robdvt/loop/faults.h"
@@ -103,6 +104,9 @@ class StateMachineTest : public ::testing::Test {
   // The probe follows the controller's reference exactly (the reference's z_f includes the
   // spring deflection that presses: stay `depth` below the path point instead).
   void followReference(double depth, double force) { pressAt(loop_->status().s, depth, force); }
+
+  // The controller's path-offset clear count, which a path offset must carry.
+  std::int64_t clears() const { return loop_->status().path_offset_clears; }
 
   static ExamCommand of(ExamMode mode, double f_d = 6.0, double s_start = 0.0, double s_end = 1.0) {
     ExamCommand c;
@@ -401,6 +405,121 @@ TEST_F(StateMachineTest, APedalSilentForItsTimeoutIsReleased) {
   loop_->notePedal(false, robot_.state().time);  // a released pedal is released at once
   tick();
   EXPECT_FALSE(loop_->status().pedal_pressed);
+}
+
+// The probe `depth` into the skin at path point s, shifted by the controller's path offset: where
+// a probe that follows the servo's shifted path is.
+void pressShiftedAt(ScriptedRobot& robot, const ControlLoop& loop, double s, double depth,
+                    double force) {
+  const Eigen::Quaterniond q = loop.plan().orientation(s);
+  const Eigen::Vector2d offset = loop.status().path_offset;
+  robot.place({loop.path().position(s) + q * Eigen::Vector3d(0.0, offset.x(), offset.y() + depth), q});
+  robot.press(force);
+}
+
+// The contact reference minus the unshifted path point at s, in the path frame (m).
+Eigen::Vector3d referenceFromPath(const ControlLoop& loop, double s) {
+  const Eigen::Quaterniond q = loop.plan().orientation(s);
+  return q.conjugate() * (loop.status().reference.position - loop.path().position(s));
+}
+
+TEST_F(StateMachineTest, ThePathOffsetShiftsTheHoldAtASiteAtItsRateAndWithinItsTotal) {
+  // The compression hold at a site (SWEEP with s_start = s_end): a 30 mm lateral wish moves the
+  // reference along y_P of the path frame at 10 mm/s and stops at the 25 mm total.
+  pressAt(0.4, 0.004, 6.0);
+  command(of(ExamMode::kLand, 6.0, 0.4));
+  command(of(ExamMode::kSweep, 6.0, 0.4, 0.4));
+  ASSERT_TRUE(loop_->pathOffsetInbox().tryPush({0.030, 0.0, clears()}));
+  const double start = robot_.state().time;
+  double previous = 0.0;
+  while (robot_.state().time - start < 1.0 - 1e-9) {
+    tick();
+    pressShiftedAt(robot_, *loop_, 0.4, 0.004, 6.0);
+    const double lateral = loop_->status().path_offset.x();
+    ASSERT_LE(lateral - previous, config_.path_offset.max_rate * 0.001 * (1.0 + 1e-9));
+    previous = lateral;
+  }
+  EXPECT_NEAR(loop_->status().path_offset.x(), 0.010, 1e-9);  // 1 s at 10 mm/s
+  EXPECT_NEAR(referenceFromPath(*loop_, 0.4).y(), 0.010, 1e-6);
+  for (int k = 0; k < 2000; ++k) {
+    tick();
+    pressShiftedAt(robot_, *loop_, 0.4, 0.004, 6.0);
+  }
+  EXPECT_NEAR(loop_->status().path_offset.x(), config_.path_offset.max_total, 1e-12);
+  EXPECT_NEAR(referenceFromPath(*loop_, 0.4).y(), config_.path_offset.max_total, 1e-6);
+  EXPECT_EQ(loop_->status().mode, ExamMode::kSweep);
+  EXPECT_EQ(loop_->status().fault_flags, 0);
+}
+
+TEST_F(StateMachineTest, ThePathOffsetMovesTheVirtualFixturesPathAndTheDepthAlongTheProbeAxis) {
+  pressAt(0.4, 0.004, 4.0);
+  command(interactAt(0.4, 4.0));
+  ASSERT_EQ(loop_->status().mode, ExamMode::kInteract);
+  for (int k = 0; k < 100; ++k) {  // the takeover's continuity offset (µm) decays meanwhile
+    tick();
+    pressShiftedAt(robot_, *loop_, loop_->status().s, 0.004, 4.0);
+  }
+  const Eigen::Vector3d before = referenceFromPath(*loop_, loop_->status().s);
+  ASSERT_TRUE(loop_->pathOffsetInbox().tryPush({-0.003, 0.004, clears()}));  // 5 mm: 0.5 s
+  for (int k = 0; k < 600; ++k) {
+    tick();
+    pressShiftedAt(robot_, *loop_, loop_->status().s, 0.004, 4.0);
+  }
+  EXPECT_NEAR(loop_->status().path_offset.x(), -0.003, 1e-12);
+  EXPECT_NEAR(loop_->status().path_offset.y(), 0.004, 1e-12);
+  const Eigen::Vector3d after = referenceFromPath(*loop_, loop_->status().s);
+  EXPECT_NEAR(after.y() - before.y(), -0.003, 1e-6);
+  // The depth shifts the point the force law presses from: it follows it (z_f trims the force,
+  // which the probe placed here keeps at f_d).
+  EXPECT_NEAR(after.z() - before.z(), 0.004, 2e-4);
+  EXPECT_EQ(loop_->status().mode, ExamMode::kInteract);
+  EXPECT_EQ(loop_->status().fault_flags, 0);
+}
+
+TEST_F(StateMachineTest, ARetractAndANewPathClearThePathOffsetAndAWishSentBeforeIsIgnored) {
+  pressAt(0.4, 0.004, 6.0);
+  command(of(ExamMode::kLand, 6.0, 0.4));
+  const std::int64_t first = clears();  // the path in use was a clear too
+  ASSERT_TRUE(loop_->pathOffsetInbox().tryPush({0.002, 0.0, first}));
+  for (int k = 0; k < 300; ++k) {
+    tick();
+    pressShiftedAt(robot_, *loop_, 0.4, 0.004, 6.0);
+  }
+  ASSERT_NEAR(loop_->status().path_offset.x(), 0.002, 1e-12);
+  command(of(ExamMode::kRetract));
+  EXPECT_EQ(loop_->status().path_offset, Eigen::Vector2d::Zero());
+  EXPECT_EQ(clears(), first + 1);
+  ASSERT_TRUE(loop_->pathOffsetInbox().tryPush({0.002, 0.0, first}));  // sent before the RETRACT
+  tick();
+  EXPECT_EQ(loop_->status().stale_path_offsets, 1);
+  EXPECT_EQ(loop_->status().path_offset, Eigen::Vector2d::Zero());
+  ASSERT_TRUE(loop_->pathOffsetInbox().tryPush({0.002, 0.0, first + 1}));
+  for (int k = 0; k < 100; ++k) tick();
+  EXPECT_NEAR(loop_->status().path_offset.x(), 0.001, 1e-12);
+  command(of(ExamMode::kHold));
+  PathModelData data = path_.data();
+  data.id = path_.id() + 1;
+  pushPlan(PathModel(data));
+  tick();
+  ASSERT_EQ(loop_->path().id(), data.id);
+  EXPECT_EQ(loop_->status().path_offset, Eigen::Vector2d::Zero());
+  EXPECT_EQ(clears(), first + 2);
+}
+
+TEST_F(StateMachineTest, ATickWithAPathOffsetInContactDoesNotAllocate) {
+  pressAt(0.4, 0.004, 6.0);
+  command(of(ExamMode::kLand, 6.0, 0.4));
+  command(of(ExamMode::kSweep, 6.0, 0.4, 0.5));
+  tick();
+  ASSERT_TRUE(allocationCounterWorks());
+  EXPECT_EQ(allocationsDuring([&] {
+              for (int k = 0; k < 200; ++k) {
+                loop_->pathOffsetInbox().tryPush({0.00001 * k, 0.0, clears()});
+                tick();
+              }
+            }),
+            0);
+  EXPECT_GT(loop_->status().path_offset.x(), 0.0);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ inline constexpr const char* kPedalChannel = "PEDAL";                         //
 inline constexpr const char* kSimOperatorWrenchChannel = "SIM_OPERATOR_WRENCH";  // wrench_t, >= 100 Hz
 inline constexpr const char* kExamEventChannel = "EXAM_EVENT";                // exam_event_t
 inline constexpr const char* kLockstepAckChannel = "LOCKSTEP_ACK";            // lockstep_ack_t
+inline constexpr const char* kPathOffsetChannel = "PATH_OFFSET";                // path_offset_t, ≤ 30 Hz
 inline constexpr const char* kPhantomTruthChannel = "PHANTOM_TRUTH";          // phantom_truth_t, sim truth
 
 }  // namespace robdvt

@@ -1,6 +1,6 @@
 // The LCM side of the controller, on its own thread: publishes every tick's ROBOT_STATE and
 // CONTROLLER_STATUS from the loop's output queue, and turns received messages into inputs of the
-// loop. EXAM_COMMAND, PATH_MODEL and PEDAL must carry this session's MAC and a fresh counter
+// loop. EXAM_COMMAND, PATH_MODEL, PATH_OFFSET and PEDAL must carry this session's MAC and a fresh counter
 // (lcm/message_auth.h; otherwise dropped, counted and named: kUnauthenticated, kReplayed).
 // Every input is decoded by code that cannot throw (lcm_decode.h), validated, and then:
 //   EXAM_COMMAND  judged by the CommandArbiter (one owner at a time, increasing ids, heartbeats
@@ -8,6 +8,9 @@
 //                 owner's every message stamps the robot-time watchdog (ControlLoop::noteCommander).
 //   PATH_MODEL    checked for reachability by this robot (planPathReachability, from the newest
 //                 configuration) and handed to the loop as a PathPlan.
+//   PATH_OFFSET   the owner's path offset (the ultrasound servo): finite and within
+//                 path_offset.max_total, from the controller's owner (the arbiter's), into the
+//                 loop's path-offset inbox (the controller's limiter then bounds its rate).
 //   PEDAL         the foot pedal: every message stamps the loop's pedal with the robot time now
 //                 (ControlLoop::notePedal; silent for virtual_fixture.pedal_timeout = released).
 //   LOCKSTEP_ACK  with a LockstepGate only (--lockstep): the owner's and the segmenter's acks
@@ -68,6 +71,15 @@ struct NamedRejection {
 std::variant<ExamCommand, CommandRejection> decodeExamCommand(const void* data, int size,
                                                               const ControllerConfig& limits);
 
+// Decodes one PATH_OFFSET payload and validates it (finite, within limits.path_offset.max_total);
+// the request and the owner it claims, or why it was rejected (naming the field). Never throws.
+struct PathOffsetMessage {
+  std::int64_t owner_id = 0;
+  PathOffsetRequest request;
+};
+std::variant<PathOffsetMessage, std::string> decodePathOffset(const void* data, std::size_t size,
+                                                              const ControllerConfig& limits);
+
 class LcmBridge {
  public:
   // `url`: an LCM provider URL; empty = LCM's default (LCM_DEFAULT_URL or udpm multicast).
@@ -108,6 +120,11 @@ class LcmBridge {
   std::int64_t droppedPedalMessages() const { return dropped_pedal_.load(); }
   std::int64_t pedalMessages() const { return pedal_messages_.load(); }
   std::int64_t droppedLockstepAcks() const { return dropped_lockstep_acks_.load(); }
+  // PATH_OFFSET messages handed to the loop, and dropped (malformed, invalid, not the owner's,
+  // unauthenticated, inbox full), the newest drop's reason (bridge thread only).
+  std::int64_t acceptedPathOffsets() const { return accepted_path_offsets_.load(); }
+  std::int64_t droppedPathOffsets() const { return dropped_path_offsets_.load(); }
+  const std::string& pathOffsetRejection() const { return path_offset_rejection_; }
   // Every receiver's authentication failures (the simulated hand's subscriber records here too).
   AuthRejections& authRejections() { return auth_rejections_; }
   const AuthRejections& authRejections() const { return auth_rejections_; }
@@ -123,6 +140,8 @@ class LcmBridge {
   void onExamCommand(const void* data, std::size_t size);
   void onPathModel(const void* data, std::size_t size);
   void onPedal(const void* data, std::size_t size);
+  void onPathOffset(const void* data, std::size_t size);
+  void rejectPathOffset(const std::string& reason);
   void onLockstepAck(const void* data, std::size_t size);
   void rejectCommand(const CommandRejection& rejection);
   void rejectUnauthenticated(const std::string& channel, const void* data, std::size_t size,
@@ -145,6 +164,9 @@ class LcmBridge {
   std::atomic<std::int64_t> dropped_pedal_{0};
   std::atomic<std::int64_t> pedal_messages_{0};
   std::atomic<std::int64_t> dropped_lockstep_acks_{0};  // malformed, or not from the owner
+  std::atomic<std::int64_t> accepted_path_offsets_{0};
+  std::atomic<std::int64_t> dropped_path_offsets_{0};
+  std::string path_offset_rejection_;  // the newest dropped PATH_OFFSET's reason
   LockstepGate* lockstep_ = nullptr;
   std::chrono::steady_clock::duration min_publish_interval_{};
   std::chrono::steady_clock::time_point last_publish_;

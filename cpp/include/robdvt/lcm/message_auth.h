@@ -1,5 +1,6 @@
 // Authentication of the messages that move the robot (docs/safety.md "Command authentication"):
-// EXAM_COMMAND, PATH_MODEL, PEDAL and SIM_OPERATOR_WRENCH carry, as their last three fields,
+// EXAM_COMMAND, PATH_MODEL, PATH_OFFSET, PEDAL and SIM_OPERATOR_WRENCH carry, as their last three
+// fields,
 //   int64_t auth_sender;    random per sending process, non-zero
 //   int64_t auth_counter;   strictly increasing per sender (every channel), from 1
 //   int8_t  auth_mac[32];   HMAC-SHA256(session key, channel || 0x00 || encoding[0 : n − 32])

@@ -69,6 +69,7 @@ class ControlLoop {
  public:
   using CommandInbox = SpscQueue<ExamCommand, 64>;
   using PathInbox = SpscQueue<PathPlan, 2>;
+  using PathOffsetInbox = SpscQueue<PathOffsetRequest, 16>;
   using SampleQueue = SpscQueue<TickSample, 8192>;
 
   ControlLoop(RobotInterface& robot, KdlModel& model, const ControllerConfig& config);
@@ -80,6 +81,9 @@ class ControlLoop {
   // Validated, reachable path plans (producer: the bridge). The newest is taken when no contact
   // mode uses the current one.
   PathInbox& pathInbox() { return path_inbox_; }
+  // Validated path offsets from the owner (producer: the bridge); each tick takes the newest
+  // (ExamStateMachine::wantPathOffset). A new path model clears the offset when it comes into use.
+  PathOffsetInbox& pathOffsetInbox() { return path_offset_inbox_; }
   // The commander (the owner of EXAM_COMMAND) was heard at robot time `robot_time` (producer: the
   // bridge); present = false when no one owns the controller.
   void noteCommander(bool present, double robot_time) {
@@ -133,6 +137,7 @@ class ControlLoop {
   SafetyFilter safety_;
   CommandInbox inbox_;
   PathInbox path_inbox_;
+  PathOffsetInbox path_offset_inbox_;
   PathPlan plan_;
   PathPlan incoming_plan_;
   bool plan_pending_ = false;

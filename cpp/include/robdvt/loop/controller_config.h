@@ -9,6 +9,7 @@
 #include "robdvt/control/force_law.h"
 #include "robdvt/control/joint_impedance.h"
 #include "robdvt/control/motion_reference.h"
+#include "robdvt/control/path_offset_limiter.h"
 #include "robdvt/control/payload_compensation.h"
 #include "robdvt/control/virtual_fixture.h"
 #include "robdvt/loop/lockstep_gate.h"
@@ -99,6 +100,9 @@ struct ControllerConfig {
   ReachabilityParams reachability;         // checked when a path model is accepted
   InteractParams interact;                 // INTERACT (config section virtual_fixture)
   LockstepParams lockstep;                 // robdvt_controller --lockstep only
+  // The contact modes' path offset (PATH_OFFSET, the ultrasound servo): its rate and total, as
+  // the controller limits them (control/path_offset_limiter.h).
+  PathOffsetLimits path_offset;
 
   SafetyParams safety;
 };

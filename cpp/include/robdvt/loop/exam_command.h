@@ -37,6 +37,14 @@ struct ExamCommand {
   double controller_gain = 0.0;  // fundamental k, m/s per N (0 = configured default)
 };
 
+// A path offset the commander wants (PATH_OFFSET, validated by the bridge): m in the path frame,
+// for the controller's path-offset clear count `clears` (control/path_offset_limiter.h).
+struct PathOffsetRequest {
+  double lateral = 0.0;  // m along y_P
+  double depth = 0.0;    // m along z_P
+  std::int64_t clears = 0;
+};
+
 std::optional<ForceControllerType> parseForceController(const std::string& name);
 
 }  // namespace robdvt

@@ -26,6 +26,11 @@
 //            TareMode once it has held the arm still (kFaultTareInContact, then RETRACT where
 //            the F/T reads contact, else FAULT).
 //
+// The path offset (PATH_OFFSET: the commander's ultrasound servo) passes through the limiter of
+// control/path_offset_limiter.h (config path_offset: rate and total) every tick and shifts the
+// contact controller's path (LAND, SWEEP, INTERACT); a RETRACT (commanded or a fault's) and a
+// new path model (ControlLoop) clear it. Every other limit applies after it, unchanged.
+//
 // Every F/T reading is payload compensated (config payload) and tared: the last TARE's mean is
 // subtracted (none before the first TARE).
 //
@@ -70,6 +75,11 @@ class ExamStateMachine {
 
   Vector7d torque(const TickContext& context, const RobotState& state,
                   const TickKinematics& kinematics);
+  // The commander's path offset (ignored, and counted in status().stale_path_offsets, when it
+  // was sent before the newest clear).
+  void wantPathOffset(const PathOffsetRequest& request);
+  // Sets the path offset to zero (a new path model is in use).
+  void clearPathOffset();
   const ControllerStatus& status() const { return status_; }
   // True in the modes that keep a path plan in use (a new one waits until they end).
   bool usesPath() const { return active_->usesPath(); }
@@ -103,6 +113,7 @@ class ExamStateMachine {
   SweepMode sweep_;
   InteractMode interact_;
   TareMode tare_;
+  PathOffsetLimiter path_offset_;
   ExamModeState* active_ = &hold_;
   bool fault_unacknowledged_ = false;  // a fault reaction that no HOLD has acknowledged yet
 };

@@ -84,6 +84,12 @@ struct ControllerStatus {
   Eigen::Vector3d interaction_force = Eigen::Vector3d::Zero();  // N, INTERACT's filtered f_i, P
   Vector6d ft_offset = Vector6d::Zero();  // the last TARE's offset, subtracted from the
                                           // payload-compensated F/T wrench (S: N ×3, N·m ×3)
+  // The path offset the contact modes apply (m: lateral along y_P, depth along z_P of the path
+  // frame; control/path_offset_limiter.h), how often it was cleared, and the wanted offsets
+  // ignored as sent before the newest clear.
+  Eigen::Vector2d path_offset = Eigen::Vector2d::Zero();
+  std::int64_t path_offset_clears = 0;
+  std::int64_t stale_path_offsets = 0;
 };
 
 }  // namespace robdvt

@@ -7,18 +7,20 @@
 namespace robdvt {
 namespace {
 
-// Where the probe is relative to the path point at s (the line along its probe axis n).
-struct PathOffset {
+// Where the probe is relative to the path point at s, shifted by the contact controller's path
+// offset (the line along its probe axis n).
+struct ProbeFromPath {
   double height = 0.0;   // m above the skin along −n (negative: pressed in)
   double lateral = 0.0;  // m across n
   double angle = 0.0;    // rad from the path orientation
 };
 
-PathOffset offsetFrom(const PathPlan& plan, double s, const Pose& probe) {
+ProbeFromPath offsetFrom(const PathPlan& plan, double s, const Pose& probe,
+                         const ContactController& contact) {
   const PathSample sample = plan.sample(s);
   const Eigen::Vector3d n = sample.orientation * Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d offset = probe.position - sample.position;
-  PathOffset result;
+  const Eigen::Vector3d offset = probe.position - contact.shiftedPathPoint(sample);
+  ProbeFromPath result;
   result.height = -n.dot(offset);
   result.lateral = (offset + n * result.height).norm();
   result.angle = orientationErrorAngle(probe.orientation, sample.orientation);
@@ -41,7 +43,7 @@ void ContactApproach::start(const PathPlan& plan, double s, double f_d, const Mo
     return;
   }
   contact_.disengage();
-  const PathOffset here = offsetFrom(plan, s, in.kinematics.pose);
+  const ProbeFromPath here = offsetFrom(plan, s, in.kinematics.pose, contact_);
   if (here.lateral <= a.engage_lateral && here.angle <= a.engage_orientation &&
       here.height <= a.hover_height + a.engage_lateral &&
       here.height >= -config_.safety.land_max_travel) {
@@ -53,7 +55,7 @@ void ContactApproach::start(const PathPlan& plan, double s, double f_d, const Mo
   constexpr double kNearPathLateral = 0.05;  // m: the skin height is known within this of the path
   constexpr double kLiftClearance = 0.002;   // m
   const PathClosestPoint nearest = plan.path.closestPoint(in.kinematics.pose.position);
-  const PathOffset near_path = offsetFrom(plan, nearest.s, in.kinematics.pose);
+  const ProbeFromPath near_path = offsetFrom(plan, nearest.s, in.kinematics.pose, contact_);
   const bool near_skin = near_path.lateral < kNearPathLateral && near_path.height < a.hover_height;
   if (in.contact.touching || near_skin) {
     const double lift = near_skin ? a.hover_height + kLiftClearance - near_path.height
@@ -63,7 +65,8 @@ void ContactApproach::start(const PathPlan& plan, double s, double f_d, const Mo
     return;
   }
   const PathSample sample = plan.sample(s);
-  const Pose hover{sample.position - a.hover_height * (sample.orientation * Eigen::Vector3d::UnitZ()),
+  const Pose hover{contact_.shiftedPathPoint(sample) -
+                       a.hover_height * (sample.orientation * Eigen::Vector3d::UnitZ()),
                    sample.orientation};
   motion_.startTransit(in, hover, 0.0, plan.postureAt(s));
   phase_ = ModePhase::kTransit;
@@ -79,7 +82,7 @@ std::optional<double> ContactApproach::takeOver(const PathPlan& plan, double f_d
   // Pressing near the path (e.g. HOLD after a sweep): take over at the closest path point.
   const ApproachParams& a = config_.approach;
   const PathClosestPoint nearest = plan.path.closestPoint(in.kinematics.pose.position);
-  const PathOffset here = offsetFrom(plan, nearest.s, in.kinematics.pose);
+  const ProbeFromPath here = offsetFrom(plan, nearest.s, in.kinematics.pose, contact_);
   if (here.lateral > a.engage_lateral || here.angle > a.engage_orientation) return std::nullopt;
   contact_.engage(plan, nearest.s, f_d, in);
   return nearest.s;

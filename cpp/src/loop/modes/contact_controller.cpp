@@ -21,7 +21,7 @@ void ContactController::setForceLaw(ForceControllerType type, double fundamental
 void ContactController::engage(const PathPlan& plan, double s, double f_d, const ModeInputs& in) {
   const PathSample sample = plan.sample(s);
   const Eigen::Vector3d n_z = in.kinematics.pose.orientation * Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d offset = in.kinematics.pose.position - sample.position;
+  const Eigen::Vector3d offset = in.kinematics.pose.position - shiftedPathPoint(sample);
   const ContactFilterParams& filter = config_.contact_filter;
   contact_filter_.reset(
       ContactEstablishmentFilter::clampForce(in.contact.f, filter.f_low, filter.f_high) /
@@ -74,7 +74,7 @@ Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate
 
   const PathSample sample = plan.sample(s);
   const Eigen::Vector3d n_z = in.kinematics.pose.orientation * Eigen::Vector3d::UnitZ();
-  const double probe_depth = n_z.dot(in.kinematics.pose.position - sample.position);
+  const double probe_depth = n_z.dot(in.kinematics.pose.position - shiftedPathPoint(sample));
   const double k_tissue = stiffness_.update(in.contact.f, probe_depth, dt);
   const double alpha = contact_filter_.update(in.contact.f, dt);
   CartesianImpedanceGains gains = contact_gains;
@@ -131,9 +131,12 @@ Vector7d ContactController::torque(const PathPlan& plan, double s, double s_rate
   input.jacobian = &in.kinematics.jacobian;
   input.current = in.kinematics.pose;
   input.twist = in.kinematics.twist;
-  input.desired.position = sample.position + n_z * z_f_ + lateral_now;
+  const Eigen::Vector3d path_offset_rate =
+      sample.orientation * Eigen::Vector3d(0.0, path_offset_rate_.x(), path_offset_rate_.y());
+  input.desired.position = shiftedPathPoint(sample) + n_z * z_f_ + lateral_now;
   input.desired.orientation = offset_now * sample.orientation;
-  input.desired_twist.head<3>() = sample.position_ds * s_rate + n_z * v_f_ + lateral_rate;
+  input.desired_twist.head<3>() =
+      sample.position_ds * s_rate + n_z * v_f_ + lateral_rate + path_offset_rate;
   input.desired_twist.tail<3>() = offset_now * (sample.angular_rate_ds * s_rate) + angular_offset_rate;
   input.q = in.state.q;
   input.dq = in.state.dq;

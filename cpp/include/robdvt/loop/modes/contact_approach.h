@@ -11,9 +11,10 @@
 //   in contact  force control at fixed s; settled once |e_f| < settle_error for settle_time.
 // A probe already within the engage tolerances of the line above F_p(s) (or a contact controller
 // engaged at s, e.g. a LAND re-issued in contact) skips straight to landing / in contact, taken
-// over where it is (ContactController::engage). A mode that moves s in contact (SWEEP, INTERACT)
-// enters through takeOverOrStart and runs runHandOver until the landing has settled, which
-// tells it once where to start from. Real-time safe.
+// over where it is (ContactController::engage). F_p(s) here is the path shifted by the contact
+// controller's path offset (ContactController::shiftedPathPoint). A mode that moves s in
+// contact (SWEEP, INTERACT) enters through takeOverOrStart and runs runHandOver until the
+// landing has settled, which tells it once where to start from. Real-time safe.
 #pragma once
 
 #include <optional>

@@ -21,6 +21,11 @@
 // config contact.tracking_law decides whether ḟ_d (the ramp of f_d this tick) is fed forward
 // through the estimated tissue stiffness (force_law.h, TrackingLaw::kFeedForward), and whether a
 // hand force set for the tick (setHandForce, INTERACT) is held off the tissue.
+// The path offset (setPathOffset: the ultrasound servo's, as the state machine's limiter lets it
+// through) shifts the path point itself, F_p(s) + R_Q(s)·(0, lateral, depth) with R_Q(s) the path
+// orientation (the plan's flip applied, so that y_P is the image's lateral axis), and its rate
+// is fed into ẋ_d; engage() takes the probe over relative to the shifted path, so an offset that
+// is already there when a mode starts is no step.
 // The null space follows the plan's posture at s with the contact null-space stiffness, plus the
 // joint-limit avoidance. Real-time safe.
 #pragma once
@@ -47,6 +52,16 @@ class ContactController {
   // −hand n_z on top of the law, so the hand moves f_d (Eq. 8), not the tissue force; with
   // paper it is ignored, as in Eq. 1. Applies to the next torque() only.
   void setHandForce(double hand) { hand_force_ = hand; }
+  // The path offset (lateral along y_P, depth along z_P of the path frame, m) and its rate (m/s)
+  // from this tick on.
+  void setPathOffset(const Eigen::Vector2d& offset, const Eigen::Vector2d& rate) {
+    path_offset_ = offset;
+    path_offset_rate_ = rate;
+  }
+  // The path point at `sample` shifted by the path offset (B, m).
+  Eigen::Vector3d shiftedPathPoint(const PathSample& sample) const {
+    return sample.position + pathOffsetIn(sample.orientation);
+  }
   // LAND lands: config landing_law applies until the force first reaches f_d (or LAND settles,
   // or setLanding(false)). engage() clears it.
   void setLanding(bool landing) { landing_ = landing; }
@@ -69,6 +84,11 @@ class ContactController {
   double engagedAt() const { return t_engaged_; }
 
  private:
+  // R·(0, lateral, depth): the path offset in B for path orientation R.
+  Eigen::Vector3d pathOffsetIn(const Eigen::Quaterniond& path_orientation) const {
+    return path_orientation * Eigen::Vector3d(0.0, path_offset_.x(), path_offset_.y());
+  }
+
   const ControllerConfig& config_;
   ForceLaw force_law_;
   ContactEstablishmentFilter contact_filter_;
@@ -84,6 +104,8 @@ class ContactController {
   double e_f_ = 0.0;
   double v_f_ = 0.0;
   double hand_force_ = 0.0;    // N along n_z, this tick's (setHandForce)
+  Eigen::Vector2d path_offset_ = Eigen::Vector2d::Zero();       // m: lateral, depth (path frame)
+  Eigen::Vector2d path_offset_rate_ = Eigen::Vector2d::Zero();  // m/s
   Eigen::Vector3d lateral_offset_ = Eigen::Vector3d::Zero();  // δ_p at engage, B, m
   Eigen::AngleAxisd orientation_offset_{0.0, Eigen::Vector3d::UnitZ()};  // δ_q at engage, B
 };
