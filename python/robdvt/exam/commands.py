@@ -10,6 +10,7 @@ from pathlib import Path
 from robdvt import _core
 from robdvt.runtime.arguments import input_file, integer_in, number_in, output_directory
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.runtime.vein_servo import add_servo_argument
 from robdvt.sim.motion import add_motion_argument
 from robdvt.sim.operator import STYLES
 
@@ -73,6 +74,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         "on their answers: as fast as the CPUs allow, with the verdicts of real "
                         "time (default: real time)")
     add_motion_argument(parser)
+    add_servo_argument(parser, default=False, why="off")
     parser.set_defaults(run=_exam)
 
     parser = commands.add_parser("report", help="rebuild an exam's report from its log alone")
@@ -102,5 +104,6 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="command the controller already running on this LCM network "
                         "(`robdvt network up`, `robdvt controller`) instead of starting one")
     add_motion_argument(parser)
+    add_servo_argument(parser, default=False, why="off: the sweep runs --fast without sensors")
     parser.add_argument("--out", type=output_directory, required=True)
     parser.set_defaults(run=_sweep)

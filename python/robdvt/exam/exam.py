@@ -2,7 +2,8 @@
 
 Starts the LCM logger (DIR/exam.lcmlog: every channel), the controller (real time, simulated
 sensors on) and `seg serve`, plans the scan path, then tests a compression–release site every
-`site_spacing` along it (exam/compression.py), retracts, and builds DIR/report.json and
+`site_spacing` along it (exam/compression.py; with --servo the ultrasound servo keeps the vein in
+the middle of the image meanwhile, runtime/vein_servo.py), retracts, and builds DIR/report.json and
 DIR/report.html from the log alone (exam/report.py) — checking that the log's verdicts equal
 the ones the exam reached live and that the report vouches for every site (the log holds what
 the exam judged on: its digest, DIR/exam.digest.json, matches). Exits 0 when every site was tested, 3
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,6 +44,7 @@ from robdvt.runtime.netns import enter_network
 from robdvt.runtime.processes import WORKFLOW_NICENESS, set_niceness, stopped
 from robdvt.runtime.recovery import lapse_name, repeat_after_lapse, retract
 from robdvt.runtime.seg_serve import SegServe
+from robdvt.runtime.vein_servo import VeinServo
 from robdvt.sim.motion import controller_arguments
 
 SEGMENTER_READY_TIMEOUT = 60.0  # s for seg serve to load its model and answer a frame
@@ -54,6 +57,7 @@ class ExamSettings:
     site_spacing: float = 0.010          # m of arc length between sites
     max_sites: int | None = None         # test only the first N sites (short exams in tests)
     compression: CompressionSettings = field(default_factory=CompressionSettings)
+    servo: bool = False                  # the ultrasound servo during the sites (runtime/vein_servo.py)
 
 
 class ExamFailed(WorkflowFailure):
@@ -146,7 +150,8 @@ def resumed_plan(out: Path) -> ExamPlan:
     detail = start.detail
     compression = CompressionSettings(**detail["compression"])
     settings = ExamSettings(mode=detail["mode"], style=detail.get("style", "expert"),
-                            site_spacing=detail["site_spacing"], compression=compression)
+                            site_spacing=detail["site_spacing"], compression=compression,
+                            servo=detail.get("servo", False))
     model = log.path_models[path_event.detail["model_id"]]
     sites = site_parameters(model.path_length, settings.site_spacing)[:detail["sites"]]
     done = sorted({e.site for e in log.events if e.event == "site_end"})
@@ -198,20 +203,22 @@ def run_exam(phantom: Path, out: Path, settings: ExamSettings, path_file: Path |
             "mode": plan.settings.mode, "style": plan.settings.style,
             "site_spacing": plan.settings.site_spacing,
             "compression": settings_record(compression), "sites": len(sites),
-            "first_site": plan.first_site})
+            "first_site": plan.first_site, "servo": plan.settings.servo})
         phases.path(client, plan.model)
         live.publish("path", detail={"model_id": plan.model.id, "source": plan.source,
                                      "path_length": plan.model.path_length})
         say(f"exam: {len(sites)} sites every {plan.settings.site_spacing * 1e3:g} mm along "
             f"{plan.model.path_length * 1e3:.0f} mm of path ({plan.source})"
             + (f"; resuming at site {plan.first_site}" if resume else ""))
+        servo = VeinServo(client) if plan.settings.servo else nullcontext()
         try:
-            for index in range(plan.first_site, len(sites)):
-                s = float(sites[index])
-                verdict = _test_site(live, index, s, plan, say, first=index == plan.first_site)
-                live_verdicts[index] = verdict
-                say(f"exam: site {index} ({index + 1} of {len(sites)}, s = {s:.3f}): {verdict.verdict}: "
-                    f"{verdict.reason}")
+            with servo:
+                for index in range(plan.first_site, len(sites)):
+                    s = float(sites[index])
+                    verdict = _test_site(live, index, s, plan, say, first=index == plan.first_site)
+                    live_verdicts[index] = verdict
+                    say(f"exam: site {index} ({index + 1} of {len(sites)}, s = {s:.3f}): "
+                        f"{verdict.verdict}: {verdict.reason}")
         except WorkflowFailure as error:
             failure = error
             say(f"exam: stopped at site {plan.first_site + len(live_verdicts)}: {error}")
@@ -275,7 +282,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.style != "expert" and args.mode != "assisted":
         raise ValueError("--style is the simulated clinician's: only with --mode assisted")
     settings = ExamSettings(mode=args.mode, style=args.style, site_spacing=args.site_spacing,
-                            max_sites=args.max_sites, compression=compression)
+                            max_sites=args.max_sites, compression=compression, servo=args.servo)
     if args.lockstep:
         set_run_pacing("lockstep")
     enter_network(owns_run=True)

@@ -13,6 +13,11 @@ true force, contact shaded; a recorded --attach trace has no true force). With -
 patient moves (scenarios/motion/*.yaml): metrics.json's "patient_motion" has the vein's offset from
 the image centre during the sweep at the phantom's true pose, DIR/vein_offset.png plots it.
 
+With --servo the live ultrasound servo (runtime/vein_servo.py) keeps the vein in the middle of
+the image during the SWEEP: the controller then runs with its simulated sensors, in the run's
+pacing (real time, or --lockstep), beside `seg serve`; metrics.json's "servo" has its settings and
+the corrections it sent.
+
 metrics.json's "outcome" is "completed", "faulted" (the controller faulted or retracted for
 safety; "fault" names it) or "refused" (the controller refused the path before any motion);
 the command exits 3 unless it completed.
@@ -24,6 +29,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import asdict
 from pathlib import Path
 
@@ -44,7 +50,9 @@ from robdvt.runtime.lcm_client import (
 from robdvt.runtime.netns import enter_network
 from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.processes import stopped
+from robdvt.runtime.seg_serve import SegServe
 from robdvt.runtime.trace import load_trace, stack, write_trace
+from robdvt.runtime.vein_servo import ServoSettings, VeinServo
 from robdvt.sim.motion import controller_arguments, motion_metrics
 from robdvt.sim.oracle import oracle_path_model
 
@@ -56,13 +64,16 @@ ERROR_SAMPLES = 2000     # |e_f| samples kept per run for distribution plots
 
 def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, out: Path,
               quiet: bool = False, config: Path | None = None, lcm_url: str | None = None,
-              attach: bool = False, plot: bool = True, motion: Path | None = None) -> dict:
+              attach: bool = False, plot: bool = True, motion: Path | None = None,
+              servo: ServoSettings | None = None) -> dict:
     """One tare–land–sweep–retract run; returns its metrics (also written to
     out/metrics.json). `config`: controller parameters (default config/controller.yaml);
     `lcm_url`: the LCM network of this run (runs in parallel need one each). `attach`: command
     the controller already running on this LCM network instead of starting one; the trace is
     then what CONTROLLER_STATUS and ROBOT_STATE showed (out/trace.csv, fewer columns, no true
-    force). The sensor noise stream is the phantom's (sensors.noise_seed)."""
+    force). The sensor noise stream is the phantom's (sensors.noise_seed). `servo`: the
+    ultrasound servo's settings (None: no servo; with attach it needs a `seg serve` on the
+    network)."""
     out.mkdir(parents=True, exist_ok=True)
     trace_path = out / "trace.csv"
     say = (lambda *a: None) if quiet else print
@@ -72,20 +83,25 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
         try:
             client.wait_for_controller(timeout=10.0)
             client.start_recording()
-            outcome, failure = _tare_land_sweep_retract(client, model, settings, say)
+            outcome, failure, servo_record = _tare_land_sweep_retract(client, model, settings,
+                                                                      say, servo)
             trace = client.recorded_trace()
         finally:
             client.close()
         write_trace(trace, trace_path)
     else:
-        with ControllerProcess(phantom, fast=True, trace=trace_path, sensors=False,
-                               config=config, lcm_url=lcm_url,
-                               extra=controller_arguments(motion)) as controller:
+        # The servo needs the US frames segmented at their own pace: sensors on, seg serve
+        # beside it, in the run's pacing (not --fast, which would outrun the segmenter).
+        with ControllerProcess(phantom, fast=servo is None, trace=trace_path,
+                               sensors=servo is not None, config=config, lcm_url=lcm_url,
+                               extra=controller_arguments(motion)) as controller, \
+                (SegServe() if servo is not None else nullcontext()) as segmenter:
             client = ControllerClient(lcm_url)
             try:
-                client.watch(controller)
+                client.watch(controller, *([segmenter] if segmenter is not None else []))
                 client.wait_for_controller(timeout=30.0)
-                outcome, failure = _tare_land_sweep_retract(client, model, settings, say)
+                outcome, failure, servo_record = _tare_land_sweep_retract(client, model,
+                                                                          settings, say, servo)
             finally:
                 client.close()
             summary, ended = stopped(controller.stop)
@@ -99,6 +115,7 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
     metrics["settings"] = asdict(settings)
     metrics["controller_summary"] = None if summary is None else {
         k: summary[k] for k in ("tick_compute_us", "late_ticks", "realtime_factor", "ticks")}
+    metrics["servo"] = servo_record
     if motion is not None:
         metrics["patient_motion"] = motion_metrics(trace, phantom, motion,
                                                    plot=out / "vein_offset.png" if plot else None)
@@ -108,21 +125,25 @@ def run_sweep(phantom: Path, model: _core.PathModel, settings: SweepSettings, ou
     return metrics
 
 
-def _tare_land_sweep_retract(client: ControllerClient, model: _core.PathModel,
-                             settings: SweepSettings,
-                             say: Callable[[str], None]) -> tuple[str, WorkflowFailure | None]:
-    """Publishes the path, tares the F/T, lands at s = 0, sweeps to s = 1 and retracts (also
-    after a failure, unless the path was refused before any motion); (outcome, the first
-    failure)."""
+def _tare_land_sweep_retract(
+        client: ControllerClient, model: _core.PathModel, settings: SweepSettings,
+        say: Callable[[str], None], servo: ServoSettings | None = None,
+) -> tuple[str, WorkflowFailure | None, dict | None]:
+    """Publishes the path, tares the F/T, lands at s = 0, sweeps to s = 1 (with the servo, if
+    given) and retracts (also after a failure, unless the path was refused before any motion);
+    (outcome, the first failure, the servo's record or None)."""
     failure: WorkflowFailure | None = None
     outcome = "completed"
+    tracker = None if servo is None else VeinServo(client, servo)
     try:
         phases.path(client, model)
         say(f"sweep: TARE the F/T, LAND at s = 0 with {settings.force:g} N "
             f"({settings.controller})")
         phases.press(client, 0.0, settings.force, settings.controller, settings.gain)
-        say(f"sweep: SWEEP to s = 1 at {settings.speed * 1e3:g} mm/s")
-        phases.sweep(client, 1.0, settings.speed, settings.force)
+        say(f"sweep: SWEEP to s = 1 at {settings.speed * 1e3:g} mm/s"
+            + ("" if tracker is None else ", the ultrasound servo on"))
+        with tracker if tracker is not None else nullcontext():
+            phases.sweep(client, 1.0, settings.speed, settings.force)
     except PathRefused as refused:
         failure, outcome = refused, "refused"
     except WorkflowFailure as error:
@@ -133,7 +154,7 @@ def _tare_land_sweep_retract(client: ControllerClient, model: _core.PathModel,
         failure = failure or retract_failure
         outcome = "faulted"
         say(f"sweep: {retract_failure}")
-    return outcome, failure
+    return outcome, failure, None if tracker is None else tracker.record()
 
 
 def settling_time(t: np.ndarray, f: np.ndarray, e_f: np.ndarray) -> float | None:
@@ -289,7 +310,8 @@ def run_command(args: argparse.Namespace) -> int:
     model = load_model(args.path) if args.path else oracle_path_model(args.phantom)
     settings = SweepSettings(args.force, args.speed, args.controller, args.gain)
     metrics = run_sweep(args.phantom, model, settings, args.out, config=args.config,
-                        attach=args.attach, motion=args.motion)
+                        attach=args.attach, motion=args.motion,
+                        servo=ServoSettings() if args.servo else None)
     metrics.pop("abs_force_errors_n")
     metrics.pop("abs_true_force_errors_n")
     print(json.dumps(metrics, indent=2))

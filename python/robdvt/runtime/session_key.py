@@ -1,11 +1,11 @@
 """The session key that authenticates every command to a controller (docs/safety.md, "Command
 authentication"; the receiving side is cpp/include/robdvt/lcm/message_auth.h).
 
-EXAM_COMMAND, PATH_MODEL, PEDAL and SIM_OPERATOR_WRENCH end in three fields, the last 48 bytes
-of their encoding: auth_sender (random per process), auth_counter (increasing per process, from
-1) and auth_mac = HMAC-SHA256(key, channel || 0x00 || everything before auth_mac). The controller
-drops a message without this session's MAC (`unauthenticated`) or with a counter it has seen
-(`replayed`), counts it and names it on CONTROLLER_STATUS.
+EXAM_COMMAND, PATH_MODEL, PATH_OFFSET, PEDAL and SIM_OPERATOR_WRENCH end in three fields, the
+last 48 bytes of their encoding: auth_sender (random per process), auth_counter (increasing per
+process, from 1) and auth_mac = HMAC-SHA256(key, channel || 0x00 || everything before auth_mac).
+The controller drops a message without this session's MAC (`unauthenticated`) or with a counter
+it has seen (`replayed`), counts it and names it on CONTROLLER_STATUS.
 
 The key is 32 random bytes, written as 64 hexadecimal digits to a file only its user may read
 (0600, in a 0700 directory). Its path travels in $ROBDVT_SESSION_KEY: the process that starts a

@@ -2,7 +2,7 @@
 command line and the benchmarks: the `--motion FILE` argument (validated by the controller's own
 parser before anything starts), the true pose T_B_A a trace or an exam log recorded, and where
 the vein lies in the ultrasound image under that pose (the figure patient-motion tracking is
-judged by; today's system does not track, so this measures how far the vein leaves the centre).
+judged by, with or without the ultrasound servo of runtime/vein_servo.py).
 
     motion_file(text) -> Path                 argparse type: an existing, valid scenario
     add_motion_argument(parser)               the `--motion FILE` option of every command
@@ -10,6 +10,8 @@ judged by; today's system does not track, so this measures how far the vein leav
     read_phantom_truth(log) -> dict           PHANTOM_TRUTH of an LCM log: t, position, quaternion
     vein_image_offsets(trace, phantom, ...)   the target vein's lateral offset from the image
                                               centre column at the probe poses of a trace
+    recentring(offsets)                       when the vein left ±1 mm and how long until it
+                                              was back to stay
 
 Truth only: nothing here is read by a workflow that drives the robot (a test checks that no
 workflow subscribes to PHANTOM_TRUTH).
@@ -136,6 +138,31 @@ def offset_statistics(offsets: dict) -> dict:
             "lost_fraction": lost}
 
 
+RECENTRED_BAND = 0.001  # m: the vein counts as centred within this of the image centre ...
+RECENTRED_HOLD = 1.0    # s ... once it stays there this long (or to the end of the samples)
+
+
+def recentring(offsets: dict, band: float = RECENTRED_BAND, hold: float = RECENTRED_HOLD) -> dict:
+    """When the vein first left the ±band about the image centre (left_band_at_s, robot time;
+    None if it never did) and how long after that it was back within the band to stay for
+    `hold` s or to the end of the samples (back_within_band_after_s; None if never). A sample
+    whose vein centre is out of the image counts as outside the band."""
+    t, values = offsets["t"], np.abs(offsets["offset"])
+    inside = np.isfinite(values) & (values <= band)
+    outside = np.flatnonzero(~inside)
+    if outside.size == 0:
+        return {"left_band_at_s": None, "back_within_band_after_s": None}
+    left = outside[0]
+    for k in range(left + 1, t.size):
+        if not inside[k]:
+            continue
+        window = (t >= t[k]) & (t <= t[k] + hold)
+        if inside[window].all():
+            return {"left_band_at_s": float(t[left]),
+                    "back_within_band_after_s": float(t[k] - t[left])}
+    return {"left_band_at_s": float(t[left]), "back_within_band_after_s": None}
+
+
 def arm_middle_displacement(poses: tuple[np.ndarray, np.ndarray], phantom: _core.Phantom) -> np.ndarray:
     """Where the middle of the arm (its ridge at half length) moved, per pose: N×3 m in B."""
     middle = np.asarray(phantom.arm_axis_point(0.5), dtype=float)
@@ -162,7 +189,7 @@ def motion_metrics(trace: dict, phantom: Path, motion: Path, modes: tuple[str, .
         _plot_offsets(trace, offsets, lateral, plot)
     return {"scenario": str(motion), "max_arm_displacement_mm": moved_mm,
             "max_rotation_deg": turned_deg, "modes": list(modes),
-            "vein_offset": offset_statistics(offsets)}
+            "vein_offset": offset_statistics(offsets), "recentring": recentring(offsets)}
 
 
 def _plot_offsets(trace: dict, offsets: dict, lateral: np.ndarray | None, path: Path) -> None:
