@@ -3,6 +3,9 @@ the proposed law and the target cell's verdict (the statistics themselves: test_
 
 from __future__ import annotations
 
+import json
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -141,27 +144,106 @@ LAPSE = {"kind": "CommandRejected", "message": "controller rejected MOVE (comman
          "from 7, which does not own the controller", "rejection_kind": "not_owner"}
 
 
-def test_a_run_whose_commander_lapsed_is_tried_again_and_its_attempts_are_kept(tmp_path, monkeypatch):
-    run = controllers.Run("default", str(controllers.DEFAULT_PHANTOM), "proposed", "proposed", 0.0,
-                          6.0, 0.015, 0)
+CELL_SPEC = {"benchmark": "controllers", "phantoms": {"default": True, "random": 0},
+             "sensor_seeds": 1, "controllers": ["proposed"],
+             "grid": {"force": [6.0], "speed": [0.015]}, "settings": {"extras": False}}
+
+
+def no_ray(*args, **kwargs):
+    pytest.fail("Ray started for a study with nothing to run")
+
+
+def test_a_run_whose_commander_lapsed_is_tried_again_inside_its_task_and_never_again(
+        tmp_path, monkeypatch):
+    from robdvt.study import runner
+    from robdvt.study.benchmarks import benchmark, spec_from_dict
+    from robdvt.study.store import ResultStore
+
+    spec = spec_from_dict(CELL_SPEC, "cell.yaml")
+    (task,) = runner.prepare(spec, tmp_path)
     outcomes = iter([{"outcome": "faulted", "fault": LAPSE}, {"outcome": "completed", "fault": None}])
     monkeypatch.setattr(controllers, "attempt_run", lambda r: {"run": {}, **next(outcomes)})
-    record = controllers.run_one(run, tmp_path)
+    # What the task's process runs (study/task_process.py): the retry is inside the task.
+    record = benchmark(task.benchmark).run(task.params, task.directory(tmp_path))
     assert record["outcome"] == "completed" and record["attempts"] == 2
     assert record["lapses"] == [LAPSE["message"]]
+    ResultStore(tmp_path).add({"key": task.key, "result": record, "error": None})
     monkeypatch.setattr(controllers, "attempt_run", lambda r: pytest.fail("a finished run ran again"))
-    assert controllers.run_one(run, tmp_path) == record  # resumed from WORK/runs
+    monkeypatch.setattr(runner, "_start_ray", no_ray)
+    session = runner.run_spec(spec, tmp_path, progress=False, say=lambda text: None)
+    assert (session["tasks"], session["already_done"], session["ran"]) == (1, 1, 0)
+    assert ResultStore(tmp_path).records[task.key]["result"] == record
 
 
 def test_a_commander_that_keeps_lapsing_is_a_fault_after_the_last_attempt(tmp_path, monkeypatch):
+    from robdvt.study.benchmarks import benchmark
+
     run = controllers.Run("default", str(controllers.DEFAULT_PHANTOM), "impedance", "impedance", 0.0,
                           12.0, 0.03, 1)
     calls = []
     monkeypatch.setattr(controllers, "attempt_run",
                         lambda r: calls.append(r) or {"run": {}, "outcome": "faulted", "fault": LAPSE})
-    record = controllers.run_one(run, tmp_path)
-    assert len(calls) == controllers.RUN_ATTEMPTS == record["attempts"]
+    record = benchmark("controllers").run(asdict(run), tmp_path)
+    assert calls == [run] * controllers.RUN_ATTEMPTS
+    assert record["attempts"] == controllers.RUN_ATTEMPTS
     assert record["outcome"] == "faulted" and len(record["lapses"]) == controllers.RUN_ATTEMPTS - 1
+
+
+def sweep_record(params: dict, error: float) -> dict:
+    """A completed run's record as attempt_run returns it, with every figure the summary reads."""
+    sweep = {m: error for m in controllers.METRICS + controllers.TRACKING_METRICS}
+    return {"run": params, "outcome": "completed", "fault": None, "sweep": sweep,
+            "landing": {"overshoot_n": 0.2, "true_overshoot_n": 0.25, "settling_time_s": 0.3,
+                        "true_settling_time_s": 0.32},
+            "controller_summary": {"tick_compute_us": {"p50": 5.0, "p99": 40.0 + error}},
+            "true_errors_sample_n": [error, 2 * error], "attempts": 1, "lapses": []}
+
+
+def test_bench_controllers_is_the_study_and_writes_its_summary_and_violins(tmp_path, monkeypatch):
+    """`robdvt bench controllers` runs the controllers study in --work: with every run already
+    recorded there, it runs none (no Ray), and --json / --plot are the study's summary and
+    violins, with the keys the command always wrote."""
+    from robdvt.cli import main
+    from robdvt.study import runner
+    from robdvt.study.benchmarks import spec_from_dict
+    from robdvt.study.store import ResultStore
+
+    work = tmp_path / "work"
+    spec = spec_from_dict({"benchmark": "controllers", "name": "bench-controllers",
+                           "phantoms": {"default": True, "random": 0}, "sensor_seeds": 1},
+                          "robdvt bench controllers")
+    tasks = runner.prepare(spec, work)
+    labels = [label for label, _, _ in CONTROLLERS]
+    store = ResultStore(work)
+    for task in tasks:
+        store.add({"key": task.key, "error": None,
+                   "result": sweep_record(task.params, 0.1 + 0.01 * labels.index(task.params["label"]))})
+    monkeypatch.setattr(runner, "_start_ray", no_ray)
+    code = main(["bench", "controllers", "--random", "0", "--seeds", "1", "--work", str(work),
+                 "--json", str(tmp_path / "summary.json"), "--plot", str(tmp_path / "plots")])
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary) == {"phantoms", "seeds", "cells", "landing", "paired_vs_proposed", "target",
+                            "target_by_landing_law", "landing_laws", "tick_compute_us",
+                            "skipped_phantoms", "runs", "runs_tried_again_after_a_commander_lapse",
+                            "faulted_runs", "failed_tasks"}
+    assert summary["runs"] == len(tasks) and summary["phantoms"] == ["default"]
+    assert summary["tick_compute_us"]["p99_max"] == pytest.approx(40.14)
+    constrained = next(c for c in summary["paired_vs_proposed"]["true_force_error_mean_n"]
+                       if c["baseline"] == "constrained" and c["f_d"] == 6.0 and c["v"] == 0.015)
+    assert constrained["difference"]["mean"] == pytest.approx(0.01)
+    assert len(summary["target"]["per_seed"]) == controllers.TARGET_SEEDS
+    assert (tmp_path / "plots" / "violins.png").stat().st_size > 0
+    assert (work / "report.html").is_file()
+
+
+def test_bench_controllers_refuses_jobs_with_a_cluster_address(tmp_path, capsys):
+    from robdvt.cli import main
+
+    code = main(["bench", "controllers", "--jobs", "2", "--address", "10.0.0.1:6379",
+                 "--work", str(tmp_path / "w"), "--json", str(tmp_path / "s.json")])
+    assert code == 2
+    assert "--jobs sizes a local Ray" in capsys.readouterr().err
 
 
 def test_only_a_lapsed_commander_counts_as_a_lapse():

@@ -1,5 +1,5 @@
-"""`robdvt bench loop|controllers|vf|exam|plan|path|segmentation`: argument parsing only, the
-work is imported when run."""
+"""`robdvt bench loop|vf|exam|plan|path|segmentation`: argument parsing only, the work is
+imported when run (`robdvt bench controllers`, a study: robdvt/study/commands.py)."""
 
 from __future__ import annotations
 
@@ -20,18 +20,10 @@ from robdvt.sim.operator import STYLES
 SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
 PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v2.pt"
 LOOP_SECONDS = 10.0  # s of robot time
-RANDOM_PHANTOMS = 5  # robdvt.bench.controllers (kept here: --help must not import the benchmark)
-SENSOR_SEEDS = 3
 
 
 def _loop(args: argparse.Namespace) -> int:
     from robdvt.bench.loop import run_command
-
-    return run_command(args)
-
-
-def _controllers(args: argparse.Namespace) -> int:
-    from robdvt.bench.controllers import run_command
 
     return run_command(args)
 
@@ -102,22 +94,6 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("--seconds", type=float, default=LOOP_SECONDS, help="simulated seconds")
     add_motion_argument(parser)
     parser.set_defaults(run=_loop)
-
-    parser = bench.add_parser(
-        "controllers", help="the paper's controller × force × speed grid on the default and "
-        "randomised phantoms, repeated seeds, 95 %% confidence intervals (resumable)")
-    parser.add_argument("--json", type=output_file, required=True, help="write the summary here")
-    parser.add_argument("--plot", type=output_directory, help="directory for the violin plot")
-    parser.add_argument("--work", type=output_directory, default=Path("out/bench/controllers"),
-                        help="phantom specs and every finished run's metrics; the same WORK "
-                        "resumes an interrupted benchmark (default: %(default)s)")
-    parser.add_argument("--random", type=int, default=RANDOM_PHANTOMS, metavar="N",
-                        help="randomised phantoms besides the default one (default: %(default)s)")
-    parser.add_argument("--seeds", type=int, default=SENSOR_SEEDS, metavar="N",
-                        help="sensor seeds per phantom and cell (default: %(default)s)")
-    parser.add_argument("--jobs", type=int, default=2, metavar="N",
-                        help="runs at a time, each a controller process (default: %(default)s)")
-    parser.set_defaults(run=_controllers)
 
     parser = bench.add_parser("vf", help="the paper's pHRI experiment: INTERACT with a simulated "
                                          "clinician (Table I, Figs. 9–10)")

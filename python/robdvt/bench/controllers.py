@@ -1,6 +1,8 @@
 """`robdvt bench controllers`: the paper's controller comparison (Sec. V-A, Fig. 6–7) on the
 default phantom and on randomised phantoms, each with repeated sensor seeds, with confidence
-intervals.
+intervals. This module is the benchmark (its runs, the run of one, the statistics, tables and
+plots); the command is its Ray study (robdvt.study: benchmarks.py "controllers", one task per run,
+each in its own process and network namespace; the study directory resumes an interrupted one).
 
 The grid: CONTROLLERS × FORCES × SPEEDS on the default phantom and `--random` phantoms drawn by
 robdvt.sim.randomize (stiffness curve, bumps, friction, payload error, anatomy) from the stream
@@ -12,10 +14,8 @@ fully; plus TARGET_SEEDS seeds of the target cell (proposed, 6 N, 15 mm/s,
 default phantom). Every run lands with the shipped config's landing law (contact.landing_law,
 spring_lead); the proposed law also lands with the paper's (Eq. 4–5 alone) at every force at
 LANDING_SPEED on every phantom and seed, and in the target cell's TARGET_SEEDS seeds, with a
-copy of config/controller.yaml that differs only in that field. Each run is the real controller process doing `robdvt sweep` (hover, tare,
-land, sweep, retract; run_sweep) in the private network namespace; `--jobs` runs at a time, each
-on its own LCM port. Every finished run's metrics are kept in WORK/runs/, so an interrupted
-benchmark started again with the same WORK resumes where it stopped.
+copy of config/controller.yaml that differs only in that field. Each run is the real controller
+process doing `robdvt sweep` (hover, tare, land, sweep, retract; run_sweep, --fast).
 
 Reported per cell, over its runs (n = phantoms × seeds): the mean ± 95 % confidence interval
 (Student t) of the run's mean and max |e_f| against the F/T force (what the controller saw) and
@@ -28,15 +28,12 @@ settling, overshoot and max |e_f| per force), and the target cell's verdict is g
 A faulted run counts as a fault (listed), not as a number. A run whose commander fell silent
 (the controller dropped this process's ownership or its watchdog fired: a Python process starved
 for longer than the --fast loop's kFastCommanderGrace of 2 s wall clock) is run
-again, up to RUN_ATTEMPTS times in all; every record keeps its attempts and the summary counts
-the runs that needed more than one.
+again, up to RUN_ATTEMPTS times in all (run_with_retries, inside its task); every record keeps its
+attempts and the summary counts the runs that needed more than one.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import multiprocessing
 import shutil
 import tempfile
 from dataclasses import asdict, dataclass
@@ -44,14 +41,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from tqdm import tqdm
 
 from robdvt import _core
 from robdvt.bench import phantoms as draws
 from robdvt.bench.stats import holm_significant, mean_ci, paired_p_value
 from robdvt.exam.sweep import run_sweep
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
-from robdvt.runtime.netns import enter_network
 from robdvt.runtime.phases import SweepSettings
 from robdvt.runtime.recovery import lapse_in_record
 from robdvt.sim.oracle import oracle_path_model
@@ -75,7 +70,6 @@ LANDING_LAWS = ("spring_lead", "paper")   # the shipped config's first
 DEFAULT_LANDING_LAW = LANDING_LAWS[0]
 LANDING_SPEED = 0.015                # m/s: the cells in which the proposed law lands both ways
 URDF = REPO_ROOT / "models" / "panda" / "panda.urdf"
-LCM_BASE_PORT = 7700                 # run k of the pool talks on udpm port LCM_BASE_PORT + k
 RUN_ATTEMPTS = 3                     # a run whose commander lapsed is tried this often in all
 VIOLIN_SAMPLES = 300                 # |true e_f| samples kept per run
 METRICS = ("force_error_mean_n", "force_error_max_n", "true_force_error_mean_n",
@@ -166,32 +160,21 @@ def grid_runs(phantoms: list[tuple[str, Path]], seeds: int, directory: Path) -> 
 # ------------------------------------------------------------------ running
 
 
-_worker_url: str | None = None
-
-
-def _init_worker(ports: multiprocessing.Queue) -> None:
-    global _worker_url
-    _worker_url = f"udpm://239.255.76.67:{ports.get()}?ttl=0"
-
-
 def commander_lapsed(record: dict) -> bool:
     """The run failed because the controller dropped its commander for silence
     (runtime/recovery.py's rule on its failure record)."""
     return record["outcome"] != "completed" and lapse_in_record(record.get("fault"))
 
 
-def run_one(run: Run, results: Path) -> dict:
-    """The run's metrics (from WORK/runs if it ran before, unless its commander lapsed and it
-    has attempts left); the trace is not kept."""
-    path = results / f"{run.key()}.json"
-    record = json.loads(path.read_text()) if path.is_file() else None
-    while record is None or (commander_lapsed(record) and record.get("attempts", 1) < RUN_ATTEMPTS):
-        attempts = 1 if record is None else record.get("attempts", 1) + 1
-        lapses = [] if record is None else [*record.get("lapses", []), record["fault"]["message"]]
-        record = {**attempt_run(run), "attempts": attempts, "lapses": lapses}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(record) + "\n")
-    return record
+def run_with_retries(run: Run) -> dict:
+    """The run's metrics (attempt_run), tried again while its commander lapsed, RUN_ATTEMPTS
+    times in all; the record keeps its attempts and the messages of the lapses it was tried
+    again after."""
+    record, attempts, lapses = attempt_run(run), 1, []
+    while commander_lapsed(record) and attempts < RUN_ATTEMPTS:
+        lapses.append(record["fault"]["message"])
+        record, attempts = attempt_run(run), attempts + 1
+    return {**record, "attempts": attempts, "lapses": lapses}
 
 
 def contact_law_config(field: str, law: str, shipped: str, directory: Path) -> Path | None:
@@ -212,37 +195,20 @@ def landing_config(law: str, directory: Path) -> Path | None:
 
 
 def attempt_run(run: Run) -> dict:
+    """One `robdvt sweep` of the run (--fast) on this process's LCM network; its metrics, the
+    trace not kept."""
     scratch = Path(tempfile.mkdtemp(prefix="robdvt-bench-"))
     try:
         metrics = run_sweep(Path(run.phantom_path), oracle_path_model(Path(run.phantom_path)),
                             SweepSettings(run.force, run.speed, run.controller, run.gain),
                             scratch / "run", quiet=True,
-                            config=landing_config(run.landing_law, scratch),
-                            lcm_url=_worker_url, plot=False)
+                            config=landing_config(run.landing_law, scratch), plot=False)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     errors = np.asarray(metrics.pop("abs_true_force_errors_n"))
     metrics.pop("abs_force_errors_n")
     metrics["true_errors_sample_n"] = errors[:: max(1, errors.size // VIOLIN_SAMPLES)].tolist()
     return {"run": asdict(run), **metrics}
-
-
-def _run_in_worker(args: tuple[Run, Path]) -> dict:
-    return run_one(*args)
-
-
-def run_all(runs: list[Run], results: Path, jobs: int) -> list[dict]:
-    if jobs <= 1:
-        global _worker_url
-        _worker_url = None
-        return [run_one(run, results) for run in tqdm(runs, desc="controller runs")]
-    context = multiprocessing.get_context("spawn")
-    ports = context.Queue()
-    for k in range(jobs):
-        ports.put(LCM_BASE_PORT + k)
-    with context.Pool(jobs, initializer=_init_worker, initargs=(ports,)) as pool:
-        return list(tqdm(pool.imap_unordered(_run_in_worker, [(run, results) for run in runs]),
-                         total=len(runs), desc="controller runs"))
 
 
 # ------------------------------------------------------------------ statistics
@@ -310,6 +276,8 @@ def summarise(records: list[dict], seeds: int, phantoms: list[str]) -> dict:
             m: mean_ci([r["landing"][m] for r in done if r["landing"][m] is not None])
             for m in ("overshoot_n", "true_overshoot_n", "settling_time_s", "true_settling_time_s")}
         landing[label]["never_settled"] = sum(r["landing"]["settling_time_s"] is None for r in done)
+    ticks = [r["controller_summary"]["tick_compute_us"] for r in records
+             if r.get("controller_summary")]
     return {
         "phantoms": phantoms,
         "seeds": seeds,
@@ -321,10 +289,9 @@ def summarise(records: list[dict], seeds: int, phantoms: list[str]) -> dict:
         "target_by_landing_law": {law: target_distribution(records, law) for law in LANDING_LAWS},
         "landing_laws": landing_law_comparison(records, seeds),
         "tick_compute_us": {
-            "p99_max": max(r["controller_summary"]["tick_compute_us"]["p99"] for r in records),
-            "p99_median": float(np.median([r["controller_summary"]["tick_compute_us"]["p99"]
-                                           for r in records])),
-            "p50_max": max(r["controller_summary"]["tick_compute_us"]["p50"] for r in records),
+            "p99_max": max((t["p99"] for t in ticks), default=None),
+            "p99_median": float(np.median([t["p99"] for t in ticks])) if ticks else None,
+            "p50_max": max((t["p50"] for t in ticks), default=None),
         },
     }
 
@@ -542,25 +509,36 @@ def readme_text(summary: dict) -> str:
 
 
 def plot_violins(records: list[dict], seeds: int, path: Path) -> None:
+    """Violins of |true f − f_d| while sweeping per controller, one panel per (f_d, v) cell that
+    `records` ran (first `seeds` sensor seeds, the shipped landing law), written to `path`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(len(FORCES), len(SPEEDS), figsize=(14, 9), sharey=True)
-    names = ["prop.", "constr.", "imped.", "fund.\n0.005", "fund.\n0.015"]
-    for i, force in enumerate(FORCES):
-        for j, speed in enumerate(SPEEDS):
+    ran = {(r["run"]["force"], r["run"]["speed"]) for r in records}
+    forces = [f for f in FORCES if any(f == force for force, _ in ran)]
+    speeds = [v for v in SPEEDS if any(v == speed for _, speed in ran)]
+    labels = [label for label, _, _ in CONTROLLERS if any(r["run"]["label"] == label for r in records)]
+    names = {"proposed": "prop.", "constrained": "constr.", "impedance": "imped.",
+             "fundamental k=0.005": "fund.\n0.005", "fundamental k=0.015": "fund.\n0.015"}
+    figure, axes = plt.subplots(len(forces), len(speeds), figsize=(2 + 4 * len(speeds),
+                                                                   1 + 2.7 * len(forces)),
+                                sharey=True, squeeze=False)
+    for i, force in enumerate(forces):
+        for j, speed in enumerate(speeds):
             data = [np.concatenate([r["true_errors_sample_n"]
                                     for r in completed(cell_records(records, label, force, speed,
                                                                     seeds=seeds))] or [[]])
-                    for label, _, _ in CONTROLLERS]
+                    for label in labels]
             positions = [k + 1 for k, values in enumerate(data) if len(values)]
             axis = axes[i, j]
-            axis.violinplot([values for values in data if len(values)], positions, showmedians=True)
-            axis.set_xticks(range(1, len(CONTROLLERS) + 1),
-                            [name if len(values) else f"{name}\n(fault)"
-                             for name, values in zip(names, data, strict=True)], fontsize=8)
+            if positions:
+                axis.violinplot([values for values in data if len(values)], positions,
+                                showmedians=True)
+            axis.set_xticks(range(1, len(labels) + 1),
+                            [names[label] if len(values) else f"{names[label]}\n(fault)"
+                             for label, values in zip(labels, data, strict=True)], fontsize=8)
             axis.axhline(0.6, color="0.5", ls=":", lw=1)
             axis.set_title(f"f_d = {force:g} N, v = {speed * 1e3:g} mm/s", fontsize=9)
             if j == 0:
@@ -572,11 +550,11 @@ def plot_violins(records: list[dict], seeds: int, path: Path) -> None:
     plt.close(figure)
 
 
-def run_benchmark(work: Path, random_phantoms: int, seeds: int, jobs: int) -> tuple[dict, list[dict]]:
-    phantoms, skipped = bench_phantoms(work, random_phantoms)
-    runs = grid_runs(phantoms, seeds, work / "phantoms" / "noise")
-    records = run_all(runs, work / "runs", jobs)
-    summary = summarise(records, seeds, [name for name, _ in phantoms])
+def benchmark_summary(records: list[dict], seeds: int, phantoms: list[str],
+                      skipped: list[dict]) -> dict:
+    """The benchmark's summary of its run records (summarise), with the phantom draws skipped,
+    the runs, those tried again after a commander lapse and the faulted ones."""
+    summary = summarise(records, seeds, phantoms)
     summary["skipped_phantoms"] = skipped
     summary["runs"] = len(records)
     summary["runs_tried_again_after_a_commander_lapse"] = sum(
@@ -584,19 +562,4 @@ def run_benchmark(work: Path, random_phantoms: int, seeds: int, jobs: int) -> tu
     summary["faulted_runs"] = [f"{r['run']['phantom']} {r['run']['label']} {r['run']['force']:g} N "
                                f"{r['run']['speed'] * 1e3:g} mm/s seed {r['run']['seed']}: "
                                f"{r['fault']['message']}" for r in records if r["outcome"] != "completed"]
-    return summary, records
-
-
-def run_command(args: argparse.Namespace) -> int:
-    """The command line's entry (robdvt.*.commands registers the arguments)."""
-    enter_network(owns_run=True)
-    summary, records = run_benchmark(args.work, args.random, args.seeds, args.jobs)
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(summary, indent=2) + "\n")
-    if args.plot is not None:
-        args.plot.mkdir(parents=True, exist_ok=True)
-        plot_violins(records, args.seeds, args.plot / "violins.png")
-    print(json.dumps({key: summary[key] for key in ("target", "tick_compute_us", "faulted_runs",
-                                                     "skipped_phantoms")}, indent=2))
-    print(readme_text(summary))
-    return 0
+    return summary

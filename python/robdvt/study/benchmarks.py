@@ -22,6 +22,7 @@ import json
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from robdvt.bench.stats import wilson_interval
@@ -38,6 +39,15 @@ class Benchmark:
     summarise: Callable[[StudySpec, list[dict]], dict]
     tables: Callable[[dict], list[tuple[str, str]]]  # (title, markdown table)
     plots: Callable[[StudySpec, list[dict], Path], list[tuple[str, Path]]]
+
+
+@lru_cache(maxsize=8)
+def _draws(stream: int, count: int):
+    """bench/phantoms.py bench_phantoms(stream, count), drawn once per process (a study's tasks
+    and its summary need the same draws; do not change what it returns)."""
+    from robdvt.bench.phantoms import bench_phantoms
+
+    return bench_phantoms(stream, count)
 
 
 # ------------------------------------------------------------------ controllers
@@ -85,14 +95,7 @@ def _controllers_tasks(spec: StudySpec, directory: Path) -> list[Task]:
 def _controllers_run(params: dict, directory: Path) -> dict:
     from robdvt.bench import controllers as bench
 
-    run = bench.Run(**params)
-    record, lapses = None, []
-    for attempt in range(1, bench.RUN_ATTEMPTS + 1):
-        record = bench.attempt_run(run)
-        if not bench.commander_lapsed(record):
-            break
-        lapses.append(record["fault"]["message"])
-    return {**record, "attempts": attempt, "lapses": lapses}
+    return bench.run_with_retries(bench.Run(**params))
 
 
 def _controllers_results(records: list[dict]) -> list[dict]:
@@ -100,25 +103,23 @@ def _controllers_results(records: list[dict]) -> list[dict]:
 
 
 def _controllers_summarise(spec: StudySpec, records: list[dict]) -> dict:
+    """The benchmark's summary (bench/controllers.py benchmark_summary) of the finished runs, and
+    the tasks that failed without a run record."""
     from robdvt.bench import controllers as bench
+    from robdvt.bench.phantoms import STREAMS
 
-    results = _controllers_results(records)
-    phantoms = list(dict.fromkeys(r["run"]["phantom"] for r in results))
-    summary = bench.summarise(results, spec.sensor_seeds, phantoms) if results else {}
-    summary["runs"] = len(results)
-    summary["runs_tried_again_after_a_commander_lapse"] = sum(r.get("attempts", 1) > 1
-                                                              for r in results)
-    summary["faulted_runs"] = [f"{r['run']['phantom']} {r['run']['label']} {r['run']['force']:g} N "
-                               f"{r['run']['speed'] * 1e3:g} mm/s seed {r['run']['seed']}: "
-                               f"{r['fault']['message']}" for r in results
-                               if r["outcome"] != "completed"]
+    drawn, skipped = _draws(STREAMS["controllers"], spec.phantoms.random)
+    summary = bench.benchmark_summary(_controllers_results(records), spec.sensor_seeds,
+                                      ["default", *(phantom.name for phantom in drawn)],
+                                      [{"draw": k, "why": why} for k, why in skipped.items()])
+    summary["failed_tasks"] = [f"{r['key']}: {r['error']}" for r in records if r.get("error")]
     return summary
 
 
 def _controllers_tables(summary: dict) -> list[tuple[str, str]]:
     from robdvt.bench import controllers as bench
 
-    if not summary.get("cells"):
+    if not summary["runs"]:
         return []
     return [("Mean |e_f| against the true tissue force (N), mean ± 95 % CI († paired, Holm)",
              bench.grid_table(summary, "all", "true_force_error_mean_n")),
@@ -131,34 +132,13 @@ def _controllers_tables(summary: dict) -> list[tuple[str, str]]:
 
 def _controllers_plots(spec: StudySpec, records: list[dict], directory: Path) -> list:
     """Violins of |true f − f_d| while sweeping, per cell the study ran, per controller."""
-    import matplotlib
+    from robdvt.bench import controllers as bench
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    done = [r for r in _controllers_results(records)
-            if r["outcome"] == "completed" and r.get("true_errors_sample_n")]
-    cells = sorted({(r["run"]["force"], r["run"]["speed"]) for r in done})
-    if not cells:
+    results = _controllers_results(records)
+    if not bench.completed(results):
         return []
-    labels = list(dict.fromkeys(r["run"]["label"] for r in done))
-    figure, axes = plt.subplots(1, len(cells), figsize=(3.2 * len(cells) + 1, 4), sharey=True,
-                                squeeze=False)
-    for axis, (force, speed) in zip(axes[0], cells, strict=True):
-        data = [np.concatenate([r["true_errors_sample_n"] for r in done
-                                if r["run"]["label"] == label and r["run"]["force"] == force
-                                and r["run"]["speed"] == speed] or [[np.nan]])
-                for label in labels]
-        present = [k for k, values in enumerate(data) if np.isfinite(values).any()]
-        axis.violinplot([data[k] for k in present], [k + 1 for k in present], showmedians=True)
-        axis.set_xticks(range(1, len(labels) + 1), labels, rotation=30, fontsize=8)
-        axis.set_title(f"f_d = {force:g} N, v = {speed * 1e3:g} mm/s", fontsize=9)
-    axes[0, 0].set_ylabel("|true f − f_d| while sweeping (N)")
-    figure.tight_layout()
     path = directory / "violins.png"
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
+    bench.plot_violins(results, spec.sensor_seeds, path)
     return [("True force error per controller and cell", path)]
 
 

@@ -1,12 +1,16 @@
-"""`robdvt study run SPEC.yaml --out DIR [--address ADDR] [--workers N]` and
-`robdvt study report DIR`."""
+"""`robdvt study run SPEC.yaml --out DIR [--address ADDR] [--workers N]`, `robdvt study report
+DIR`, and the `robdvt bench` commands that are studies (study/front_ends.py): argument parsing
+only, the work is imported when run."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from robdvt.runtime.arguments import output_directory
+from robdvt.runtime.arguments import integer_in, output_directory, output_file
+
+RANDOM_PHANTOMS = 5  # bench controllers' defaults (kept here: --help must not import the benchmark)
+SENSOR_SEEDS = 3
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -35,6 +39,19 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_controllers(args: argparse.Namespace) -> int:
+    from robdvt.study.front_ends import controllers_command
+
+    return controllers_command(args)
+
+
+def _add_ray_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--jobs", type=integer_in(1, 1024), default=None, metavar="N",
+                        help="CPUs of the local Ray: runs at a time (default: the machine's)")
+    parser.add_argument("--address", default=None,
+                        help="run on this Ray cluster instead (default: a local Ray on loopback)")
+
+
 def register(commands, bench) -> None:
     study = commands.add_parser("study", help="run a benchmark as a Ray study; report it")
     sub = study.add_subparsers(dest="study_command", required=True, metavar="STUDY_COMMAND")
@@ -50,3 +67,19 @@ def register(commands, bench) -> None:
     report = sub.add_parser("report", help="DIR/report.json and report.html from DIR's store")
     report.add_argument("dir", type=Path)
     report.set_defaults(run=_report)
+
+    parser = bench.add_parser(
+        "controllers", help="the paper's controller × force × speed grid on the default and "
+        "randomised phantoms, repeated seeds, 95 %% confidence intervals (a Ray study, resumable)")
+    parser.add_argument("--json", type=output_file, required=True, help="write the summary here")
+    parser.add_argument("--plot", type=output_directory, help="directory for the violin plot")
+    parser.add_argument("--work", type=output_directory, default=Path("out/bench/controllers"),
+                        help="the study's directory (spec, one record per finished run, report); "
+                        "the same WORK and options resume an interrupted benchmark "
+                        "(default: %(default)s)")
+    parser.add_argument("--random", type=integer_in(0, 1000), default=RANDOM_PHANTOMS, metavar="N",
+                        help="randomised phantoms besides the default one (default: %(default)s)")
+    parser.add_argument("--seeds", type=integer_in(1, 100), default=SENSOR_SEEDS, metavar="N",
+                        help="sensor seeds per phantom and cell (default: %(default)s)")
+    _add_ray_arguments(parser)
+    parser.set_defaults(run=_bench_controllers)

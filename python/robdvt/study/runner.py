@@ -103,9 +103,15 @@ class _Signals:
 
 def run_study(spec_path: Path, out: Path, address: str | None = None,
               workers: int | None = None, progress: bool = True, say=print) -> dict:
-    """Runs the tasks of the study in `spec_path` that `out` has no record of; the session's
-    figures (tasks run, wall time, Ray's start-up time)."""
-    spec = load_spec(spec_path)
+    """run_spec of the study in `spec_path`."""
+    return run_spec(load_spec(spec_path), out, address, workers, progress, say)
+
+
+def run_spec(spec: StudySpec, out: Path, address: str | None = None,
+             workers: int | None = None, progress: bool = True, say=print) -> dict:
+    """Runs the tasks of `spec` (checked: study/benchmarks.py spec_from_dict) that `out` has no
+    record of; the session's figures (tasks run, wall time, Ray's start-up time). The entry of
+    `robdvt study run` and of the `robdvt bench` commands that are studies."""
     tasks = prepare(spec, out)
     store = ResultStore(out)
     pending = [task for task in tasks if task.key not in store]

@@ -1,0 +1,57 @@
+"""The `robdvt bench` commands that are studies: each builds its StudySpec from its options, runs
+it through the study runner (local Ray with `--jobs` CPUs, or the cluster at `--address`) into
+its study directory (resumed when run again with the same options) and writes the study's
+summary as its JSON."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+from robdvt.study.benchmarks import spec_from_dict
+from robdvt.study.report import build_report
+from robdvt.study.runner import run_spec
+
+
+def _workers(args: argparse.Namespace) -> int | None:
+    if args.jobs is not None and args.address is not None:
+        raise ValueError("--jobs sizes a local Ray; a cluster (--address) has its own CPUs")
+    return args.jobs
+
+
+def _run(data: dict, command: str, args: argparse.Namespace, out: Path) -> dict:
+    """Runs the study of `data` (a spec's contents) into `out`; its report (study/report.py)."""
+    spec = spec_from_dict(data, command)
+    run_spec(spec, out, args.address, _workers(args))
+    return build_report(out)
+
+
+def _write_json(summary: dict, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def controllers_command(args: argparse.Namespace) -> int:
+    """`robdvt bench controllers`: the whole grid (bench/controllers.py) as a study in --work."""
+    from robdvt.bench.controllers import readme_text
+
+    report = _run({"benchmark": "controllers", "name": "bench-controllers",
+                   "phantoms": {"default": True, "random": args.random},
+                   "sensor_seeds": args.seeds}, "robdvt bench controllers", args, args.work)
+    summary = report["summary"]
+    _write_json(summary, args.json)
+    if args.plot is not None:
+        violins = args.work / "report" / "violins.png"
+        if not violins.is_file():
+            raise RuntimeError(f"{args.work}: no completed run to plot")
+        args.plot.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(violins, args.plot / "violins.png")
+    print(json.dumps({key: summary[key] for key in ("target", "tick_compute_us", "faulted_runs",
+                                                     "skipped_phantoms", "failed_tasks")},
+                     indent=2))
+    print(readme_text(summary))
+    print(f"bench controllers: wrote {args.json}; the study ({report['finished']} of "
+          f"{report['tasks']} runs) is {args.work} (report.html)")
+    return 0
