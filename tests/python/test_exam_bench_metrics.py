@@ -74,3 +74,76 @@ def test_pooled_repeatability_leaves_out_a_repeat_without_sites_and_says_so():
     nothing = pooled_repeatability([empty, empty])
     assert nothing["verdict_agreement"] is None and nothing["position_difference_mm_max"] is None
     assert pooled_repeatability([])["phantoms"] == 0
+
+
+def _site(index, verdicts, y=0.0, error=0.5, reason="ok"):
+    return {"index": index, "verdict": verdicts[0][1], "reason": reason, "position_b": [0.5, y, 0.1],
+            "placement_error_mm": error,
+            "veins": [{"vein": vein, "verdict": verdict, "reason": reason} for vein, verdict in verdicts]}
+
+
+def _report(sites, late_ticks=0):
+    return {"sites": sites, "timing": {"robot_time_s": 10.0 * len(sites), "per_site_s": 10.0,
+                                       "wall_time_s": 99.0},
+            "controller": {"late_ticks": late_ticks, "ticks": 1000, "faults": []}}
+
+
+def _scored(name, k, variants, truth, report, noise_seed=0):
+    from robdvt.bench.exam import score_exam
+
+    return {"name": name, "k": k, "phantom": f"random-{k}", "variants": variants,
+            "mode": "autonomous", "noise_seed": noise_seed, "failure": None, "exam_wall_s": 30.0,
+            "cpu_model": "CPU X", **score_exam(truth, report)}
+
+
+def test_exams_scored_and_summed_by_variant_detection_repeats_and_timing():
+    from robdvt.bench.exam import summarise
+
+    # Phantom A (variant paired_veins): a thrombus found at site 0 (tp), a healthy vein at site 1
+    # (tn); examined again 0.3 mm off with the same verdicts. Phantom B (no variant): healthy,
+    # site 0 judged partially compressible (fp), site 1 inconclusive.
+    truth_a = {"artery_reported_as_vein": 0, "sites": [
+        {"index": 0, "veins": [_truth_vein("v1", True, 0.0)], "false_veins": []},
+        {"index": 1, "veins": [_truth_vein("v1")], "false_veins": []}]}
+    truth_b = {"artery_reported_as_vein": 0, "sites": [
+        {"index": 0, "veins": [_truth_vein("v1")], "false_veins": []},
+        {"index": 1, "veins": [_truth_vein("v1")], "false_veins": []}]}
+    report_a = _report([_site(0, [("v1", NON_COMPRESSIBLE)]), _site(1, [("v1", COMPRESSIBLE)], 0.01)],
+                       late_ticks=3)
+    again_a = _report([_site(0, [("v1", NON_COMPRESSIBLE)], 0.0003),
+                       _site(1, [("v1", COMPRESSIBLE)], 0.0097, error=2.5)])
+    report_b = _report([_site(0, [("v1", PARTIALLY_COMPRESSIBLE)]),
+                        _site(1, [("v1", INCONCLUSIVE)], 0.01, reason="no answer (3 frames)")])
+    results = [_scored("phantom_00", 0, ["paired_veins"], truth_a, again_a, noise_seed=90_001),
+               _scored("phantom_00", 0, ["paired_veins"], truth_a, report_a),
+               _scored("phantom_01", 1, [], truth_b, report_b)]
+    assert results[1]["thrombosed"] and results[1]["flagged"] and results[1]["thrombosed_veins"] == 1
+    assert results[1]["sites"][0]["veins"][0]["thrombosed"] is True
+    assert not results[2]["thrombosed"] and results[2]["flagged"]
+    summary = summarise(results, {3: "oracle path refused"}, {"site_spacing": 0.02}, 2026)
+    sites = summary["site_veins"]
+    assert {k: sites[k] for k in ("tp", "fn", "tn", "fp", "inconclusive", "judged", "exams")} == \
+        {"tp": 1, "fn": 0, "tn": 1, "fp": 1, "inconclusive": 1, "judged": 4, "exams": 2}
+    assert sites["sensitivity"] == 1.0 and sites["specificity"] == 0.5
+    assert sites["specificity_interval"]["trials"] == 2
+    assert sites["inconclusive_reasons"] == {"no answer": 1}
+    assert set(summary["by_variant"]) == {"paired_veins", "none"}
+    assert (summary["by_variant"]["paired_veins"]["tp"], summary["by_variant"]["none"]["fp"]) == (1, 1)
+    detection = summary["phantom_detection"]
+    assert (detection["thrombosed"], detection["flagged"], detection["healthy"],
+            detection["false_alarms"]) == (1, 1, 1, 1)
+    assert detection["sensitivity"] == 1.0 and detection["specificity"] == 0.0
+    repeats = summary["repeatability"]
+    assert (repeats["phantoms"], repeats["sites"]) == (1, 2)
+    assert repeats["position_difference_mm_max"] == pytest.approx(0.3)
+    assert repeats["verdict_agreement"] == 1.0
+    assert summary["phantoms"] == 2 and summary["draws"] == [0, 1]
+    assert summary["unreachable_draws"] == {"3": "oracle path refused"}
+    exam = summary["exam"]  # every exam's sites, the repeat's too
+    assert exam["placement_error_mm"]["max"] == pytest.approx(2.5)
+    assert exam["per_site_s"] == pytest.approx(10.0)
+    assert (exam["late_ticks"], exam["ticks"]) == (3, 3000)
+    (a, b) = summary["per_phantom"]
+    assert a["name"] == "random-0" and a["tp"] == 1 and len(a["repeats"]) == 1 and b["repeats"] == []
+    assert a["placement_error_mm_max"] == pytest.approx(0.5)
+    assert summary["cpu_model"] == "CPU X" and summary["failed_exams"] == 0

@@ -21,7 +21,6 @@ import pytest
 from robdvt import cli
 from robdvt.exam.recording import read_exam_log
 from robdvt.path.io import save_model
-from robdvt.runtime.controller_process import PACING_ENV
 from robdvt.sim.oracle import oracle_path_model
 
 pytestmark = pytest.mark.process  # real processes (controller, LCM): not in `make test-fast`
@@ -136,57 +135,3 @@ def test_segmenter_killed_mid_exam_stops_it_and_its_resume_command_finishes_it(t
         ["non-compressible", "compressible", "compressible"]
     assert report["outcome"] == "completed"
     assert len(report["timing"]["runs"]) == 2
-
-
-def test_bench_examines_side_by_side_in_separate_networks_and_scores_the_repeat(tmp_path,
-                                                                              monkeypatch):
-    # Two exams at once (the first bench phantom and its repeat with other sensor noise): on one LCM
-    # network their commanders would take each other's controller and both would fail. In
-    # lockstep (every controller the bench's exams start), as studies run exams.
-    from robdvt.bench.exam import run_bench
-    from robdvt.exam.exam import ExamSettings
-
-    monkeypatch.setenv(PACING_ENV, "lockstep")
-    result = run_bench(1, tmp_path / "bench.json", repeats=1, keep=tmp_path / "exams",
-                       settings=ExamSettings(max_sites=1), jobs=2)
-    assert result["failed_exams"] == 0, result["per_phantom"]
-    record = result["per_phantom"][0]
-    assert record["sites"] == 1 and record["repeat"]["sites"] == 1, record
-    assert record["repeat"]["position_difference_mm"]["max"] < 1.0, record["repeat"]
-    assert record["repeat"]["verdict_agreement"] == 1.0, record["repeat"]
-    assert json.loads((tmp_path / "bench.json").read_text())["settings"]["jobs"] == 2
-    (k,) = result["draws"]  # the first reachable draw of the exam stream
-    assert (tmp_path / "exams" / f"phantom_{k:02d}" / "exam.lcmlog").is_file()
-    assert (tmp_path / "exams" / f"phantom_{k:02d}_repeat" / "exam.lcmlog").is_file()
-
-
-def _processes_mentioning(text: str) -> list[str]:
-    found = []
-    for proc in Path("/proc").iterdir():
-        try:
-            cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-        except OSError:
-            continue
-        if text in cmdline and proc.name.isdigit():
-            found.append(cmdline)
-    return found
-
-
-def test_a_stopped_bench_stops_its_running_exams_and_starts_no_more(tmp_path, monkeypatch):
-    monkeypatch.setenv(PACING_ENV, "lockstep")  # its exams' controllers: stopped, not judged
-    exams = tmp_path / "exams"
-    bench = subprocess.Popen(
-        [sys.executable, "-m", "robdvt.cli", "bench", "exam", "--phantoms", "4", "--repeats", "0",
-         "--jobs", "2", "--max-sites", "1", "--keep", str(exams), "--json",
-         str(tmp_path / "bench.json")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while len([c for c in _processes_mentioning(str(exams))
-               if c.startswith(f"{sys.executable} -m robdvt.cli exam")]) < 2:
-        assert time.monotonic() < deadline and bench.poll() is None, "two exams never started"
-        time.sleep(0.5)
-    bench.send_signal(signal.SIGTERM)
-    out, err = bench.communicate(timeout=120)
-    assert bench.returncode == 143, out + err
-    time.sleep(1.0)
-    assert _processes_mentioning(str(exams)) == []
-    assert not (exams / "phantom_02").exists() and not (tmp_path / "bench.json").exists(), out + err

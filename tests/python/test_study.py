@@ -146,5 +146,5 @@ def test_an_exam_study_scores_every_vein_against_the_truth_by_variant(tmp_path: 
     judged = sum(result["counts"].get(k, 0) for k in ("tp", "fn", "tn", "fp", "inconclusive"))
     assert judged == len(result["sites"][0]["veins"]) >= 1, result
     summary = json.loads((out / "report.json").read_text())["summary"]
-    assert summary["sites"]["sites"] == judged
+    assert summary["site_veins"]["judged"] == judged
     assert set(summary["by_variant"]) == set(result["variants"] or ["none"])

@@ -1,5 +1,5 @@
-"""`robdvt bench loop|vf|exam|plan|path|segmentation`: argument parsing only, the work is
-imported when run (`robdvt bench controllers`, a study: robdvt/study/commands.py)."""
+"""`robdvt bench loop|vf|plan|path|segmentation`: argument parsing only, the work is imported
+when run (`robdvt bench controllers|exam`, studies: robdvt/study/commands.py)."""
 
 from __future__ import annotations
 
@@ -9,13 +9,11 @@ from pathlib import Path
 from robdvt.runtime.arguments import (
     input_file,
     integer_in,
-    number_in,
     output_directory,
     output_file,
 )
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT
 from robdvt.sim.motion import add_motion_argument
-from robdvt.sim.operator import STYLES
 
 SHIPPED_MODEL = REPO_ROOT / "models" / "segmentation" / "unet.pt"
 PREDECESSOR = REPO_ROOT / "models" / "segmentation" / "unet_v2.pt"
@@ -32,23 +30,6 @@ def _vf(args: argparse.Namespace) -> int:
     from robdvt.bench.vf import run_command
 
     return run_command(args)
-
-
-def _exam(args: argparse.Namespace) -> int:
-    import json
-
-    from robdvt.bench.exam import run_bench
-    from robdvt.exam.exam import ExamSettings
-
-    result = run_bench(args.phantoms, args.json, repeats=args.repeats, keep=args.keep,
-                       settings=ExamSettings(mode=args.mode, style=args.style,
-                                             site_spacing=args.site_spacing,
-                                             max_sites=args.max_sites),
-                       jobs=args.jobs)
-    print(json.dumps({key: result[key] for key in ("site_veins", "phantom_detection", "repeatability",
-                                                    "failed_exams", "exam")}, indent=2))
-    print(f"bench exam: wrote {args.json}")
-    return 0
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -117,26 +98,6 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     parser.add_argument("--keep", type=output_directory,
                         help="keep each run's directory (trace.csv, config, clinician log) here")
     parser.set_defaults(run=_vf)
-
-    parser = bench.add_parser("exam", help="the exam on randomised phantoms: site sensitivity "
-                              "and specificity, DVT detection, repeatability")
-    parser.add_argument("--phantoms", type=integer_in(1, 500), default=20)
-    parser.add_argument("--repeats", type=integer_in(0, 500), default=3,
-                        help="examine the first N phantoms again with other sensor noise")
-    parser.add_argument("--max-sites", type=integer_in(1, 1000),
-                        help="test only the first N sites of each exam")
-    parser.add_argument("--site-spacing", type=number_in(0.002, 0.1, unit="m"), default=0.010,
-                        help="arc length between compression sites, m (default 0.010)")
-    parser.add_argument("--mode", choices=("autonomous", "assisted"), default="autonomous",
-                        help="who does each compression (assisted: the simulated clinician)")
-    parser.add_argument("--style", choices=STYLES, default="expert",
-                        help="the simulated clinician's style (--mode assisted)")
-    parser.add_argument("--jobs", type=integer_in(1, 8), default=1,
-                        help="exams at a time, each in its own process and LCM network")
-    parser.add_argument("--keep", type=output_directory,
-                        help="keep every exam (phantom, log, report) in this directory")
-    parser.add_argument("--json", type=output_file, required=True)
-    parser.set_defaults(run=_exam)
 
     parser = bench.add_parser("plan", help="robdvt plan --evaluate on the default and on "
                               "randomised phantoms: deviation, path to vein, time, late ticks")

@@ -1,13 +1,16 @@
 """`robdvt bench exam`: the exam on randomised phantoms against their ground truth, per site and
-vein, broken down by phantom variant.
+vein, broken down by phantom variant and scenario. This module scores (one code path: each
+exam's result, score_exam, and the summary over them, summarise); the command is the exam's Ray
+study (robdvt.study: benchmarks.py "exam", one task per exam, each its own process and network
+namespace, lockstep by default).
 
 Phantoms: the exam's stream of bench/phantoms.py — its k-th draw is `robdvt phantom random --seed
 k` (anatomy, arm placement, tissue, thrombi, and each variant of robdvt.sim.randomize.VARIANTS
 drawn with its probability); a draw the UNet was trained on, or whose oracle path the controller
 would refuse from the ready pose, is skipped and listed (a clinician places the arm within
-reach). Each exam is `robdvt exam` along that oracle path (the
-benchmark scores the compression test and its verdicts; `robdvt bench plan` scores the planner),
-as its own process in its own network namespace, `jobs` at a time.
+reach). Each exam is `robdvt exam` along that oracle path (the benchmark scores the compression
+test and its verdicts; `robdvt bench plan` scores the planner) or, planned, along the system's
+own plan.
 
 Scored per site × vein against `robdvt phantom truth` (robdvt.sim.truth; the veins the report
 matched to the phantom's): a thrombosed vein judged non- or partially compressible is a true
@@ -17,30 +20,20 @@ partially or non-compressible; the artery reported as a vein; a poorly coupled v
 under MIN_COUPLING coupled at rest) judged compressible; phantom veins in view the exam did not
 report, and reported veins that are none. Per phantom: DVT detection (a phantom with a thrombosed
 vein in view is flagged when any vein is non- or partially compressible; one without must not
-be). Every figure also per variant (over the phantoms that have it, and "none"). Repeatability:
-the first `repeats` phantoms examined again with other sensor noise (sensors.noise_seed), sites
-matched by index: probe position difference at rest and verdict agreement.
+be). Every figure also per variant (over the phantoms that have it, "none" for a random one
+without any, "default" for the default phantom) and per scenario (mode). Repeatability: phantoms
+examined again with other sensor noise (sensors.noise_seed), sites matched by index: probe
+position difference at rest and verdict agreement.
 """
 
 from __future__ import annotations
 
-import json
-import shutil
-import sys
-import tempfile
-import threading
-import time
 from collections import Counter
-from concurrent.futures import ThreadPoolExecutor, as_completed
-from pathlib import Path
 
 import numpy as np
 
-from robdvt import _core
-from robdvt.bench.phantoms import STREAMS, bench_phantoms
 from robdvt.bench.stats import rates as site_rates
 from robdvt.bench.stats import wilson_interval
-from robdvt.exam.exam import ExamSettings
 from robdvt.exam.verdict import (
     COMPRESSIBLE,
     INCONCLUSIVE,
@@ -48,14 +41,6 @@ from robdvt.exam.verdict import (
     NON_COMPRESSIBLE,
     PARTIALLY_COMPRESSIBLE,
 )
-from robdvt.path.io import save_model
-from robdvt.runtime.failures import Terminated
-from robdvt.runtime.machine import cpu_model_name
-from robdvt.runtime.netns import private_network_argv, private_network_env
-from robdvt.runtime.processes import ChildProcess
-from robdvt.sim import randomize
-from robdvt.sim.oracle import oracle_path_model
-from robdvt.sim.truth import exam_truth
 
 REPEAT_NOISE_SEED = 90_000  # + k: the repeat exam's sensor-noise seed
 PARTIAL_COMPLIANCE = (0.3, 0.7)  # the thrombi the issue's partial figure is about
@@ -107,9 +92,11 @@ def rates(counts: dict) -> dict:
             if counts["partial"] else None}
 
 
-def _figures(counts: Counter, reasons: Counter) -> dict:
+def figures(counts: Counter, reasons: Counter) -> dict:
+    """Site × vein figures of summed vein_scores: the counts, rates, Wilson 95 % intervals of
+    sensitivity and specificity, the veins judged and the inconclusive ones' share and reasons."""
     judged = counts["tp"] + counts["fn"] + counts["tn"] + counts["fp"] + counts["inconclusive"]
-    return {**{key: counts[key] for key in SCORE_KEYS}, **rates(counts),
+    return {**{key: counts[key] for key in SCORE_KEYS}, **rates(counts), "judged": judged,
             "sensitivity_interval": wilson_interval(counts["tp"], counts["tp"] + counts["fn"]),
             "specificity_interval": wilson_interval(counts["tn"], counts["tn"] + counts["fp"]),
             "inconclusive_fraction": counts["inconclusive"] / judged if judged else None,
@@ -172,179 +159,117 @@ def pooled_exam_figures(reports: list[dict]) -> dict:
             "late_tick_fraction": late / ticks if ticks else None}
 
 
-def exam_argv(phantom_path: Path, out: Path, settings: ExamSettings, path: Path) -> list[str]:
-    """`robdvt exam` with these settings along `path`, inside a network namespace of its own (so
-    that several exams run side by side without hearing each other's LCM traffic)."""
-    argv = [sys.executable, "-m", "robdvt.cli", "exam", "--phantom", str(phantom_path),
-            "--out", str(out), "--path", str(path), "--mode", settings.mode,
-            "--site-spacing", repr(settings.site_spacing),
-            "--max-force", repr(settings.compression.max_force)]
-    if settings.mode == "assisted":
-        argv += ["--style", settings.style]
-    if settings.max_sites is not None:
-        argv += ["--max-sites", str(settings.max_sites)]
-    return private_network_argv(argv)
+def inconclusive_reasons(sites: list[dict]) -> Counter:
+    """Why the inconclusive veins of these report sites were (a site without veins counts as one
+    with its own verdict and reason)."""
+    return Counter(vein["reason"].split(" (")[0] for site in sites
+                   for vein in site["veins"] or [site] if vein["verdict"] == INCONCLUSIVE)
 
 
-class _RunningExams:
-    """The exams running now, so that a stopped benchmark stops them too (and starts no more)."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._exams: set[ChildProcess] = set()
-        self.stopping = False
-
-    def start(self, exam: ChildProcess) -> ChildProcess:
-        with self._lock:
-            if self.stopping:
-                raise Terminated("the benchmark is stopping")
-            self._exams.add(exam.start())
-        return exam
-
-    def finished(self, exam: ChildProcess) -> None:
-        with self._lock:
-            self._exams.discard(exam)
-
-    def stop_all(self) -> None:
-        with self._lock:
-            self.stopping = True
-            exams = list(self._exams)
-        for exam in exams:
-            exam.stop()
-
-
-def _examine(yaml_text: str, name: str, directory: Path, settings: ExamSettings,
-             keep_log: bool, running: _RunningExams) -> dict:
-    """One exam as its own process; its report (what it got through when it failed)."""
-    phantom_path = directory / f"{name}.yaml"
-    phantom_path.write_text(yaml_text)
-    out = directory / name
-    started = time.monotonic()
-    # Along the oracle path (as the draws were screened): the exam is scored, not the planner
-    # (robdvt bench plan scores that).
-    path = directory / f"{name}_oracle.json"
-    save_model(oracle_path_model(phantom_path, model_id=1), path)
-    exam = running.start(ChildProcess(exam_argv(phantom_path, out, settings, path),
-                                      f"robdvt exam ({name})", env=private_network_env()))
-    try:
-        code = exam.wait()
-    finally:
-        running.finished(exam)
-    failure = None if code == 0 else exam.exit_problem()
-    report = json.loads((out / "report.json").read_text()) if (out / "report.json").is_file() \
-        else {"sites": []}
-    if not keep_log:
-        (out / "exam.lcmlog").unlink(missing_ok=True)
-    report["bench_wall_s"] = time.monotonic() - started
-    report["bench_failure"] = failure
-    return report
+def score_exam(truth: dict, report: dict) -> dict:
+    """One exam scored against its phantom's truth (robdvt.sim.truth exam_truth of its report;
+    {"sites": [], "artery_reported_as_vein": 0} when it reached no site): its sites and veins
+    with each vein's truth, vein_scores' counts, whether the phantom has a thrombosed vein in view
+    and whether the exam flagged it, the inconclusive veins' reasons, and the report's timing and
+    controller figures (exam_figures / pooled_exam_figures read them)."""
+    thrombosed = {(site["index"], vein["vein"]): vein["thrombosed"] for site in truth["sites"]
+                  for vein in site["veins"] if vein["vein"] is not None}
+    sites = [{"index": site["index"], "verdict": site["verdict"], "reason": site["reason"],
+              "position_b": site["position_b"], "placement_error_mm": site.get("placement_error_mm"),
+              "veins": [{"vein": vein["vein"], "verdict": vein["verdict"], "reason": vein["reason"],
+                         "thrombosed": thrombosed.get((site["index"], vein["vein"]))}
+                        for vein in site["veins"]]}
+             for site in report["sites"]]
+    timing = report.get("timing")
+    controller = report.get("controller") or {}
+    return {"sites": sites,
+            "thrombosed": any(vein["thrombosed"] for site in truth["sites"] for vein in site["veins"]),
+            "thrombosed_veins": sum(vein["thrombosed"] for site in truth["sites"]
+                                    for vein in site["veins"]),
+            "flagged": any(vein["verdict"] in POSITIVE for site in sites for vein in site["veins"]),
+            "counts": dict(vein_scores(truth, report)),
+            "inconclusive_reasons": dict(inconclusive_reasons(report["sites"])),
+            "timing": None if timing is None else {"robot_time_s": timing["robot_time_s"],
+                                                   "per_site_s": timing["per_site_s"]},
+            "controller": {"late_ticks": controller.get("late_ticks"),
+                           "ticks": controller.get("ticks")}}
 
 
-def run_bench(n: int, json_path: Path, repeats: int = 3, keep: Path | None = None,
-              settings: ExamSettings | None = None, jobs: int = 1) -> dict:
-    """`jobs` exams at a time, each in its own process and network namespace."""
-    settings = settings or ExamSettings()
-    directory = Path(tempfile.mkdtemp(prefix="robdvt-bench-exam-")) if keep is None else keep
-    directory.mkdir(parents=True, exist_ok=True)
-    phantoms, totals, reasons = [], Counter(), Counter()
-    by_variant: dict[str, tuple[Counter, Counter]] = {}
-    detected = {"thrombosed": 0, "flagged": 0, "healthy": 0, "false_alarms": 0}
-    repeat_records = []
-    drawn, skipped = bench_phantoms(STREAMS["exam"], n)
-    draws = [phantom.k for phantom in drawn]
-    by_draw = {phantom.k: phantom for phantom in drawn}
-    exams = [(k, 0, f"phantom_{k:02d}") for k in draws]
-    exams += [(k, REPEAT_NOISE_SEED + k, f"phantom_{k:02d}_repeat") for k in draws[:repeats]]
-    reports: dict[str, dict] = {}
-    running = _RunningExams()
-    try:
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            try:
-                futures = {pool.submit(_examine, by_draw[k].yaml(noise), name, directory,
-                                       settings, keep is not None, running): name
-                           for k, noise, name in exams}
-                for done, future in enumerate(as_completed(futures), start=1):
-                    name = futures[future]
-                    reports[name] = future.result()
-                    failure = reports[name]["bench_failure"]
-                    print(f"bench exam: {done}/{len(exams)} {name} done in "
-                          f"{reports[name]['bench_wall_s']:.0f} s"
-                          + (f", FAILED: {failure}" if failure else ""), flush=True)
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                running.stop_all()
-                raise
-        for index, k in enumerate(draws):
-            report = reports[f"phantom_{k:02d}"]
-            phantom_path = directory / f"phantom_{k:02d}.yaml"
-            phantom = _core.Phantom.from_file(str(phantom_path))
-            variants = randomize.variants_of(phantom.spec)
-            truth = exam_truth(phantom_path, report) if report["sites"] else {
-                "sites": [], "artery_reported_as_vein": 0}
-            if keep is not None:
-                (directory / f"phantom_{k:02d}" / "truth.json").write_text(json.dumps(truth, indent=2))
-            counts = vein_scores(truth, report)
-            site_reasons = Counter(vein["reason"].split(" (")[0] for site in report["sites"]
-                                   for vein in site["veins"] or [site]
-                                   if vein["verdict"] == INCONCLUSIVE)
-            totals.update(counts)
-            reasons.update(site_reasons)
-            for name in (*variants, *(() if variants else ("none",))):
-                variant_counts, variant_reasons = by_variant.setdefault(name, (Counter(), Counter()))
-                variant_counts.update(counts)
-                variant_counts["phantoms"] += 1
-                variant_reasons.update(site_reasons)
-            thrombosed = any(vein["thrombosed"] for site in truth["sites"] for vein in site["veins"])
-            flagged = any(vein["verdict"] in POSITIVE for site in report["sites"]
-                          for vein in site["veins"])
-            detected["thrombosed" if thrombosed else "healthy"] += 1
-            detected["flagged"] += thrombosed and flagged
-            detected["false_alarms"] += (not thrombosed) and flagged
-            record = {"k": k, "name": phantom.name, "variants": list(variants),
-                      "sites": len(report["sites"]),
-                      "veins": sum(len(site["veins"]) for site in report["sites"]),
-                      "thrombosed_veins": sum(vein["thrombosed"] for site in truth["sites"]
-                                              for vein in site["veins"]),
-                      "flagged": flagged, **{key: counts[key] for key in SCORE_KEYS},
-                      "failure": report["bench_failure"], "wall_s": report["bench_wall_s"],
-                      **exam_figures(report)}
-            if index < repeats:
-                again = reports[f"phantom_{k:02d}_repeat"]
-                record["repeat"] = {**repeatability(report["sites"], again["sites"]),
-                                    "failure": again["bench_failure"]}
-                repeat_records.append(record["repeat"])
-            phantoms.append(record)
-            print(f"bench exam: phantom {index + 1}/{n} (draw {k}) {phantom.name}: {record['sites']} "
-                  f"sites, {record['veins']} veins, {record['thrombosed_veins']} thrombosed, "
-                  f"tp {counts['tp']} fn {counts['fn']} tn {counts['tn']} fp {counts['fp']} "
-                  f"inconclusive {counts['inconclusive']}"
-                  + (f", FAILED: {record['failure']}" if record["failure"] else ""), flush=True)
-    finally:
-        if keep is None:
-            shutil.rmtree(directory, ignore_errors=True)
-    result = {
-        "phantoms": n,
-        "stream": f"robdvt phantom random --seed k (default_rng([{STREAMS['exam']}, k]))",
-        "draws": draws,
+def variant_names(result: dict) -> list[str]:
+    """The variants an exam counts under: its phantom's, "none" for a random phantom without any,
+    "default" for the default phantom."""
+    if result["name"] == "default":
+        return ["default"]
+    return result["variants"] or ["none"]
+
+
+def _group(results: list[dict]) -> dict:
+    """figures over these exams, with how many exams and how many failed."""
+    counts, reasons = Counter(), Counter()
+    for result in results:
+        counts.update(result["counts"])
+        reasons.update(result["inconclusive_reasons"])
+    return {"exams": len(results), "failed_exams": sum(1 for r in results if r["failure"]),
+            **figures(counts, reasons)}
+
+
+def detection(results: list[dict]) -> dict:
+    """DVT detection per phantom: thrombosed phantoms flagged, healthy ones not, as rates and
+    Wilson 95 % intervals."""
+    thrombosed = [r for r in results if r["thrombosed"]]
+    healthy = [r for r in results if not r["thrombosed"]]
+    flagged = sum(r["flagged"] for r in thrombosed)
+    alarms = sum(r["flagged"] for r in healthy)
+    return {"thrombosed": len(thrombosed), "flagged": flagged, "healthy": len(healthy),
+            "false_alarms": alarms,
+            "sensitivity": flagged / len(thrombosed) if thrombosed else None,
+            "specificity": 1 - alarms / len(healthy) if healthy else None,
+            "sensitivity_interval": wilson_interval(flagged, len(thrombosed)),
+            "specificity_interval": wilson_interval(len(healthy) - alarms, len(healthy))}
+
+
+def summarise(results: list[dict], skipped: dict[int, str], settings: dict, stream: int) -> dict:
+    """The benchmark's summary over its exams' results (each score_exam's, with name, k, variants,
+    mode, noise_seed, failure, exam_wall_s, cpu_model): an exam with noise_seed 0 is a phantom's
+    first, any other a repeat of it. Site × vein figures, by variant and scenario, and DVT
+    detection over the first exams; repeatability over the repeats; the exams' placement, time
+    per site and late ticks pooled over all; per phantom its figures and repeats."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for result in sorted(results, key=lambda r: r["noise_seed"]):
+        groups.setdefault((result["mode"], result["name"]), []).append(result)
+    first = [group[0] for group in groups.values() if group[0]["noise_seed"] == 0]
+    per_phantom, repeats = [], []
+    for head in first:
+        others = groups[head["mode"], head["name"]][1:]
+        record = {"k": head["k"], "name": head["phantom"], "mode": head["mode"],
+                  "variants": head["variants"], "sites": len(head["sites"]),
+                  "veins": sum(len(site["veins"]) for site in head["sites"]),
+                  "thrombosed_veins": head["thrombosed_veins"], "flagged": head["flagged"],
+                  **{key: head["counts"].get(key, 0) for key in SCORE_KEYS},
+                  "failure": head["failure"], "wall_s": head["exam_wall_s"], **exam_figures(head),
+                  "repeats": [{**repeatability(head["sites"], other["sites"]),
+                               "noise_seed": other["noise_seed"], "failure": other["failure"]}
+                              for other in others]}
+        repeats += record["repeats"]
+        per_phantom.append(record)
+    variants = sorted({v for r in first for v in variant_names(r)})
+    return {
+        "phantoms": len(first),
+        "stream": f"robdvt phantom random --seed k (default_rng([{stream}, k]))",
+        "draws": sorted({r["k"] for r in first if r["k"] is not None}),
         "unreachable_draws": {str(k): reason[:200] for k, reason in skipped.items()},
-        "settings": {"site_spacing": settings.site_spacing, "mode": settings.mode,
-                     "style": settings.style if settings.mode == "assisted" else None,
-                     "max_force": settings.compression.max_force, "jobs": jobs},
-        "site_veins": _figures(totals, reasons),
-        "by_variant": {name: {"phantoms": counts["phantoms"], **_figures(counts, variant_reasons)}
-                       for name, (counts, variant_reasons) in sorted(by_variant.items())},
-        "phantom_detection": {
-            **detected,
-            "sensitivity": detected["flagged"] / detected["thrombosed"] if detected["thrombosed"]
-            else None,
-            "specificity": 1 - detected["false_alarms"] / detected["healthy"]
-            if detected["healthy"] else None},
-        "repeatability": pooled_repeatability(repeat_records),
-        "failed_exams": sum(1 for report in reports.values() if report["bench_failure"]),
-        "exam": pooled_exam_figures(list(reports.values())),
-        "cpu_model": cpu_model_name(),
-        "per_phantom": phantoms,
+        "settings": settings,
+        "site_veins": _group(first),
+        "by_variant": {v: _group([r for r in first if v in variant_names(r)]) for v in variants},
+        "by_scenario": {m: _group([r for r in first if r["mode"] == m])
+                        for m in sorted({r["mode"] for r in first})},
+        "phantom_detection": detection(first),
+        "repeatability": pooled_repeatability(repeats),
+        "failed_exams": sum(1 for r in results if r["failure"]),
+        "failed": [f"{r['mode']}/{r['name']} seed {r['noise_seed']}: {r['failure']}"
+                   for r in results if r["failure"]],
+        "exam": pooled_exam_figures(results),
+        "cpu_model": ", ".join(sorted({r["cpu_model"] for r in results if r.get("cpu_model")}))
+        or None,
+        "per_phantom": per_phantom,
     }
-    json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(result, indent=2) + "\n")
-    return result

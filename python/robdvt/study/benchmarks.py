@@ -10,22 +10,22 @@ exam         the DVT exam against the ground truth (the exam stream of bench/pha
              = one `robdvt exam` (lockstep by default, 1 CPU; real time declares 2, a quiet
              machine's worth here) on one phantom, scenario (mode) and sensor seed, along the
              oracle path or (settings.planned) the system's own plan, scored per site × vein
-             against robdvt.sim.truth as `robdvt bench exam` scores it (bench/exam.py:
-             vein_scores; a non- or partially compressible vein is the positive finding).
-             Summary: site × vein sensitivity and specificity with Wilson 95 % intervals, phantom
-             detection, inconclusive veins, repeatability, tables by variant and scenario.
+             against robdvt.sim.truth (bench/exam.py score_exam: vein_scores; a non- or
+             partially compressible vein is the positive finding).
+             Summary: bench/exam.py summarise (site × vein sensitivity and specificity with
+             Wilson 95 % intervals, by variant and scenario, phantom detection, inconclusive
+             veins, repeatability, the exams' placement, time per site and late ticks, the
+             unreachable draws, the CPU models).
 """
 
 from __future__ import annotations
 
 import json
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from robdvt.bench.stats import wilson_interval
 from robdvt.study.spec import SpecError, StudySpec, parse_spec, read_spec_file
 from robdvt.study.tasks import Task
 
@@ -146,7 +146,7 @@ def _controllers_plots(spec: StudySpec, records: list[dict], directory: Path) ->
 
 
 EXAM_SETTINGS = {"site_spacing": 0.02, "max_force": 12.0, "planned": False, "repeats": 0,
-                 "max_sites": None, "keep_logs": False}
+                 "max_sites": None, "keep_logs": False, "style": "expert"}
 EXAM_MODES = ("autonomous", "assisted")
 
 
@@ -166,6 +166,7 @@ def _exam_validate(spec: StudySpec) -> None:
             raise SpecError(f"{spec.source}: 'scenarios.mode': {mode!r} is not one of "
                             f"{', '.join(EXAM_MODES)}")
     from robdvt.bench.phantoms import STREAMS
+    from robdvt.sim.operator import STYLES
 
     if spec.phantoms.stream not in (None, STREAMS["exam"]):
         raise SpecError(f"{spec.source}: 'phantoms.stream': the exam draws its phantoms from "
@@ -174,18 +175,20 @@ def _exam_validate(spec: StudySpec) -> None:
     if not (isinstance(settings["site_spacing"], (int, float)) and settings["site_spacing"] > 0):
         raise SpecError(f"{spec.source}: 'settings.site_spacing': expected a positive number of "
                         f"metres, got {settings['site_spacing']!r}")
+    if settings["style"] not in STYLES:
+        raise SpecError(f"{spec.source}: 'settings.style': {settings['style']!r} is not one of "
+                        f"{', '.join(STYLES)}")
 
 
 def _exam_tasks(spec: StudySpec, directory: Path) -> list[Task]:
     from robdvt.bench import exam as bench
-    from robdvt.bench.phantoms import STREAMS, bench_phantoms
+    from robdvt.bench.phantoms import STREAMS
 
     settings = _exam_settings(spec)
     pacing = spec.pacing or "lockstep"
     cpus = spec.cpus or (2.0 if pacing == "realtime" else 1.0)
     stream = STREAMS["exam"]
-    draws = [p.k for p in bench_phantoms(stream, spec.phantoms.random)[0]] \
-        if spec.phantoms.random else []
+    draws = [p.k for p in _draws(stream, spec.phantoms.random)[0]] if spec.phantoms.random else []
     phantoms = ([("default", None)] if spec.phantoms.default else []) + \
         [(f"phantom_{k:02d}", k) for k in draws]
     tasks = []
@@ -201,6 +204,7 @@ def _exam_tasks(spec: StudySpec, directory: Path) -> list[Task]:
 
 
 def _exam_run(params: dict, directory: Path) -> dict:
+    """One `robdvt exam` in this task's process, scored (bench/exam.py score_exam)."""
     import time
 
     from robdvt import _core
@@ -211,6 +215,7 @@ def _exam_run(params: dict, directory: Path) -> dict:
     from robdvt.path.io import save_model
     from robdvt.runtime.controller_process import DEFAULT_PHANTOM, set_run_pacing
     from robdvt.runtime.failures import WorkflowFailure
+    from robdvt.runtime.machine import cpu_model_name
     from robdvt.sim import randomize
     from robdvt.sim.oracle import oracle_path_model
     from robdvt.sim.truth import exam_truth
@@ -227,8 +232,8 @@ def _exam_run(params: dict, directory: Path) -> dict:
         path = directory / "oracle.json"
         save_model(oracle_path_model(phantom_path, model_id=1), path)
     set_run_pacing(params["pacing"])
-    settings = ExamSettings(mode=params["mode"], site_spacing=params["site_spacing"],
-                            max_sites=params["max_sites"],
+    settings = ExamSettings(mode=params["mode"], style=params["style"],
+                            site_spacing=params["site_spacing"], max_sites=params["max_sites"],
                             compression=CompressionSettings(max_force=params["max_force"]))
     out = directory / "exam"
     started = time.monotonic()
@@ -239,105 +244,39 @@ def _exam_run(params: dict, directory: Path) -> dict:
         failure = str(error)
     report = json.loads((out / "report.json").read_text()) if (out / "report.json").is_file() \
         else {"sites": []}
-    if not params["keep_logs"]:
-        (out / "exam.lcmlog").unlink(missing_ok=True)
-    phantom = _core.Phantom.from_yaml(yaml_text, params["name"])
     truth = exam_truth(phantom_path, report) if report["sites"] else {
         "sites": [], "artery_reported_as_vein": 0}
-    thrombosed = {(site["index"], vein["vein"]): vein["thrombosed"] for site in truth["sites"]
-                  for vein in site["veins"] if vein["vein"] is not None}
-    sites = [{"index": site["index"], "verdict": site["verdict"], "reason": site["reason"],
-              "position_b": site["position_b"],
-              "veins": [{"vein": vein["vein"], "verdict": vein["verdict"], "reason": vein["reason"],
-                         "thrombosed": thrombosed.get((site["index"], vein["vein"]))}
-                        for vein in site["veins"]]}
-             for site in report["sites"]]
+    if params["keep_logs"]:
+        (out / "truth.json").write_text(json.dumps(truth, indent=2) + "\n")
+    else:
+        (out / "exam.lcmlog").unlink(missing_ok=True)
+    phantom = _core.Phantom.from_yaml(yaml_text, params["name"])
     variants = list(randomize.variants_of(phantom.spec)) if params["k"] is not None else []
-    return {"name": params["name"], "phantom": phantom.name, "variants": variants,
-            "mode": params["mode"], "noise_seed": params["noise_seed"], "pacing": params["pacing"],
-            "planned": params["planned"], "sites": sites,
-            "thrombosed": any(vein["thrombosed"] for site in truth["sites"]
-                              for vein in site["veins"]),
-            "counts": dict(bench.vein_scores(truth, report)),
-            "failure": failure, "exam_wall_s": time.monotonic() - started}
+    return {"name": params["name"], "k": params["k"], "phantom": phantom.name,
+            "variants": variants, "mode": params["mode"], "style": params["style"],
+            "noise_seed": params["noise_seed"], "pacing": params["pacing"],
+            "planned": params["planned"], "failure": failure,
+            "exam_wall_s": time.monotonic() - started, "cpu_model": cpu_model_name(),
+            **bench.score_exam(truth, report)}
 
 
 def _exam_results(records: list[dict]) -> list[dict]:
     return [r["result"] for r in records if r.get("result") and "sites" in r["result"]]
 
 
-def _flagged(result: dict) -> bool:
-    """The exam found a suspected DVT: a vein non- or partially compressible."""
-    from robdvt.bench.exam import POSITIVE
-
-    return any(vein["verdict"] in POSITIVE for site in result["sites"] for vein in site["veins"])
-
-
-def _detection(results: list[dict]) -> dict:
-    thrombosed = [r for r in results if r["thrombosed"]]
-    healthy = [r for r in results if not r["thrombosed"]]
-    flagged = sum(_flagged(r) for r in thrombosed)
-    alarms = sum(_flagged(r) for r in healthy)
-    return {"thrombosed": len(thrombosed), "flagged": flagged, "healthy": len(healthy),
-            "false_alarms": alarms,
-            "sensitivity": wilson_interval(flagged, len(thrombosed)),
-            "specificity": wilson_interval(len(healthy) - alarms, len(healthy))}
-
-
-def _site_figures(results: list[dict]) -> dict:
-    """Site × vein figures (bench/exam.py: vein_scores): tp, fn, tn, fp, inconclusive and the
-    rest of its counts, "sites" the veins judged, with Wilson intervals."""
-    from robdvt.bench.exam import SCORE_KEYS
-    from robdvt.exam.verdict import INCONCLUSIVE
-
-    totals = Counter()
-    for result in results:
-        totals.update(result["counts"])
-    reasons = Counter(vein["reason"].split(" (")[0] for r in results for s in r["sites"]
-                      for vein in s["veins"] or [s] if vein["verdict"] == INCONCLUSIVE)
-    sites = sum(totals[k] for k in ("tp", "fn", "tn", "fp", "inconclusive"))
-    return {**{k: totals[k] for k in SCORE_KEYS},
-            "sites": sites, "exams": len(results),
-            "failed_exams": sum(1 for r in results if r["failure"]),
-            "sensitivity": wilson_interval(totals["tp"], totals["tp"] + totals["fn"]),
-            "specificity": wilson_interval(totals["tn"], totals["tn"] + totals["fp"]),
-            "inconclusive_fraction": totals["inconclusive"] / sites if sites else None,
-            "inconclusive_reasons": dict(reasons)}
-
-
-def _variant_names(result: dict) -> list[str]:
-    """The variants a result counts under: its own, "none" for a random phantom without any,
-    "default" for the default phantom."""
-    if result["name"] == "default":
-        return ["default"]
-    return result["variants"] or ["none"]
-
-
 def _exam_summarise(spec: StudySpec, records: list[dict]) -> dict:
+    """The benchmark's summary (bench/exam.py summarise) of the finished exams, with the spec's
+    settings and the tasks that failed without an exam result."""
     from robdvt.bench import exam as bench
+    from robdvt.bench.phantoms import STREAMS
 
-    results = _exam_results(records)
-    first = [r for r in results if r["noise_seed"] == 0]
-    by_phantom = {}
-    for result in results:
-        by_phantom.setdefault((result["mode"], result["name"]), []).append(result)
-    repeats = [bench.repeatability(group[0]["sites"], other["sites"])
-               for group in by_phantom.values() if group[0]["noise_seed"] == 0
-               for other in group[1:]]
-    return {
-        "sites": _site_figures(first),
-        "phantom_detection": _detection(first),
-        "by_variant": {v: _site_figures([r for r in first if v in _variant_names(r)])
-                       for v in sorted({v for r in first for v in _variant_names(r)})},
-        "by_scenario": {m: _site_figures([r for r in first if r["mode"] == m])
-                        for m in sorted({r["mode"] for r in first})},
-        "repeatability": {"pairs": len(repeats), "per_pair": repeats},
-        "failed": [f"{r['mode']}/{r['name']} seed {r['noise_seed']}: {r['failure']}"
-                   for r in results if r["failure"]],
-        "failed_tasks": [f"{r['key']}: {r['error']}" for r in records if r.get("error")],
-        "per_exam": [{k: r[k] for k in ("name", "phantom", "variants", "mode", "noise_seed",
-                                         "counts", "failure", "exam_wall_s")} for r in results],
-    }
+    stream = STREAMS["exam"]
+    skipped = _draws(stream, spec.phantoms.random)[1] if spec.phantoms.random else {}
+    settings = {**_exam_settings(spec), "pacing": spec.pacing or "lockstep",
+                "modes": spec.scenarios.get("mode", ["autonomous"])}
+    summary = bench.summarise(_exam_results(records), skipped, settings, stream)
+    summary["failed_tasks"] = [f"{r['key']}: {r['error']}" for r in records if r.get("error")]
+    return summary
 
 
 def _interval(figure: dict) -> str:
@@ -351,8 +290,9 @@ def _exam_table(rows: dict[str, dict], heading: str) -> str:
     lines = [(f"| {heading} | exams | site × veins | sensitivity [95 % Wilson] | specificity [95 % Wilson] "
              "| inconclusive | failed exams |"), "|---|---|---|---|---|---|---|"]
     for name, figures in rows.items():
-        lines.append(f"| {name} | {figures['exams']} | {figures['sites']} | "
-                     f"{_interval(figures['sensitivity'])} | {_interval(figures['specificity'])} | "
+        lines.append(f"| {name} | {figures['exams']} | {figures['judged']} | "
+                     f"{_interval(figures['sensitivity_interval'])} | "
+                     f"{_interval(figures['specificity_interval'])} | "
                      f"{figures['inconclusive']} | {figures['failed_exams']} |")
     return "\n".join(lines)
 
@@ -361,13 +301,14 @@ def _exam_tables(summary: dict) -> list[tuple[str, str]]:
     detection = summary["phantom_detection"]
     return [
         ("Site × vein (non- or partially compressible is the positive finding)",
-         _exam_table({"all": summary["sites"]}, "veins of")),
+         _exam_table({"all": summary["site_veins"]}, "veins of")),
         ("By phantom variant", _exam_table(summary["by_variant"], "variant")),
         ("By scenario (mode)", _exam_table(summary["by_scenario"], "mode")),
         ("Phantoms flagged", ("| | phantoms | flagged | rate [95 % Wilson] |\n|---|---|---|---|\n"
          f"| thrombosed | {detection['thrombosed']} | {detection['flagged']} | "
-         f"{_interval(detection['sensitivity'])} |\n| healthy | {detection['healthy']} | "
-         f"{detection['false_alarms']} | {_interval(detection['specificity'])} (not flagged) |")),
+         f"{_interval(detection['sensitivity_interval'])} |\n| healthy | {detection['healthy']} | "
+         f"{detection['false_alarms']} | {_interval(detection['specificity_interval'])} "
+         "(not flagged) |")),
     ]
 
 
@@ -378,13 +319,14 @@ def _exam_plots(spec: StudySpec, records: list[dict], directory: Path) -> list:
     import matplotlib.pyplot as plt
 
     summary = _exam_summarise(spec, records)
-    groups = {"all": summary["sites"], **{f"variant {k}": v for k, v in summary["by_variant"].items()},
+    groups = {"all": summary["site_veins"],
+              **{f"variant {k}": v for k, v in summary["by_variant"].items()},
               **{f"mode {k}": v for k, v in summary["by_scenario"].items()}}
     figure, axis = plt.subplots(figsize=(8, 0.6 * len(groups) + 1.5))
     for row, (name, figures) in enumerate(groups.items()):
         for offset, key, colour in ((-0.15, "sensitivity", "tab:red"),
                                     (0.15, "specificity", "tab:blue")):
-            value = figures[key]
+            value = figures[f"{key}_interval"]
             if value["estimate"] is None:
                 continue
             axis.errorbar(value["estimate"], row + offset,

@@ -7,7 +7,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from robdvt.runtime.arguments import integer_in, output_directory, output_file
+from robdvt.runtime.arguments import integer_in, number_in, output_directory, output_file
+from robdvt.sim.operator import STYLES
 
 RANDOM_PHANTOMS = 5  # bench controllers' defaults (kept here: --help must not import the benchmark)
 SENSOR_SEEDS = 3
@@ -43,6 +44,12 @@ def _bench_controllers(args: argparse.Namespace) -> int:
     from robdvt.study.front_ends import controllers_command
 
     return controllers_command(args)
+
+
+def _bench_exam(args: argparse.Namespace) -> int:
+    from robdvt.study.front_ends import exam_command
+
+    return exam_command(args)
 
 
 def _add_ray_arguments(parser: argparse.ArgumentParser) -> None:
@@ -83,3 +90,31 @@ def register(commands, bench) -> None:
                         help="sensor seeds per phantom and cell (default: %(default)s)")
     _add_ray_arguments(parser)
     parser.set_defaults(run=_bench_controllers)
+
+    parser = bench.add_parser("exam", help="the exam on randomised phantoms: site sensitivity "
+                              "and specificity, DVT detection, repeatability (a Ray study)")
+    parser.add_argument("--phantoms", type=integer_in(1, 500), default=20)
+    parser.add_argument("--repeats", type=integer_in(0, 500), default=3,
+                        help="examine the first N phantoms again with other sensor noise")
+    parser.add_argument("--max-sites", type=integer_in(1, 1000),
+                        help="test only the first N sites of each exam")
+    parser.add_argument("--site-spacing", type=number_in(0.002, 0.1, unit="m"), default=0.010,
+                        help="arc length between compression sites, m (default 0.010)")
+    parser.add_argument("--mode", choices=("autonomous", "assisted"), default="autonomous",
+                        help="who does each compression (assisted: the simulated clinician)")
+    parser.add_argument("--style", choices=STYLES, default="expert",
+                        help="the simulated clinician's style (--mode assisted)")
+    parser.add_argument("--planned", action="store_true",
+                        help="along the system's own plan (robdvt exam without --path), not the "
+                        "phantom's oracle path")
+    pacing = parser.add_mutually_exclusive_group()
+    pacing.add_argument("--lockstep", dest="realtime", action="store_false",
+                        help="robot time waits for the exam and seg serve (default; 1 CPU an exam)")
+    pacing.add_argument("--realtime", dest="realtime", action="store_true",
+                        help="each exam in real time (2 CPUs an exam, the quiet cores it needs)")
+    _add_ray_arguments(parser)
+    parser.add_argument("--keep", type=output_directory,
+                        help="the study's directory, kept: every exam (phantom, log, report, "
+                        "truth), resumed when run again with the same options")
+    parser.add_argument("--json", type=output_file, required=True)
+    parser.set_defaults(run=_bench_exam, realtime=False)

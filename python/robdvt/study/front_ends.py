@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import tempfile
 from pathlib import Path
 
 from robdvt.study.benchmarks import spec_from_dict
@@ -54,4 +55,33 @@ def controllers_command(args: argparse.Namespace) -> int:
     print(readme_text(summary))
     print(f"bench controllers: wrote {args.json}; the study ({report['finished']} of "
           f"{report['tasks']} runs) is {args.work} (report.html)")
+    return 0
+
+
+def exam_command(args: argparse.Namespace) -> int:
+    """`robdvt bench exam`: the exam study of `--phantoms` randomised phantoms in --keep (else a
+    directory removed afterwards)."""
+    if args.style != "expert" and args.mode != "assisted":
+        raise ValueError("--style is the simulated clinician's: only with --mode assisted")
+    out = args.keep if args.keep is not None else Path(tempfile.mkdtemp(prefix="robdvt-bench-exam-"))
+    try:
+        report = _run({"benchmark": "exam", "name": "bench-exam",
+                       "phantoms": {"default": False, "random": args.phantoms},
+                       "scenarios": {"mode": [args.mode]},
+                       "settings": {"site_spacing": args.site_spacing, "repeats": args.repeats,
+                                    "max_sites": args.max_sites, "planned": args.planned,
+                                    "style": args.style, "keep_logs": args.keep is not None},
+                       "pacing": "realtime" if args.realtime else "lockstep"},
+                      "robdvt bench exam", args, out)
+    finally:
+        if args.keep is None:
+            shutil.rmtree(out, ignore_errors=True)
+    summary = report["summary"]
+    summary["settings"]["jobs"] = args.jobs
+    _write_json(summary, args.json)
+    print(json.dumps({key: summary[key] for key in ("site_veins", "phantom_detection",
+                                                     "repeatability", "failed_exams", "exam",
+                                                     "failed_tasks")}, indent=2))
+    print(f"bench exam: wrote {args.json}" + (f"; the study is {out} (report.html)"
+                                               if args.keep is not None else ""))
     return 0

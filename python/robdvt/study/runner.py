@@ -10,7 +10,8 @@ the CPUs its run needs, so Ray runs as many side by side as the nodes hold. A no
 its tasks' processes with it and Ray runs those tasks again on another (max_retries); a task is
 recorded once, by key, however often it ran. Started again on the same directory, a study runs
 only the tasks it has no record of; SIGTERM or SIGINT cancels the running tasks (their
-processes are stopped), keeps every record written and exits 143 / 130.
+processes are stopped as `robdvt` stops a run: SIGINT, then harder; _stop_tasks), keeps every
+record written and exits 143 / 130.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ SPEC_FILE = "spec.yaml"
 SESSIONS_FILE = "sessions.jsonl"   # one line per `study run` on the directory
 TASK_RETRIES = 3                   # Ray runs a task again this often when its node or worker dies
 LOCAL_OBJECT_STORE = 256 * 2**20   # bytes: results are small JSON
+STOP_GRACE_S = 60.0                # s a stopped study waits for its tasks' runs to stop
 
 
 def _now() -> str:
@@ -101,6 +103,17 @@ class _Signals:
             signal.signal(sig, handler)
 
 
+def _stop_tasks(ray, refs: list) -> None:
+    """Cancels the running tasks the way their runs stop cleanly: each task's worker is
+    interrupted and stops its run's process (SIGINT first: an exam retracts and keeps its log,
+    tasks.py); a task that has not ended within STOP_GRACE_S is then killed with its worker."""
+    for ref in refs:
+        ray.cancel(ref, force=False)
+    _, running = ray.wait(refs, num_returns=len(refs), timeout=STOP_GRACE_S)
+    for ref in running:
+        ray.cancel(ref, force=True)
+
+
 def run_study(spec_path: Path, out: Path, address: str | None = None,
               workers: int | None = None, progress: bool = True, say=print) -> dict:
     """run_spec of the study in `spec_path`."""
@@ -150,8 +163,7 @@ def run_spec(spec: StudySpec, out: Path, address: str | None = None,
                     if record.get("error"):
                         bar.write(f"study: {task.key} failed: {record['error'][:300]}")
     except BaseException:
-        for ref in refs:
-            ray.cancel(ref, force=True)
+        _stop_tasks(ray, list(refs))
         raise
     finally:
         signals.restore()

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import re
 import socket
+import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -36,6 +37,8 @@ class Task:
 
 
 ATTEMPTS_FILE = "attempts.jsonl"  # in the task's directory: one line per start of its run
+WAIT_SLICE_S = 0.5                # s between two looks for a cancelled task
+STOP_GRACE_S = 10.0               # s a stopped run gets per signal (SIGINT, SIGTERM, SIGKILL)
 
 
 def _ray_node() -> str | None:
@@ -46,6 +49,20 @@ def _ray_node() -> str | None:
         return ray.get_runtime_context().get_node_id() if ray.is_initialized() else None
     except ImportError:
         return None
+
+
+def _wait(child: ChildProcess, timeout: float | None) -> int:
+    """child.wait in WAIT_SLICE_S slices: Ray cancels a task by raising KeyboardInterrupt in its
+    worker's main thread, which only happens between two Python steps, never inside a blocking
+    wait. subprocess.TimeoutExpired once `timeout` s have passed."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while True:
+        left = WAIT_SLICE_S if deadline is None else min(WAIT_SLICE_S, deadline - time.monotonic())
+        try:
+            return child.wait(max(left, 0.0))
+        except subprocess.TimeoutExpired:
+            if deadline is not None and time.monotonic() >= deadline:
+                raise
 
 
 def run_task_process(task: Task, study: Path, timeout: float | None = None) -> dict:
@@ -66,9 +83,9 @@ def run_task_process(task: Task, study: Path, timeout: float | None = None) -> d
     child = ChildProcess(argv, f"study task {task.key}", env=private_network_env())
     child.start()
     try:
-        code = child.wait(timeout)
+        code = _wait(child, timeout)
     except BaseException:
-        child.stop(grace=5.0)
+        child.stop(grace=STOP_GRACE_S)
         raise
     (directory / "stderr.txt").write_text("\n".join(child.stderr_lines) + "\n")
     error = None
