@@ -1,7 +1,8 @@
 """The exam's compression pacing against a scripted controller and segmenter (no processes): f_d
 rises in RAMP_STEP steps from the rest force at the approach rate while the vein keeps its lumen
 and at the slower rate once it narrows, and pauses while the segmenter's newest answer is stale;
-the rests end once the lumen reading is stable (or reopened), at the latest after rest_time."""
+at the maximum it holds while a vein is still closing, at most MAX_HOLD_TIME; the rests end once
+the lumen reading is stable (or reopened), at the latest after rest_time."""
 
 from __future__ import annotations
 
@@ -11,6 +12,9 @@ import numpy as np
 import pytest
 
 from robdvt.exam.compression import (
+    FORCE_SETTLED,
+    HOLD_TREND_OBSERVATIONS,
+    MAX_HOLD_TIME,
     NARROWING_AREA_FRACTION,
     RAMP_STEP,
     REOPENED_OBSERVATIONS,
@@ -22,6 +26,7 @@ from robdvt.exam.compression import (
     narrowest_fraction,
     reopened,
     rest_is_stable,
+    still_closing,
 )
 from robdvt.exam.recording import SiteObservation
 from robdvt.exam.verdict import rest_tracks
@@ -102,9 +107,22 @@ def observation(t: float, force: float, area: float | None) -> SiteObservation:
     return SiteObservation(t, force, area > 0, area, "open" if area > 0 else "closed")
 
 
-def run_ramp(silent=(0.0, 0.0), lumen=never_closes) -> tuple[ScriptedClient, float, ScriptedLive]:
+def run_ramp(silent=(0.0, 0.0), lumen=never_closes,
+             creep=None) -> tuple[ScriptedClient, float, ScriptedLive]:
+    """The ramp from the rest force; `creep(seconds at the maximum force)`, when given, is the
+    vein's area once f_d is there (AREA before)."""
     client = ScriptedClient()
-    live = ScriptedLive(client, silent, lumen, next_frame=client.now - 0.5)
+    areas = None
+    if creep is not None:
+        reached: list[float] = []
+
+        def areas(t: float) -> float:
+            if client.status.f < CompressionSettings().max_force:
+                return AREA
+            reached.append(reached[0] if reached else t)
+            return creep(t - reached[0])
+
+    live = ScriptedLive(client, silent, lumen, next_frame=client.now - 0.5, areas=areas)
     rest = live.since(client.now - 0.5)
     start = client.now
     _ramp(live, 0, 0.05, CompressionSettings(), start, rest)
@@ -213,3 +231,51 @@ def test_compression_rates_the_controller_cannot_follow_are_refused_with_their_n
     settings = CompressionSettings(**{field: value})
     with pytest.raises(ValueError, match=message):
         settings.validate()
+
+
+def at_max_frames(areas) -> list[SiteObservation]:
+    return [observation(i * FRAME, 12.0, a) for i, a in enumerate(areas)]
+
+
+def test_a_vein_is_still_closing_while_its_shrinking_would_close_it_within_the_horizon():
+    tracks = rest_tracks(rest_frames([20.0] * 8))
+    n = HOLD_TREND_OBSERVATIONS
+    assert still_closing(tracks, at_max_frames([10.0] * (n - 1)))          # too few answers
+    assert not still_closing(tracks, at_max_frames([10.0] * n))            # steady: done
+    # 10 → 8 mm² over 7 frames: 8.6 mm²/s, 6 mm² above the closed area (2 mm²): 0.7 s away.
+    assert still_closing(tracks, at_max_frames(np.linspace(10.0, 8.0, n)))
+    # 10 → 9.9 mm²: 0.43 mm²/s, 7.9 mm² left: 18 s away, beyond the horizon.
+    assert not still_closing(tracks, at_max_frames(np.linspace(10.0, 9.9, n)))
+    assert still_closing(tracks, at_max_frames([*[10.0] * (n - 1), None]))  # lost in one answer
+    assert not still_closing(tracks, at_max_frames([0.0] * n))             # closed throughout
+    assert not still_closing(tracks, at_max_frames([None] * n))            # not seen throughout
+    assert not still_closing([], at_max_frames([10.0] * n))                # no vein at rest
+
+
+def seconds_at_max(client: ScriptedClient) -> float:
+    """Robot time from the first f_d at the maximum to the ramp's end."""
+    reached = next(t for t, f in client.sent if f >= CompressionSettings().max_force)
+    return client.now - reached
+
+
+def test_the_hold_at_the_maximum_ends_as_soon_as_a_thrombosed_vein_is_seen_steady():
+    client, _, live = run_ramp()
+    assert client.sent[-1][1] == CompressionSettings().max_force
+    at_max = [o for o in live.observations if o.force >= 12.0 - FORCE_SETTLED]
+    assert len(at_max) == HOLD_TREND_OBSERVATIONS
+    assert seconds_at_max(client) == pytest.approx((HOLD_TREND_OBSERVATIONS - 1) * FRAME,
+                                                   abs=FRAME + 2 * TICK)
+
+
+def test_the_hold_waits_for_a_vein_that_creeps_closed_at_the_maximum_force():
+    # 6 mm² at the maximum, closing at 2.5 mm²/s: closed (2 mm²) after 1.6 s, and two answers later.
+    client, _, live = run_ramp(creep=lambda held: max(0.0, 6.0 - 2.5 * held))
+    closed_at = (6.0 - 0.1 * AREA) / 2.5
+    assert seconds_at_max(client) == pytest.approx(closed_at + FRAME, abs=2 * FRAME)
+    assert live.observations[-1].area_mm2 <= 0.1 * AREA
+
+
+def test_the_hold_stops_at_the_most_time_a_vein_that_seems_to_close_but_never_does_may_take():
+    # Closing ever more slowly towards the closed area, never reaching it: always 0.5 s away.
+    client, _, _ = run_ramp(creep=lambda held: 0.1 * AREA + 4.0 * np.exp(-held / 0.5))
+    assert seconds_at_max(client) == pytest.approx(MAX_HOLD_TIME, abs=2 * FRAME)

@@ -255,7 +255,10 @@ std::int64_t SensorThread::publishUltrasound(const TickSample& sample) {
   m.footprint = g.footprint;
   m.depth = g.depth;
   copyPose(sample.pose.position, sample.pose.orientation, m.position, m.orientation);
-  m.force = s.us_frame.contact_force;
+  // The force the probe presses along +z_P at acquisition (what a perfect tared F/T reads,
+  // viscoelastic part included), not the stateless contact's: the image's deformation
+  // follows the indentation, the frame's force what the probe feels.
+  m.force = std::max(0.0, sample.truth.contact_force);
   m.in_contact = s.us_frame.in_contact;
   m.image_size = static_cast<std::int32_t>(s.us_frame.image.size());
   m.image.assign(s.us_frame.image.begin(), s.us_frame.image.end());

@@ -13,6 +13,10 @@ Paced by what the segmenter sees, not by fixed waits:
   * compression: f_d rises at `approach_rate` while every vein seen at rest keeps more than
     NARROWING_AREA_FRACTION of its rest area, then (once one has narrowed below it, for the rest
     of the ramp) at `rate`, the rate the closing force is read at (0.1 N a frame at 3 N/s, 30 Hz);
+  * at the maximum force: held until every vein still open has stopped closing — at the rate
+    its area shrank over the last HOLD_TREND_OBSERVATIONS answers it would not reach the closed
+    area within HOLD_CLOSURE_HORIZON — or for MAX_HOLD_TIME (viscoelastic tissue creeps at
+    constant force, and a vein under it keeps closing: the hold waits for that, and only that);
   * release: ends once every vein seen at rest is open again, at least REOPENED_AREA_FRACTION of
     its rest area, in REOPENED_OBSERVATIONS answers in a row — or after `rest_time`.
 A site whose veins the segmenter does not see steadily waits the full `rest_time` and ramps at
@@ -29,6 +33,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
 from robdvt_lcm import exam_event_t
 
 from robdvt import _core
@@ -43,6 +48,7 @@ from robdvt.exam.recording import (
 )
 from robdvt.exam.sites import site_series
 from robdvt.exam.verdict import (
+    CLOSED_AREA_FRACTION,
     SiteVerdict,
     VeinTrack,
     all_closed,
@@ -69,6 +75,9 @@ REST_AREA_SPREAD = 0.1         # (max − min) / median area of each vein over t
 NARROWING_AREA_FRACTION = 0.6  # of the rest area: below it the ramp slows to `rate`
 REOPENED_AREA_FRACTION = 0.8   # of the rest area: a vein back open after the release
 REOPENED_OBSERVATIONS = 3      # answers in a row that must see every vein reopened
+HOLD_TREND_OBSERVATIONS = 8    # answers at the maximum force a vein's closing rate is fitted to
+HOLD_CLOSURE_HORIZON = 2.0     # s: a vein that would close within it at that rate is waited for
+MAX_HOLD_TIME = 3.0            # s at the maximum force at most (first to last answer there)
 
 
 @dataclass
@@ -222,6 +231,30 @@ def reopened(tracks: Sequence[VeinTrack], answers: Sequence[SiteObservation]) ->
                for o in window for track, area in zip(tracks, _areas(tracks, o)))
 
 
+def still_closing(tracks: Sequence[VeinTrack], at_max: Sequence[SiteObservation]) -> bool:
+    """Some vein seen at rest may yet close at the maximum force: fewer than
+    HOLD_TREND_OBSERVATIONS answers there, a vein seen in only some of the last ones, or one whose
+    area, at the rate a least-squares line through the last ones shrinks, would reach the closed
+    area (verdict.CLOSED_AREA_FRACTION of its rest area) within HOLD_CLOSURE_HORIZON. A vein
+    closed or not seen in all of them has nothing left to wait for."""
+    window = list(at_max[-HOLD_TREND_OBSERVATIONS:])
+    if len(window) < HOLD_TREND_OBSERVATIONS:
+        return True
+    times = np.array([o.t for o in window])
+    per_answer = [_areas(tracks, o) for o in window]
+    for track, areas in zip(tracks, zip(*per_answer)):
+        seen = [a is not None for a in areas]
+        if not any(seen):
+            continue
+        if not all(seen):
+            return True
+        shrink_rate = -np.polyfit(times - times[0], np.array(areas, dtype=float), 1)[0]  # mm²/s
+        left = areas[-1] - CLOSED_AREA_FRACTION * track.rest_area                       # mm²
+        if shrink_rate > 0 and left < shrink_rate * HOLD_CLOSURE_HORIZON:
+            return True
+    return False
+
+
 def narrowest_fraction(tracks: Sequence[VeinTrack], observation: SiteObservation) -> float:
     """The smallest share of its rest area that a vein seen at rest keeps in `observation` (0
     for a vein not seen, or seen closed; 0 with no vein seen at rest)."""
@@ -284,7 +317,8 @@ def compression_test(live: LiveExam, site: int, s: float, settings: CompressionS
 def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, start: float,
           rest: list[SiteObservation]) -> None:
     """Raises f_d from the rest force until every vein seen at rest has closed (as the verdict
-    would see it) or the maximum force is held with MAX_FORCE_OBSERVATIONS answers there: at
+    would see it) or the maximum force is held with MAX_FORCE_OBSERVATIONS answers there and no
+    vein still closing (still_closing; at most MAX_HOLD_TIME): at
     settings.approach_rate while every vein keeps more than NARROWING_AREA_FRACTION of its rest
     area, at settings.rate from the first answer where one does not (module docstring). The
     ramp pauses while the segmenter's newest answer is older than STALE_ANSWER (a busy machine):
@@ -317,7 +351,8 @@ def _ramp(live: LiveExam, site: int, s: float, settings: CompressionSettings, st
             if all_closed(rest, observed):
                 return
         at_max = [o for o in observed if o.force >= settings.max_force - FORCE_SETTLED]
-        if len(at_max) >= MAX_FORCE_OBSERVATIONS:
+        if len(at_max) >= MAX_FORCE_OBSERVATIONS and (
+                not still_closing(tracks, at_max) or at_max[-1].t - at_max[0].t >= MAX_HOLD_TIME):
             return
     # The force did not reach the maximum in time: the verdict says so.
 
