@@ -27,7 +27,8 @@ pytestmark = [pytest.mark.process, pytest.mark.realtime]
 
 PHANTOM = Path(__file__).resolve().parents[1] / "data" / "phantoms" / "thrombus_near_start.yaml"
 STOPPED_FOR = 3.0      # s of wall clock: beyond the keeper's 2 s and the watchdog's 0.5 s
-INTO_THE_SITE = 2.0    # s after site 0's verdict: site 1 slides 10 mm, settles and rests
+INTO_THE_SITE = 1.2    # s after site 0's verdict: site 1 (~2.6 s in all) slides 10 mm (~1 s),
+                       # settles and rests; the stop lands inside it with ~1.4 s to spare
 
 
 def test_a_site_interrupted_by_a_lapse_is_repeated_and_judged(tmp_path):

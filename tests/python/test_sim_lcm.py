@@ -20,6 +20,10 @@ def test_sensor_frames_arrive_with_pose_at_acquisition_and_camera_answers_reques
     assert result["us_received_fraction"] > 0.9, result
     assert result["in_contact"] == result["frames"], result
     assert result["mean_force"] > 0.5, result
+    # Each frame carries the force the probe pressed at that tick (the tissue's viscoelastic part
+    # included), as the trace records it (6 significant digits: < 1e-4 N at these forces).
+    assert result["force_matches"] >= 0.9 * result["frames"], result
+    assert result["max_force_vs_truth_n"] < 1e-4, result
     assert result["mean_pixel"] > 20.0, result
     assert result["indices_increasing"] and result["image_shape_ok"], result
     assert result["geometry"] == [0.0375, 0.055], result

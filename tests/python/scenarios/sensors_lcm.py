@@ -2,15 +2,17 @@
 
 Starts the controller in --realtime with its sensor thread, lands the probe from the air on the
 middle of the vein's oracle path at PRESS_FORCE (≈ 2 mm into the skin), and records US_FRAME (rate, contact, pose at acquisition
-against ROBOT_STATE of the same utime) and CAMERA_RGBD (periodic and on CAMERA_REQUEST). Prints
-one JSON object.
+against ROBOT_STATE of the same utime, force against the trace's true contact force of that tick)
+and CAMERA_RGBD (periodic and on CAMERA_REQUEST). Prints one JSON object.
 """
 
 from __future__ import annotations
 
 import itertools
 import json
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from robdvt._core import channels
@@ -21,6 +23,7 @@ from robdvt.geometry import quaternion_to_matrix
 from robdvt.runtime import phases
 from robdvt.runtime.controller_process import DEFAULT_PHANTOM, REPO_ROOT, ControllerProcess
 from robdvt.runtime.lcm_client import ControllerClient
+from robdvt.runtime.trace import load_trace
 from robdvt.sim.oracle import oracle_path_model
 
 WINDOW_S = 4.0
@@ -51,7 +54,8 @@ class SensorRecorder:
 
 
 def main() -> None:
-    controller = ControllerProcess(duration=60.0, extra=("--rgbd-rate", "1"))
+    trace_path = Path(tempfile.mkdtemp(prefix="robdvt-sensors-")) / "trace.csv"
+    controller = ControllerProcess(duration=60.0, trace=trace_path, extra=("--rgbd-rate", "1"))
     with controller:
         client = ControllerClient(LCM_URL)
         recorder = SensorRecorder(client)
@@ -83,6 +87,10 @@ def main() -> None:
         state = recorder.states.get(frame.utime)
         if state is not None:
             pose_errors.append(float(np.linalg.norm(np.array(frame.position) - state[:3])))
+    trace = load_trace(trace_path)
+    true_force = dict(zip(np.round(trace["t"] * 1e6).astype(np.int64).tolist(), trace["true_f"]))
+    force_errors = [abs(frame.force - true_force[frame.utime]) for frame in frames
+                    if frame.utime in true_force]
     images = [np.frombuffer(bytes(frame.image), dtype=np.uint8) for frame in frames]
     answered = [frame for frame in recorder.rgbd if frame.request_id == 4242]
     periodic = [frame for frame in recorder.rgbd if frame.request_id == -1]
@@ -112,6 +120,8 @@ def main() -> None:
         "us_received_fraction": len(frames) / index_span if index_span else 0.0,
         "in_contact": sum(frame.in_contact for frame in frames),
         "mean_force": float(np.mean([frame.force for frame in frames])) if frames else 0.0,
+        "force_matches": len(force_errors),
+        "max_force_vs_truth_n": max(force_errors) if force_errors else None,
         "mean_pixel": float(np.mean([image.mean() for image in images])) if images else 0.0,
         "indices_increasing": all(b.index > a.index for a, b in itertools.pairwise(frames)),
         "image_shape_ok": all(f.image_size == f.width * f.height == 256 * 256 for f in frames),
