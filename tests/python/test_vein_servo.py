@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from robdvt_lcm import vein_obs_t, vessel_obs_t
+from robdvt_lcm import vessel_obs_t
 
 from robdvt import _core
 from robdvt.runtime.vein_servo import ServoLaw, ServoSettings, lateral_image_offset
@@ -117,7 +117,7 @@ def test_bad_settings_name_the_field(field, value):
         ServoSettings(**{field: value})
 
 
-def test_the_lateral_image_offset_is_the_target_veins_centroid_along_y_p():
+def test_the_lateral_image_offset_is_the_open_target_veins_centroid_along_y_p():
     observation = vessel_obs_t()
     observation.found = True
     observation.lumen_state = "open"
@@ -125,17 +125,11 @@ def test_the_lateral_image_offset_is_the_target_veins_centroid_along_y_p():
     # the probe turned 90° about z: y_P is −x_B
     observation.orientation = [math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)]
     observation.centroid_b = [0.497, 0.0, 0.08]
-    observation.target_vein = -1
     assert lateral_image_offset(observation) == pytest.approx(0.003, abs=1e-12)
-    # A closed target vein (found is then false): its entry's coapted walls still place it.
-    other, target = vein_obs_t(), vein_obs_t()
-    other.state, other.centroid_b = "open", [0.490, 0.0, 0.08]
-    target.state, target.centroid_b = "closed", [0.5015, 0.0, 0.08]
-    observation.veins, observation.vein_count, observation.target_vein = [other, target], 2, 1
-    observation.found, observation.lumen_state = False, "closed"
-    assert lateral_image_offset(observation) == pytest.approx(-0.0015, abs=1e-12)
-    observation.veins, observation.vein_count, observation.target_vein = [], 0, -1
-    assert lateral_image_offset(observation) is None  # no target vein in view
+    observation.lumen_state = "sliver"
+    assert lateral_image_offset(observation) == pytest.approx(0.003, abs=1e-12)
+    observation.found, observation.lumen_state = False, "closed"  # held: not followed
+    assert lateral_image_offset(observation) is None
     observation.found, observation.lumen_state = False, "no_contact"
     assert lateral_image_offset(observation) is None
 

@@ -18,9 +18,9 @@ most max_gap of it after a pause). Closed loop: a first-order lag of time consta
 bandwidth k/2π = 0.48 Hz at k = 3 /s, a sixtieth of the 30 Hz observation rate, so the delay
 (~0.1 s: phase 17° at crossover) leaves a 73° margin. A 10 mm step: 10 mm/s (the rate limit)
 until e = max_rate/k = 3.3 mm, then e^{−kt}: within 1 mm ~1.1 s after it; a 2 mm/s ramp is
-followed with a lag of 2/k = 0.67 mm. The vein is the segmenter's target vein (its entry in
-VESSEL_OBS.veins: a closed vein's centroid is its coapted walls', so the servo tracks through a
-compression); with no target vein in view (or no contact) the offset holds.
+followed with a lag of 2/k = 0.67 mm. The vein is the segmenter's target vein with an open
+lumen (or a sliver); when it is lost (not found, closed under the probe's force, no contact) the
+offset holds.
 
 Depth: the offset's depth component stays 0. Along z_P the force law owns the probe: the vein's
 depth in the image follows the force (the compression), not where the arm is, so an image-depth
@@ -50,7 +50,7 @@ from robdvt.runtime.session_key import publish_signed
 VESSEL_OBS = _core.channels.VESSEL_OBS
 PATH_OFFSET = _core.channels.PATH_OFFSET
 CONTACT_MODES = ("LAND", "SWEEP", "INTERACT")
-TRACKED_STATES = ("open", "sliver", "closed")  # a vein whose centroid the servo follows
+TRACKED_STATES = ("open", "sliver")  # a target vein whose lumen centroid the servo follows
 
 
 @dataclass(frozen=True)
@@ -102,19 +102,15 @@ class ServoLaw:
 
 
 def lateral_image_offset(observation: vessel_obs_t) -> float | None:
-    """The target vein's centroid along y_P of the frame's probe pose (m, + towards the image's
-    last column): its entry in `veins` (a closed vein's is its coapted walls', so the servo keeps
-    tracking under compression), else the target fields when found open; None when the
-    segmenter has no target vein in view."""
-    index = observation.target_vein
-    if 0 <= index < observation.vein_count and observation.veins[index].state in TRACKED_STATES:
-        centroid = observation.veins[index].centroid_b
-    elif observation.found and observation.lumen_state in TRACKED_STATES:
-        centroid = observation.centroid_b
-    else:
+    """The target vein's lumen centroid along y_P of the frame's probe pose (m, + towards the
+    image's last column), None unless the segmenter found it open (or a sliver): a closed vein's
+    centroid, its coapted walls', is not followed (it wandered ~1 mm from the vein's centre in a
+    6 N sweep of the default phantom, and the servo chased it)."""
+    if not observation.found or observation.lumen_state not in TRACKED_STATES:
         return None
     rotation = quaternion_to_matrix(np.asarray(observation.orientation, dtype=float))
-    in_probe = rotation.T @ (np.asarray(centroid, dtype=float) - np.asarray(observation.position))
+    in_probe = rotation.T @ (np.asarray(observation.centroid_b, dtype=float)
+                             - np.asarray(observation.position, dtype=float))
     return float(in_probe[1]) if np.isfinite(in_probe[1]) else None
 
 
