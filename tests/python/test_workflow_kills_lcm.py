@@ -60,16 +60,22 @@ CASES = {
 
 
 def workflow_argv(workflow: str, out: Path) -> list[str]:
+    """The workflow's command line. Paced as fast as the CPUs allow (the waits are what is
+    tested, not real time): `robdvt sweep` runs its controller --fast; exam and plan run in
+    --lockstep. A killed controller ends their waits as in real time (the watched process ended;
+    the retract that follows ends on the stalled robot clock); a killed seg serve too (it is
+    watched), and the controller's lockstep gate then drops the dead segmenter after its
+    participant_timeout so that the retract runs (a cost inside EXIT_BOUND)."""
     if workflow == "sweep":
         return ["sweep", "--out", str(out)]
     if workflow == "plan":
-        return ["plan", "--out", str(out), *PLAN_SPEED]
+        return ["plan", "--out", str(out), *PLAN_SPEED, "--lockstep"]
     if workflow == "exam-planned":
-        return ["exam", "--out", str(out), "--max-sites", "1"]
+        return ["exam", "--out", str(out), "--max-sites", "1", "--lockstep"]
     path = out.parent / "oracle.json"  # a one-site exam along the oracle path
     save_model(oracle_path_model(PHANTOM, model_id=1), path)
     return ["exam", "--phantom", str(PHANTOM), "--path", str(path), "--out", str(out),
-            "--max-sites", "1"]
+            "--max-sites", "1", "--lockstep"]
 
 
 def check_what_was_recorded(workflow: str, out: Path, victim: str) -> None:
@@ -105,9 +111,7 @@ assert set(REPRESENTATIVE) <= set(CASES), "a representative case that is not in 
 
 @pytest.mark.filterwarnings("ignore:.*the last row is cut short")
 @pytest.mark.parametrize("case", [
-    pytest.param(case, marks=[
-        *(() if case in REPRESENTATIVE else (pytest.mark.fault_matrix,)),
-        *(() if CASES[case][0] == "sweep" else (pytest.mark.realtime,))])  # sweep: --fast
+    pytest.param(case, marks=() if case in REPRESENTATIVE else (pytest.mark.fault_matrix,))
     for case in CASES])
 def test_a_workflow_whose_process_is_killed_in_a_phase_stops_at_once(case, tmp_path, run_scenario):
     workflow, victim, trigger = CASES[case]

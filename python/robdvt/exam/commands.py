@@ -9,7 +9,7 @@ from pathlib import Path
 
 from robdvt import _core
 from robdvt.runtime.arguments import input_file, integer_in, number_in, output_directory
-from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, add_lockstep_argument
 from robdvt.sim.motion import add_motion_argument
 from robdvt.sim.operator import STYLES
 
@@ -68,10 +68,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
                         help="path model JSON to examine along (default: planned)")
     parser.add_argument("--resume", action="store_true",
                         help="continue the exam recorded in --out after its last completed site")
-    parser.add_argument("--lockstep", action="store_true",
-                        help="robot time waits for the exam and seg serve wherever the exam acts "
-                        "on their answers: as fast as the CPUs allow, with the verdicts of real "
-                        "time (default: real time)")
+    add_lockstep_argument(parser)
     add_motion_argument(parser)
     parser.set_defaults(run=_exam)
 

@@ -35,7 +35,7 @@ from robdvt.exam.sites import site_parameters
 from robdvt.exam.verdict import SiteVerdict
 from robdvt.path.io import load_model
 from robdvt.runtime import phases
-from robdvt.runtime.controller_process import ControllerProcess, run_pacing, set_run_pacing
+from robdvt.runtime.controller_process import ControllerProcess, pace_by_arguments, run_pacing
 from robdvt.runtime.failures import Terminated, WorkflowFailure
 from robdvt.runtime.lcm_client import ControllerClient
 from robdvt.runtime.netns import enter_network
@@ -276,8 +276,7 @@ def run_command(args: argparse.Namespace) -> int:
         raise ValueError("--style is the simulated clinician's: only with --mode assisted")
     settings = ExamSettings(mode=args.mode, style=args.style, site_spacing=args.site_spacing,
                             max_sites=args.max_sites, compression=compression)
-    if args.lockstep:
-        set_run_pacing("lockstep")
+    pace_by_arguments(args)
     enter_network(owns_run=True)
     report = run_exam(args.phantom, args.out, settings, args.path, resume=args.resume,
                       motion=args.motion)

@@ -7,6 +7,8 @@ open3d, scikit-image, OpenCV, matplotlib) is imported when run.
         sweep the coarse path with seg serve → fine path: DIR/fine.json, fine.png, metrics.json
     robdvt plan --phantom P --out DIR [--evaluate]
         both; --evaluate sweeps each path once more: deviation.png, deviation.csv, deviation.*
+
+Each takes --lockstep (real time by default).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import argparse
 from pathlib import Path
 
 from robdvt.runtime.arguments import output_directory
-from robdvt.runtime.controller_process import DEFAULT_PHANTOM
+from robdvt.runtime.controller_process import DEFAULT_PHANTOM, add_lockstep_argument
 from robdvt.sim.motion import add_motion_argument
 
 
@@ -26,6 +28,7 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    add_lockstep_argument(parser)
     parser.add_argument("--force", type=float, default=2.0,
                         help="contact force of the planning sweeps, N (default 2)")
     parser.add_argument("--speed", type=float, default=0.025,  # workflow.PLANNING_SWEEP's
@@ -52,6 +55,7 @@ def register(commands: argparse._SubParsersAction, bench: argparse._SubParsersAc
     coarse.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)
     coarse.add_argument("--out", type=output_directory, required=True)
     add_motion_argument(coarse)
+    add_lockstep_argument(coarse)
     coarse.set_defaults(run=_plan, evaluate=False)
     fine = stages.add_parser("fine", help="fine path from an ultrasound sweep of a coarse path")
     fine.add_argument("--phantom", type=Path, default=DEFAULT_PHANTOM)

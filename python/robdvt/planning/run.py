@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from robdvt.runtime.controller_process import pace_by_arguments
 from robdvt.runtime.netns import enter_network
 
 SUMMARY_KEYS = ("outcome", "deviation", "deviation_obs", "path_to_vein", "timing", "robot_time",
@@ -51,6 +52,7 @@ def run_command(args: argparse.Namespace) -> int:
 
         load_model(request.coarse_path)
         load_cloud(request.cloud_path or request.coarse_path.parent / "arm_cloud.npz")
+    pace_by_arguments(args)
     enter_network(owns_run=True)
     metrics = run_planning(request)
     print(json.dumps({key: metrics[key] for key in SUMMARY_KEYS if key in metrics}, indent=2))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 from pathlib import Path
@@ -34,6 +35,22 @@ def set_run_pacing(pacing: str) -> None:
     if pacing not in PACINGS:
         raise ValueError(f"pacing {pacing!r}: expected one of {', '.join(PACINGS)}")
     os.environ[PACING_ENV] = pacing
+
+
+def add_lockstep_argument(parser: argparse.ArgumentParser) -> None:
+    """The `--lockstep` option of the commands that start a controller and seg serve
+    (pace_by_arguments applies it)."""
+    parser.add_argument("--lockstep", action="store_true",
+                        help="robot time waits for this command and seg serve wherever it acts "
+                        "on their answers: as fast as the CPUs allow, with the results of real "
+                        "time (default: real time)")
+
+
+def pace_by_arguments(args: argparse.Namespace) -> None:
+    """The run's pacing as the command line asks (add_lockstep_argument): lockstep or the
+    run's own."""
+    if args.lockstep:
+        set_run_pacing("lockstep")
 
 
 def controller_binary() -> Path:
