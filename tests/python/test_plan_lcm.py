@@ -1,10 +1,7 @@
-"""`robdvt plan --evaluate` end to end as a user runs it (real controller, seg serve, LCM in the
-command's own private network namespace) on the default phantom: the fine path centres the vein
-within the issue's bounds and far better than the coarse path; and bad input is refused before
-any controller starts. The planner runs in lockstep (--lockstep): robot time waits for the
-planner's and seg serve's answers, so it sees each answer no later than a quiet real-time run
-would, and the figures are those of real time at the CPUs' pace (seg serve keeping up with
-30 Hz in real time is test_segmentation_lcm.py's)."""
+"""`robdvt plan --evaluate` end to end as a user runs it (real controller in real time, seg serve,
+LCM in the command's own private network namespace) on the default phantom: the fine path
+centres the vein within the issue's bounds and far better than the coarse path; and bad input
+is refused before any controller starts."""
 
 from __future__ import annotations
 
@@ -25,8 +22,9 @@ def plan(*arguments: str, timeout: float = 900) -> subprocess.CompletedProcess:
                           env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
 
+@pytest.mark.realtime  # the planner in real time
 def test_plan_evaluate_on_the_default_phantom_centres_the_vein(tmp_path):
-    run = plan("--out", str(tmp_path), "--evaluate", "--lockstep")
+    run = plan("--out", str(tmp_path), "--evaluate")
     assert run.returncode == 0, run.stdout + run.stderr
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     fine, coarse = metrics["deviation"]["fine"], metrics["deviation"]["coarse"]

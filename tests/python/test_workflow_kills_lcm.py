@@ -59,23 +59,31 @@ CASES = {
 }
 
 
-def workflow_argv(workflow: str, out: Path) -> list[str]:
-    """The workflow's command line. Paced as fast as the CPUs allow (the waits are what is
-    tested, not real time): `robdvt sweep` runs its controller --fast; exam and plan run in
-    --lockstep. A killed controller ends their waits as in real time (the watched process ended;
-    the retract that follows ends on the stalled robot clock); a killed seg serve too (it is
-    watched), and the controller's lockstep gate then drops the dead segmenter after its
-    participant_timeout so that the retract runs (a cost inside EXIT_BOUND)."""
+def in_real_time(workflow: str, victim: str) -> bool:
+    """Whether the case runs in real time (marker realtime); the others run as fast as the CPUs
+    allow, as the waits are tested, not real time. `robdvt sweep` runs its controller --fast; an
+    exam whose controller is killed runs --lockstep (the lockstep gate dies with the controller:
+    the wait ends on the watched process, the retract that follows on the stalled robot clock, as
+    in real time). In real time: an exam whose seg serve is killed (in lockstep the live
+    controller holds robot time for the dead segmenter's answer, up to its participant_timeout,
+    5 s, so the retract that follows would end on the stalled robot clock with the probe still
+    pressed, not what a user's real-time run does), and `robdvt plan` (in lockstep it was seen
+    to stall on its own after the survey: docs/known-gaps.md)."""
+    return workflow == "plan" or (workflow != "sweep" and victim == "seg-serve")
+
+
+def workflow_argv(workflow: str, out: Path, victim: str) -> list[str]:
+    pacing = [] if in_real_time(workflow, victim) else ["--lockstep"]
     if workflow == "sweep":
         return ["sweep", "--out", str(out)]
     if workflow == "plan":
-        return ["plan", "--out", str(out), *PLAN_SPEED, "--lockstep"]
+        return ["plan", "--out", str(out), *PLAN_SPEED, *pacing]
     if workflow == "exam-planned":
-        return ["exam", "--out", str(out), "--max-sites", "1", "--lockstep"]
+        return ["exam", "--out", str(out), "--max-sites", "1", *pacing]
     path = out.parent / "oracle.json"  # a one-site exam along the oracle path
     save_model(oracle_path_model(PHANTOM, model_id=1), path)
     return ["exam", "--phantom", str(PHANTOM), "--path", str(path), "--out", str(out),
-            "--max-sites", "1", "--lockstep"]
+            "--max-sites", "1", *pacing]
 
 
 def check_what_was_recorded(workflow: str, out: Path, victim: str) -> None:
@@ -111,13 +119,15 @@ assert set(REPRESENTATIVE) <= set(CASES), "a representative case that is not in 
 
 @pytest.mark.filterwarnings("ignore:.*the last row is cut short")
 @pytest.mark.parametrize("case", [
-    pytest.param(case, marks=() if case in REPRESENTATIVE else (pytest.mark.fault_matrix,))
+    pytest.param(case, marks=[
+        *(() if case in REPRESENTATIVE else (pytest.mark.fault_matrix,)),
+        *((pytest.mark.realtime,) if in_real_time(*CASES[case][:2]) else ())])
     for case in CASES])
 def test_a_workflow_whose_process_is_killed_in_a_phase_stops_at_once(case, tmp_path, run_scenario):
     workflow, victim, trigger = CASES[case]
     out = tmp_path / "run"
     result = run_scenario("workflow_killed", str(tmp_path / "scenario"), victim, trigger, "--",
-                          *workflow_argv(workflow, out), timeout=600.0)
+                          *workflow_argv(workflow, out, victim), timeout=600.0)
     context = json.dumps({k: result[k] for k in ("killed", "phases", "stderr", "stdout_tail")},
                          indent=1)
     assert result["killed"] is not None, f"the phase {trigger} was never seen: {context}"
