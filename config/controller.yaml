@@ -64,6 +64,7 @@ reachability:            # checked when a PATH_MODEL is accepted (robot/path_rea
   max_scan_angular_speed: 0.25                    # rad/s the probe may turn following the path (bumpy skin)
   scan_acceleration: 0.05                         # m/s² between the profile's samples, and of SWEEP itself
   min_scan_speed: 0.002                           # m/s: a path whose profile falls below this is refused
+  transit_margin: 0.06                            # rad the LAND transit to s = 0 keeps every joint from its limits
 
 force_law:               # paper Eq. 2–4 and the baselines
   k_c: 0.4               # N

@@ -158,6 +158,9 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   r.min_scan_speed = reach.number("min_scan_speed", 0.002, 0.0001, 0.1);
   r.max_scan_angular_speed = reach.number("max_scan_angular_speed", 0.25, 0.01, 5.0);
   r.scan_acceleration = reach.number("scan_acceleration", 0.05, 0.001, 10.0);
+  r.transit_margin = reach.number("transit_margin", 0.06, 0.0, 1.0);
+  if (r.transit_margin > r.margin) reach.fail("transit_margin", "must not exceed margin");
+  r.hover_height = a.hover_height;
   reach.rejectUnknown();
 
   YamlFields force = fields.child("force_law");
@@ -213,8 +216,8 @@ ControllerConfig readConfig(const YAML::Node& root, const std::string& source) {
   s.retract_distance = safety.number("retract_distance", 0.05, 0.005, 0.3);
   s.commander_timeout = safety.number("commander_timeout", 0.5, 0.01, 60.0);
   s.joint_limit_margin = safety.number("joint_limit_margin", 0.03, 0.0, 0.5);
-  if (s.joint_limit_margin >= config.reachability.margin) {
-    safety.fail("joint_limit_margin", "must be below reachability.margin");
+  if (s.joint_limit_margin >= config.reachability.transit_margin) {
+    safety.fail("joint_limit_margin", "must be below reachability.transit_margin (and margin)");
   }
   s.tracking_position = safety.number("tracking_position", 0.005, 0.0005, 0.1);
   s.tracking_orientation = safety.number("tracking_orientation", 0.0873, 0.005, 1.0);

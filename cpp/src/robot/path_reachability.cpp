@@ -104,27 +104,47 @@ struct Candidate {
   std::string problem;  // empty: reachable
 };
 
+// How far a transit must turn the joints from `from` to `to`: the largest joint change in units of
+// its velocity limit, s (the transit's duration is proportional to it).
+double postureChange(const Vector7d& from, const Vector7d& to) {
+  return (to - from).cwiseAbs().cwiseQuotient(toVector7d(kPandaDqMax)).maxCoeff();
+}
+
 // The first sample's IK from several seeds: the given one and the same with joint 7 half a turn
-// away (the flange turns about the probe axis), keeping the converged one farthest from the limits.
-IkResult firstPosture(KdlModel& model, const Pose& target, const Vector7d& q_seed,
-                      const JointRange& range, const IkParams& params) {
-  IkResult best;
-  best.position_error = 1e9;
+// away (the flange turns about the probe axis), each distinct solution once, in the order they
+// are tried as the path's first posture: the converged ones that keep the margin, nearest the
+// seed first (the shortest transit); then the other converged ones, farthest from the limits
+// first; then the rest, closest to the target first.
+std::vector<IkResult> firstPostures(KdlModel& model, const Pose& target, const Vector7d& q_seed,
+                                    const JointRange& range, const ReachabilityParams& params) {
+  constexpr double kSamePosture = 1e-3;  // rad: seeds that converge this close are one solution
+  std::vector<IkResult> postures;
   for (const double turn : {0.0, -M_PI, M_PI}) {
     Vector7d seed = q_seed;
     seed[6] += turn;
     if (seed[6] < range.min[6] || seed[6] > range.max[6]) continue;
-    const IkResult ik = solveInverseKinematics(model, target, seed, range, params);
-    const auto margin = [&](const IkResult& r) { return nearestJointLimit(r.q, range).distance; };
-    const bool better = ik.converged ? (!best.converged || margin(ik) > margin(best))
-                                     : (!best.converged && ik.position_error < best.position_error);
-    if (better) best = ik;
+    const IkResult ik = solveInverseKinematics(model, target, seed, range, params.ik);
+    const bool seen = std::any_of(postures.begin(), postures.end(), [&](const IkResult& other) {
+      return (other.q - ik.q).cwiseAbs().maxCoeff() < kSamePosture;
+    });
+    if (!seen) postures.push_back(ik);
   }
-  return best;
+  const auto margin = [&](const IkResult& r) { return nearestJointLimit(r.q, range).distance; };
+  const auto rank = [&](const IkResult& r) {
+    return !r.converged ? 2 : margin(r) >= params.margin ? 0 : 1;
+  };
+  std::stable_sort(postures.begin(), postures.end(), [&](const IkResult& a, const IkResult& b) {
+    if (rank(a) != rank(b)) return rank(a) < rank(b);
+    if (rank(a) == 0) return postureChange(q_seed, a.q) < postureChange(q_seed, b.q);
+    if (rank(a) == 1) return margin(a) > margin(b);
+    return a.position_error < b.position_error;
+  });
+  return postures;
 }
 
+// The path followed by IK from `first`, the first sample's posture (on the skin).
 Candidate tryOrientation(KdlModel& model, const PathModel& path, bool flipped,
-                         const Vector7d& q_seed, const JointRange& range,
+                         const IkResult& first, const JointRange& range,
                          const ReachabilityParams& params) {
   Candidate candidate;
   PathPlan& plan = candidate.plan;
@@ -137,7 +157,7 @@ Candidate tryOrientation(KdlModel& model, const PathModel& path, bool flipped,
   const Vector7d dq_max = toVector7d(kPandaDqMax);
   std::vector<double> segment_speed(params.samples, params.max_scan_speed);  // [k]: k−1 → k
   std::vector<int> segment_joint(params.samples, -1);
-  Vector7d q = q_seed;
+  Vector7d q = first.q;
   Jacobian J;
   for (int k = 0; k < params.samples; ++k) {
     const double s = static_cast<double>(k) / (params.samples - 1);
@@ -146,7 +166,7 @@ Candidate tryOrientation(KdlModel& model, const PathModel& path, bool flipped,
     for (const double depth : {0.0, params.contact_depth}) {
       const Pose target{sample.position + depth * n_z, sample.orientation};
       const IkResult ik = k == 0 && depth == 0.0
-                              ? firstPosture(model, target, q, range, params.ik)
+                              ? first
                               : solveInverseKinematics(model, target, q, range, params.ik);
       std::optional<SampleProblem> problem = sampleProblem(model, ik, range, params);
       if (depth == 0.0 && k > 0 && ik.converged) {
@@ -217,7 +237,57 @@ Candidate tryOrientation(KdlModel& model, const PathModel& path, bool flipped,
   return candidate;
 }
 
+// The problem of one transit sample, if any: IK not converged, or a joint within transit_margin
+// of its limit and nearer to it than where the transit starts (a joint that starts inside the
+// margin may stay there, not go deeper).
+std::optional<std::string> transitSampleProblem(const IkResult& ik, const Vector7d& start_distance,
+                                                const JointRange& range,
+                                                const ReachabilityParams& params) {
+  if (!ik.converged) {
+    const NearestJointLimit stuck = nearestJointLimit(ik.q, range);
+    return format("has no IK solution (%.1f mm, %.2f° short", ik.position_error * 1e3,
+                  ik.orientation_error * 180.0 / M_PI) +
+           (stuck.distance < 1e-6 ? " with joint " + std::to_string(stuck.joint + 1) + " at its limit"
+                                  : std::string()) +
+           ")";
+  }
+  constexpr double kDeeper = 1e-3;  // rad
+  const Vector7d distance = jointLimitDistance(ik.q, range);
+  for (int j = 0; j < kDof; ++j) {
+    if (distance[j] < params.transit_margin && distance[j] < start_distance[j] - kDeeper) {
+      const double limit = ik.q[j] - range.min[j] < range.max[j] - ik.q[j] ? range.min[j] : range.max[j];
+      return "brings joint " + std::to_string(j + 1) +
+             format(" within %.3f rad of its limit %.4f rad (transit margin %.2f)", distance[j],
+                    limit, params.transit_margin);
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
+
+std::optional<std::string> transitProblem(KdlModel& model, const Vector7d& q_from,
+                                          const Pose& goal, const Vector7d& q_goal,
+                                          const ReachabilityParams& params) {
+  const JointRange range = pandaJointRange();
+  Eigen::Isometry3d start;
+  model.pose(q_from, start);
+  const Eigen::Vector3d p0 = start.translation();
+  const Eigen::Quaterniond r0(start.rotation());
+  const Vector7d start_distance = jointLimitDistance(q_from, range);
+  const Vector7d null_space_step = (q_goal - q_from) / params.transit_samples;
+  Vector7d q = q_from;
+  for (int k = 1; k <= params.transit_samples; ++k) {
+    const double p = static_cast<double>(k) / params.transit_samples;
+    const Pose target{p0 + p * (goal.position - p0), r0.slerp(p, goal.orientation)};
+    const IkResult ik = solveInverseKinematics(model, target, q + null_space_step, range, params.ik);
+    if (auto problem = transitSampleProblem(ik, start_distance, range, params)) {
+      return *problem + format(" at %.0f %% of the way", 100.0 * p);
+    }
+    q = ik.q;
+  }
+  return std::nullopt;
+}
 
 PathSample PathPlan::sample(double s) const noexcept {
   PathSample sample = path.sample(s);
@@ -259,13 +329,54 @@ std::variant<PathPlan, std::string> planPathReachability(KdlModel& model, const 
   if (params.samples < 2 || params.samples > kPathPlanMaxSamples) {
     return "reachability: samples must be in [2, " + std::to_string(kPathPlanMaxSamples) + "]";
   }
+  if (params.transit_samples < 1) return "reachability: transit_samples must be at least 1";
   const JointRange range = pandaJointRange();
-  Candidate as_fitted = tryOrientation(model, path, false, q_seed, range, params);
-  if (as_fitted.problem.empty()) return as_fitted.plan;
-  Candidate turned = tryOrientation(model, path, true, q_seed, range, params);
-  if (turned.problem.empty()) return turned.plan;
-  return "unreachable. As fitted: " + as_fitted.problem + ". Turned 180° about the probe axis: " +
-         turned.problem + ".";
+  // Every first posture of both probe orientations: those that keep the margin nearest the arm
+  // first, whatever their orientation; then the rest, as fitted before turned.
+  struct Start {
+    bool flipped = false;
+    Pose hover;  // where the transit ends, hover_height above F(0) along −z_P
+    IkResult first;
+    bool within_margin = false;
+  };
+  std::vector<Start> starts;
+  std::size_t postures_of[2] = {0, 0};
+  for (const bool flipped : {false, true}) {
+    PathPlan orientation;
+    orientation.path = path;
+    orientation.flipped = flipped;
+    const PathSample at_start = orientation.sample(0.0);
+    const Pose on_skin{at_start.position, at_start.orientation};
+    const Pose hover{on_skin.position - params.hover_height * (on_skin.orientation * Eigen::Vector3d::UnitZ()),
+                     on_skin.orientation};
+    for (const IkResult& first : firstPostures(model, on_skin, q_seed, range, params)) {
+      const bool within = first.converged && nearestJointLimit(first.q, range).distance >= params.margin;
+      starts.push_back({flipped, hover, first, within});
+      ++postures_of[flipped ? 1 : 0];
+    }
+  }
+  std::stable_sort(starts.begin(), starts.end(), [&](const Start& a, const Start& b) {
+    if (a.within_margin != b.within_margin) return a.within_margin;
+    return a.within_margin && postureChange(q_seed, a.first.q) < postureChange(q_seed, b.first.q);
+  });
+  std::string problems[2];  // as fitted, turned
+  for (const Start& start : starts) {
+    Candidate candidate = tryOrientation(model, path, start.flipped, start.first, range, params);
+    if (candidate.problem.empty()) {
+      const auto transit = transitProblem(model, q_seed, start.hover, start.first.q, params);
+      if (!transit) return candidate.plan;
+      candidate.problem = "the transit from the arm's configuration to s = 0 " + *transit;
+    }
+    std::string& text = problems[start.flipped ? 1 : 0];
+    if (text.find(candidate.problem) != std::string::npos) continue;  // said for another posture
+    if (postures_of[start.flipped ? 1 : 0] > 1) {
+      text += (text.empty() ? "from the first posture with joint 7 at " : "; from the one with joint 7 at ") +
+              format("%.2f rad: ", start.first.q[6]);
+    }
+    text += candidate.problem;
+  }
+  return "unreachable. As fitted: " + problems[0] + ". Turned 180° about the probe axis: " +
+         problems[1] + ".";
 }
 
 PathPlan unplannedPath(const PathModel& path, const Vector7d& q) {

@@ -2,8 +2,10 @@
 // LCM thread, never in the tick): inverse kinematics along the whole s range, on the skin and at
 // contact depth, with every joint at least `margin` from its limits and the manipulability above
 // a floor. The probe may follow the path as fitted or turned 180° about its own axis z_P (the
-// same image plane, a mirrored image); the first that is reachable is chosen (as fitted first)
-// and its IK postures become the null-space posture along the path.
+// same image plane, a mirrored image), from one of several IK postures of the first pose; the
+// reachable one nearest the arm's configuration is chosen (the LAND transit to it is the
+// shortest), provided the transit to it keeps every joint clear of its limits, and its IK
+// postures become the null-space posture along the path.
 //
 // The IK postures also set the path's scan speed profile (time scaling): at every sample the
 // fastest probe speed at which no joint needs more than max_joint_speed_fraction of its velocity
@@ -20,6 +22,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 #include <variant>
 
@@ -43,6 +46,10 @@ struct ReachabilityParams {
   double max_scan_angular_speed = 0.25;  // rad/s the probe may turn following the path (the
                                          // rotational impedance lags by ~D/K·ω: 2.4° at 0.25)
   double scan_acceleration = 0.05;  // m/s² between the speed limits of neighbouring samples
+  double hover_height = 0.01;       // m above F_p(0) where the LAND transit ends (approach.hover_height)
+  int transit_samples = 20;         // IK samples along the transit from the arm to the path
+  double transit_margin = 0.06;     // rad a transit keeps every joint from its limits (above the
+                                    // safety joint_limit_margin; a joint already nearer may not go deeper)
   IkParams ik;
 };
 
@@ -70,10 +77,25 @@ struct PathPlan {
 };
 
 // The PathPlan, or why the path is unreachable (naming the s range and joint for each probe
-// orientation tried). `q_seed`: the robot's configuration now.
+// orientation tried). `q_seed`: the robot's configuration now, where the LAND transit to s = 0
+// starts. The first posture is the IK solution of F(0) nearest q_seed in transit time among those
+// from q_seed and from q_seed with joint 7 half a turn either way that keep the margin (a farther
+// one only when the path or its transit is unreachable from the nearer); the plan is taken only
+// if the transit from q_seed to it keeps the joints clear (transitProblem).
 std::variant<PathPlan, std::string> planPathReachability(KdlModel& model, const PathModel& path,
                                                          const Vector7d& q_seed,
                                                          const ReachabilityParams& params);
+
+// Why the free-space transit from configuration q_from to the probe pose `goal`, its null space
+// pulled from q_from to q_goal (FreeSpaceMotion::startTransit), would run a joint into its
+// limits, or nothing: IK at transit_samples poses along the transit's pose path (position on the
+// straight line, orientation by the shortest rotation, as MinJerkPoseReference), each seeded with
+// the previous sample's solution moved as the null-space target moves; every sample must converge
+// and keep every joint transit_margin from its limits (or, for a joint already nearer at q_from,
+// no nearer than there). Planning code (the LCM thread), never the tick.
+std::optional<std::string> transitProblem(KdlModel& model, const Vector7d& q_from,
+                                          const Pose& goal, const Vector7d& q_goal,
+                                          const ReachabilityParams& params);
 
 // A plan without a reachability check (tests, tools): as fitted, the posture `q` everywhere,
 // no speed limit of its own.
