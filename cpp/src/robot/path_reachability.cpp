@@ -331,13 +331,14 @@ std::variant<PathPlan, std::string> planPathReachability(KdlModel& model, const 
   }
   if (params.transit_samples < 1) return "reachability: transit_samples must be at least 1";
   const JointRange range = pandaJointRange();
-  // Every first posture of both probe orientations: those that keep the margin nearest the arm
-  // first, whatever their orientation; then the rest, as fitted before turned.
+  // Every first posture of both probe orientations, as fitted before turned (the image as
+  // planned; a turned probe follows the same poses in other postures, which can end nearer a
+  // singularity, e.g. the default phantom's re-centred path, where a RETRACT then did not
+  // arrive), each in firstPostures' order.
   struct Start {
     bool flipped = false;
     Pose hover;  // where the transit ends, hover_height above F(0) along −z_P
     IkResult first;
-    bool within_margin = false;
   };
   std::vector<Start> starts;
   std::size_t postures_of[2] = {0, 0};
@@ -350,15 +351,10 @@ std::variant<PathPlan, std::string> planPathReachability(KdlModel& model, const 
     const Pose hover{on_skin.position - params.hover_height * (on_skin.orientation * Eigen::Vector3d::UnitZ()),
                      on_skin.orientation};
     for (const IkResult& first : firstPostures(model, on_skin, q_seed, range, params)) {
-      const bool within = first.converged && nearestJointLimit(first.q, range).distance >= params.margin;
-      starts.push_back({flipped, hover, first, within});
+      starts.push_back({flipped, hover, first});
       ++postures_of[flipped ? 1 : 0];
     }
   }
-  std::stable_sort(starts.begin(), starts.end(), [&](const Start& a, const Start& b) {
-    if (a.within_margin != b.within_margin) return a.within_margin;
-    return a.within_margin && postureChange(q_seed, a.first.q) < postureChange(q_seed, b.first.q);
-  });
   std::string problems[2];  // as fitted, turned
   for (const Start& start : starts) {
     Candidate candidate = tryOrientation(model, path, start.flipped, start.first, range, params);

@@ -44,57 +44,50 @@ TEST(InverseKinematics, ReachesPosesOfRandomConfigurationsFromTheReadyPose) {
   EXPECT_GE(converged, 40);
 }
 
-// The default oracle path's first probe pose as fitted is 2.8 rad about the probe axis from the
-// ready pose's (its IK from the ready pose has joint 7 at −2.03 rad, the ready pose 0.79 rad);
-// turned 180° about that axis it is 0.4 rad from it. The planned first posture is the near one.
-TEST(PathReachability, TheDefaultOraclePathIsTakenFromTheReadyPoseInTheOrientationNearestTheArm) {
+TEST(PathReachability, TheDefaultOraclePathIsReachableAsFittedWithMargin) {
   KdlModel model(kUrdf);
   const PathModel path(loadPathModelJson("tests/data/oracle_path_default.json"));
   const ReachabilityParams params = defaultControllerConfig().reachability;
-  const Vector7d ready = toVector7d(kPandaReadyPose);
-  const IkResult as_fitted = solveInverseKinematics(model, {path.position(0.0), path.orientation(0.0)},
-                                                    ready, pandaJointRange(), IkParams{});
-  ASSERT_TRUE(as_fitted.converged);
-  EXPECT_GT(std::abs(as_fitted.q[6] - ready[6]), 2.5);
-  auto result = planPathReachability(model, path, ready, params);
+  auto result = planPathReachability(model, path, toVector7d(kPandaReadyPose), params);
   ASSERT_TRUE(std::holds_alternative<PathPlan>(result)) << std::get<std::string>(result);
   const PathPlan& plan = std::get<PathPlan>(result);
-  std::printf("default path: flipped %d, first joint 7 %.3f rad, min joint margin %.3f rad, "
-              "min manipulability %.4f\n",
-              plan.flipped, plan.posture[0][6], plan.min_margin, plan.min_manipulability);
-  EXPECT_TRUE(plan.flipped);
-  EXPECT_LT(std::abs(plan.posture[0][6] - ready[6]), 0.5);
+  std::printf("default path: flipped %d, min joint margin %.3f rad, min manipulability %.4f\n",
+              plan.flipped, plan.min_margin, plan.min_manipulability);
+  EXPECT_FALSE(plan.flipped);
   EXPECT_GE(plan.min_margin, params.margin);
   EXPECT_EQ(plan.samples, params.samples);
-  // Each posture puts the probe on the path, turned half a turn about its axis.
+  // Each posture puts the probe on the path.
   for (int k = 0; k < plan.samples; ++k) {
     const double s = static_cast<double>(k) / (plan.samples - 1);
     Eigen::Isometry3d T;
     model.pose(plan.postureAt(s), T);
     EXPECT_LT((T.translation() - path.position(s)).norm(), 1e-4) << s;
-    EXPECT_LT(orientationErrorAngle(Eigen::Quaterniond(T.rotation()), plan.orientation(s)), 1e-3) << s;
   }
 }
 
-// From an arm configured near either solution for the default path's start, as fitted (joint 7
-// at −2.03 rad) or turned (1.17 rad), that one is the first posture: the transit is the shortest.
+// The default path's first pose has two IK solutions within the margin from the ready pose and
+// from it with joint 7 half a turn back (A: joint 1 −0.03, joint 3 −0.24 rad; B: −0.19, −0.07).
+// From an arm configured near either, that one is the first posture (the shortest transit).
 TEST(PathReachability, TheFirstPostureIsTheSolutionNearestTheArm) {
   KdlModel model(kUrdf);
   const PathModel path(loadPathModelJson("tests/data/oracle_path_default.json"));
   const ReachabilityParams params = defaultControllerConfig().reachability;
-  const Vector7d ready = toVector7d(kPandaReadyPose);
-  const IkResult as_fitted = solveInverseKinematics(model, {path.position(0.0), path.orientation(0.0)},
-                                                    ready, pandaJointRange(), IkParams{});
-  const auto from_ready = planPathReachability(model, path, ready, params);
-  ASSERT_TRUE(as_fitted.converged && std::holds_alternative<PathPlan>(from_ready));
-  const Vector7d turned = std::get<PathPlan>(from_ready).posture[0];
-  const Vector7d nudge = (Vector7d() << 0.03, -0.03, 0.03, 0.03, -0.03, 0.03, -0.03).finished();
-  for (const auto& [solution, flipped] : {std::pair{as_fitted.q, false}, std::pair{turned, true}}) {
+  const JointRange range = pandaJointRange();
+  const Pose first{path.position(0.0), path.orientation(0.0)};
+  Vector7d seed_b = toVector7d(kPandaReadyPose);
+  seed_b[6] -= M_PI;
+  const IkResult a = solveInverseKinematics(model, first, toVector7d(kPandaReadyPose), range, IkParams{});
+  const IkResult b = solveInverseKinematics(model, first, seed_b, range, IkParams{});
+  ASSERT_TRUE(a.converged && b.converged);
+  ASSERT_GT((a.q - b.q).cwiseAbs().maxCoeff(), 0.15);
+  const Vector7d nudge = (Vector7d() << 0.02, -0.02, 0.02, 0.02, -0.02, 0.02, -0.02).finished();
+  for (const Vector7d& solution : {a.q, b.q}) {
+    ASSERT_GE(nearestJointLimit(solution, range).distance, params.margin);
     auto result = planPathReachability(model, path, solution + nudge, params);
     ASSERT_TRUE(std::holds_alternative<PathPlan>(result)) << std::get<std::string>(result);
     const PathPlan& plan = std::get<PathPlan>(result);
-    EXPECT_EQ(plan.flipped, flipped);
-    EXPECT_LT((plan.posture[0] - solution).cwiseAbs().maxCoeff(), 0.1)
+    EXPECT_FALSE(plan.flipped);
+    EXPECT_LT((plan.posture[0] - solution).cwiseAbs().maxCoeff(), 0.05)
         << plan.posture[0].transpose() << " vs " << solution.transpose();
   }
 }

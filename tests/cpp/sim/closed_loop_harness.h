@@ -54,18 +54,6 @@ class ClosedLoop {
     ASSERT_TRUE(std::holds_alternative<PathPlan>(plan)) << std::get<std::string>(plan);
     usePlan(std::get<PathPlan>(plan));
   }
-  // The same, planned from the arm's configuration with joint 7 half a turn back, from which the
-  // default path's as-fitted probe orientation is the nearer (from the ready pose the controller
-  // takes it turned 180° about the probe axis): for the tests tuned on that arm posture.
-  void usePlannedPathAsFitted(const std::string& json) {
-    path_ = PathModel(loadPathModelJson(json));
-    Vector7d seed = robot_->state().q;
-    seed[6] -= M_PI;
-    auto plan = planPathReachability(*model_, path_, seed, config_.reachability);
-    ASSERT_TRUE(std::holds_alternative<PathPlan>(plan)) << std::get<std::string>(plan);
-    ASSERT_FALSE(std::get<PathPlan>(plan).flipped);
-    usePlan(std::get<PathPlan>(plan));
-  }
   // Hands the path to the loop without the reachability check (as the old controller did).
   void useUnplannedPath(const std::string& json) {
     path_ = PathModel(loadPathModelJson(json));

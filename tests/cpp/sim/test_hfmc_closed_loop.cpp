@@ -19,7 +19,7 @@ using testing::ClosedLoop;
 class HfmcTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    loop_.usePlannedPathAsFitted("tests/data/oracle_path_default.json");
+    loop_.usePlannedPath("tests/data/oracle_path_default.json");
     loop_.tare();
   }
 

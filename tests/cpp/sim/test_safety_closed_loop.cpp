@@ -30,7 +30,7 @@ PathPlan translated(const PathModel& path, const Eigen::Vector3d& offset, std::i
 class SafetyTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    loop_.usePlannedPathAsFitted("tests/data/oracle_path_default.json");
+    loop_.usePlannedPath("tests/data/oracle_path_default.json");
     loop_.tare();
   }
 

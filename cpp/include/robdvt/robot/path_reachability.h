@@ -2,10 +2,10 @@
 // LCM thread, never in the tick): inverse kinematics along the whole s range, on the skin and at
 // contact depth, with every joint at least `margin` from its limits and the manipulability above
 // a floor. The probe may follow the path as fitted or turned 180° about its own axis z_P (the
-// same image plane, a mirrored image), from one of several IK postures of the first pose; the
-// reachable one nearest the arm's configuration is chosen (the LAND transit to it is the
-// shortest), provided the transit to it keeps every joint clear of its limits, and its IK
-// postures become the null-space posture along the path.
+// same image plane, a mirrored image), as fitted first, from one of several IK postures of the
+// first pose, the one nearest the arm's configuration first (the LAND transit to it is the
+// shortest), provided the transit to it keeps every joint clear of its limits; its IK postures
+// become the null-space posture along the path.
 //
 // The IK postures also set the path's scan speed profile (time scaling): at every sample the
 // fastest probe speed at which no joint needs more than max_joint_speed_fraction of its velocity
@@ -78,10 +78,11 @@ struct PathPlan {
 
 // The PathPlan, or why the path is unreachable (naming the s range and joint for each probe
 // orientation tried). `q_seed`: the robot's configuration now, where the LAND transit to s = 0
-// starts. The first posture is the IK solution of F(0) nearest q_seed in transit time among those
-// from q_seed and from q_seed with joint 7 half a turn either way that keep the margin (a farther
-// one only when the path or its transit is unreachable from the nearer); the plan is taken only
-// if the transit from q_seed to it keeps the joints clear (transitProblem).
+// starts. As fitted before turned; in each, the first posture is the IK solution of F(0) nearest
+// q_seed in transit time among those from q_seed and from q_seed with joint 7 half a turn either
+// way that keep the margin (a farther one only when the path or its transit is unreachable from
+// the nearer); the plan is taken only if the transit from q_seed to it keeps the joints clear
+// (transitProblem).
 std::variant<PathPlan, std::string> planPathReachability(KdlModel& model, const PathModel& path,
                                                          const Vector7d& q_seed,
                                                          const ReachabilityParams& params);
