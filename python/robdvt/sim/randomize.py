@@ -166,8 +166,14 @@ def random_ultrasound_params(rng: np.random.Generator) -> _core.UltrasoundParams
     return params
 
 
+# libyaml's emitter when PyYAML has it: the same text as yaml.safe_dump's, at a fifth of the CPU
+# (a random draw emits every spec it tries, and most are refused).
+SPEC_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
 def phantom_from_spec(spec: dict) -> _core.Phantom:
-    return _core.Phantom.from_yaml(yaml.safe_dump(spec, sort_keys=False), spec.get("name", "<random>"))
+    text = yaml.dump(spec, Dumper=SPEC_DUMPER, sort_keys=False)
+    return _core.Phantom.from_yaml(text, spec.get("name", "<random>"))
 
 
 def check_anatomy(phantom: _core.Phantom, params: _core.UltrasoundParams,
