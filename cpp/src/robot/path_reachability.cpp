@@ -29,21 +29,31 @@ struct SampleProblem {
   double severity = 0.0;
 };
 
+// An IK that did not converge, described: "no IK solution (P mm, R° short[ with joint J at its
+// limit])".
+std::string noSolution(const IkResult& ik, const JointRange& range) {
+  const NearestJointLimit stuck = nearestJointLimit(ik.q, range);
+  const std::string where =
+      stuck.distance < 1e-6 ? " with joint " + std::to_string(stuck.joint + 1) + " at its limit" : "";
+  return format("no IK solution (%.1f mm, %.2f° short", ik.position_error * 1e3,
+                ik.orientation_error * 180.0 / M_PI) + where + ")";
+}
+
+// The limit of joint j (rad) that q[j] is nearer to.
+double nearerLimit(const Vector7d& q, int j, const JointRange& range) {
+  return q[j] - range.min[j] < range.max[j] - q[j] ? range.min[j] : range.max[j];
+}
+
 std::optional<SampleProblem> sampleProblem(KdlModel& model, const IkResult& ik,
                                            const JointRange& range,
                                            const ReachabilityParams& params) {
   if (!ik.converged) {
-    const NearestJointLimit stuck = nearestJointLimit(ik.q, range);
-    const std::string where =
-        stuck.distance < 1e-6 ? " with joint " + std::to_string(stuck.joint + 1) + " at its limit" : "";
-    return SampleProblem{"ik", format("no IK solution (%.1f mm, %.2f° short", ik.position_error * 1e3,
-                                      ik.orientation_error * 180.0 / M_PI) + where + ")",
-                         ik.position_error + ik.orientation_error};
+    return SampleProblem{"ik", noSolution(ik, range), ik.position_error + ik.orientation_error};
   }
   const NearestJointLimit nearest = nearestJointLimit(ik.q, range);
   if (nearest.distance < params.margin) {
     const int j = nearest.joint;
-    const double limit = ik.q[j] - range.min[j] < range.max[j] - ik.q[j] ? range.min[j] : range.max[j];
+    const double limit = nearerLimit(ik.q, j, range);
     const std::string joint = "joint " + std::to_string(j + 1);
     return SampleProblem{joint, joint + format(" comes within %.3f rad of its limit %.4f rad (margin %.2f)",
                                                nearest.distance, limit, params.margin),
@@ -243,19 +253,12 @@ Candidate tryOrientation(KdlModel& model, const PathModel& path, bool flipped,
 std::optional<std::string> transitSampleProblem(const IkResult& ik, const Vector7d& start_distance,
                                                 const JointRange& range,
                                                 const ReachabilityParams& params) {
-  if (!ik.converged) {
-    const NearestJointLimit stuck = nearestJointLimit(ik.q, range);
-    return format("has no IK solution (%.1f mm, %.2f° short", ik.position_error * 1e3,
-                  ik.orientation_error * 180.0 / M_PI) +
-           (stuck.distance < 1e-6 ? " with joint " + std::to_string(stuck.joint + 1) + " at its limit"
-                                  : std::string()) +
-           ")";
-  }
+  if (!ik.converged) return "has " + noSolution(ik, range);
   constexpr double kDeeper = 1e-3;  // rad
   const Vector7d distance = jointLimitDistance(ik.q, range);
   for (int j = 0; j < kDof; ++j) {
     if (distance[j] < params.transit_margin && distance[j] < start_distance[j] - kDeeper) {
-      const double limit = ik.q[j] - range.min[j] < range.max[j] - ik.q[j] ? range.min[j] : range.max[j];
+      const double limit = nearerLimit(ik.q, j, range);
       return "brings joint " + std::to_string(j + 1) +
              format(" within %.3f rad of its limit %.4f rad (transit margin %.2f)", distance[j],
                     limit, params.transit_margin);
